@@ -1,0 +1,143 @@
+//! Baking a recipe into a LUT, in f64, one blue slice per task.
+
+use rayon::prelude::*;
+
+use crate::color::srgb;
+use crate::error::{Error, Result};
+use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_BAKE_SIZE};
+use crate::recipe::{Compiled, LatticeSpacing, Recipe};
+
+pub const DEFAULT_SIZE: usize = 33;
+/// Entries in the 1D shaper written for a log2 lattice.
+pub const LOG2_SHAPER_SIZE: usize = 4096;
+
+#[derive(Debug, Clone)]
+pub struct Baked {
+    pub lut: Lut,
+    pub warnings: Vec<String>,
+}
+
+/// Validates `recipe` over its whole domain and bakes it into a `size³` LUT.
+pub fn bake(recipe: &Recipe, size: usize) -> Result<Baked> {
+    let compiled = recipe.compile()?;
+    bake_compiled(&compiled, size)
+}
+
+pub fn bake_compiled(compiled: &Compiled, size: usize) -> Result<Baked> {
+    if !(2..=MAX_BAKE_SIZE).contains(&size) {
+        return Err(Error::Usage(format!("--size {size} is outside 2..={MAX_BAKE_SIZE}")));
+    }
+    let last = (size - 1) as f64;
+    let axis: Vec<f64> = (0..size)
+        .map(|i| match compiled.domain.shaper {
+            LatticeSpacing::Srgb => srgb::decode(compiled.domain.max * i as f64 / last),
+            LatticeSpacing::Log2 => compiled.log2_linear(i as f64 / last),
+        })
+        .collect();
+
+    // Leading per-channel ops depend on one axis value each: evaluate them once per axis node.
+    let prefix = compiled.per_channel_prefix();
+    let all_per_channel = prefix == compiled.ops.len();
+    let axis_out: Vec<[f64; 3]> = axis
+        .iter()
+        .map(|x| {
+            let mut v = [*x; 3];
+            for op in &compiled.ops[..prefix] {
+                v = op.apply(v);
+            }
+            if all_per_channel {
+                compiled.finish(v)
+            } else {
+                v
+            }
+        })
+        .collect();
+
+    let mut data: Vec<Rgb> = vec![[0.0; 3]; size * size * size];
+    data.par_chunks_mut(size * size).enumerate().for_each(|(b, slice)| {
+        for g in 0..size {
+            for r in 0..size {
+                let v = [axis_out[r][0], axis_out[g][1], axis_out[b][2]];
+                let out = if all_per_channel { v } else { compiled.finish(compiled.run_ops(v, prefix)) };
+                slice[r + size * g] = out.map(|c| c as f32);
+            }
+        }
+    });
+    if let Some(i) = data.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
+        return Err(explain_non_finite(compiled, &axis, size, i));
+    }
+
+    let (cube_min, cube_max, shaper) = match compiled.domain.shaper {
+        LatticeSpacing::Srgb => ([0.0; 3], [compiled.domain.max as f32; 3], None),
+        LatticeSpacing::Log2 => {
+            let n = LOG2_SHAPER_SIZE;
+            let table = (0..n)
+                .map(|i| {
+                    let u = compiled.domain.max * i as f64 / (n - 1) as f64;
+                    [compiled.log2_coordinate(srgb::decode(u)) as f32; 3]
+                })
+                .collect();
+            (
+                [0.0; 3],
+                [1.0; 3],
+                Some(Shaper::new([0.0; 3], [compiled.domain.max as f32; 3], table)?),
+            )
+        }
+    };
+    let cube = Cube::new(size, cube_min, cube_max, data)?;
+    Ok(Baked { lut: Lut { title: None, shaper, cube }, warnings: compiled.warnings.clone() })
+}
+
+/// Finds the op that first produced a non-finite value at lattice entry `index`.
+fn explain_non_finite(compiled: &Compiled, axis: &[f64], size: usize, index: usize) -> Error {
+    let (r, g, b) = (index % size, (index / size) % size, index / (size * size));
+    let mut v = [axis[r], axis[g], axis[b]];
+    for (i, op) in compiled.ops.iter().enumerate() {
+        v = op.apply(v);
+        if !v.iter().all(|c| c.is_finite()) {
+            return Error::recipe(format!("ops[{i}]"), format!("gives {v:?} at lattice node ({r}, {g}, {b})"));
+        }
+    }
+    Error::recipe("output", format!("is not finite at lattice node ({r}, {g}, {b})"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recipe::{Op, TonemapSpec};
+
+    #[test]
+    fn lattice_nodes_equal_the_unbaked_recipe() {
+        let recipe = Recipe {
+            ops: vec![
+                Op::Exposure { stops: 0.5 },
+                Op::Saturation { amount: 1.3 },
+                Op::Tonemap(TonemapSpec::preset("uncharted2-gdc")),
+            ],
+            ..Recipe::from_preset("uncharted2-gdc")
+        };
+        let baked = bake(&recipe, 9).expect("bake");
+        let compiled = recipe.compile().expect("compile");
+        for (r, g, b) in [(0, 0, 0), (8, 8, 8), (3, 5, 7), (8, 0, 4)] {
+            let u = [r, g, b].map(|i| 2.0 * f64::from(i) / 8.0);
+            let expected = compiled.eval_code(u).map(|c| c as f32);
+            assert_eq!(baked.lut.cube.at(r as usize, g as usize, b as usize), expected);
+        }
+        assert_eq!(baked.lut.cube.at(0, 0, 0), [0.0; 3], "black maps to exactly 0");
+    }
+
+    #[test]
+    fn per_channel_recipes_bake_separably_with_the_same_result() {
+        let recipe = Recipe::from_preset("uncharted4-talk");
+        let baked = bake(&recipe, 5).expect("bake");
+        let compiled = recipe.compile().expect("compile");
+        let u = [0.5, 1.0, 2.0];
+        assert_eq!(baked.lut.cube.at(1, 2, 4), compiled.eval_code(u).map(|c| c as f32));
+    }
+
+    #[test]
+    fn sizes_outside_the_range_are_refused() {
+        assert!(bake(&Recipe::from_preset("uncharted2-blog"), 1).is_err());
+        assert!(bake(&Recipe::from_preset("uncharted2-blog"), 130).is_err());
+    }
+}

@@ -1,0 +1,4 @@
+//! Colour maths shared by baking, applying and checking.
+
+pub mod delta_e;
+pub mod srgb;

@@ -1,0 +1,71 @@
+//! The IEC 61966-2-1 sRGB transfer curve, extended past 1 so that the 0–2 LUT domain of the talk is
+//! well defined. Negative values use the linear segment, so both directions are odd-free and finite.
+
+const LINEAR_CUTOFF_ENCODED: f64 = 0.04045;
+const LINEAR_CUTOFF_LINEAR: f64 = 0.003_130_8;
+
+/// sRGB-encoded value to linear light: `u/12.92` below 0.04045, `((u+0.055)/1.055)^2.4` above.
+pub fn decode(u: f64) -> f64 {
+    if u <= LINEAR_CUTOFF_ENCODED {
+        u / 12.92
+    } else {
+        ((u + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Linear light to sRGB-encoded: `12.92x` below 0.0031308, `1.055 x^(1/2.4) - 0.055` above.
+pub fn encode(x: f64) -> f64 {
+    if x <= LINEAR_CUTOFF_LINEAR {
+        x * 12.92
+    } else {
+        1.055 * pow_5_12(x) - 0.055
+    }
+}
+
+/// `x^(5/12)` (= `x^(1/2.4)`) as `sqrt(sqrt(x * cbrt(x)^2))`: a few ulps from exact and about three
+/// times cheaper than `powf`, which matters because baking encodes every lattice point.
+fn pow_5_12(x: f64) -> f64 {
+    let c = x.cbrt();
+    (x * c * c).sqrt().sqrt()
+}
+
+/// f32 encode for the apply path (`--encode-input srgb`).
+pub fn encode_f32(x: f32) -> f32 {
+    if x.is_nan() {
+        return 0.0;
+    }
+    encode(f64::from(x)) as f32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn encode_inverts_decode_across_the_extended_domain() {
+        for i in 0..=2000 {
+            let u = f64::from(i) / 1000.0;
+            let back = encode(decode(u));
+            assert!((back - u).abs() < 1e-12, "u={u} back={back}");
+        }
+    }
+
+    #[test]
+    fn fast_power_matches_powf() {
+        for i in 1..=10_000 {
+            let x = f64::from(i) * 1e-3;
+            let exact = x.powf(1.0 / 2.4);
+            assert!((pow_5_12(x) - exact).abs() <= 4.0 * f64::EPSILON * exact, "x={x}");
+        }
+    }
+
+    #[test]
+    fn curve_is_continuous_at_the_cutoff() {
+        let below = decode(LINEAR_CUTOFF_ENCODED);
+        let above = ((LINEAR_CUTOFF_ENCODED + 0.055) / 1.055).powf(2.4);
+        assert!((below - above).abs() < 1e-7);
+        assert_eq!(decode(0.0), 0.0);
+        assert_eq!(encode(0.0), 0.0);
+        assert!((decode(2.0) - 4.9538).abs() < 1e-3, "2.0 sRGB is about 4.95 linear");
+    }
+}

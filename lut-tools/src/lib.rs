@@ -1,0 +1,23 @@
+//! Kiln's LUT core: recipes of grade ops and Hable tonemap curves, baked in f64 into 3D LUTs
+//! whose input is the talk's 0–2 sRGB-encoded range; every common LUT format; fast CPU apply;
+//! and accuracy checks.
+//!
+//! The layers, each in its own module:
+//! - [`recipe`]: the JSON recipe, its ops and curves, validation over the whole domain.
+//! - [`bake`]: recipe → [`lut::Lut`].
+//! - [`apply`]: sampling a LUT on the CPU.
+//! - [`formats`]: one module per file format and one extension registry.
+//! - [`check`], [`report`], [`bench`]: accuracy and speed.
+
+pub mod apply;
+pub mod bake;
+pub mod color;
+pub mod error;
+pub mod lut;
+pub mod recipe;
+
+pub use apply::{ApplyOptions, Interpolation, Sampler};
+pub use bake::{bake, Baked};
+pub use error::{Error, Result};
+pub use lut::{Cube, Lut, Shaper};
+pub use recipe::Recipe;
