@@ -16,6 +16,19 @@ pub enum Interpolation {
     Trilinear,
 }
 
+/// The axes (0 red, 1 green, 2 blue) stepped first and second inside the unit cell, indexed by
+/// `(r > g) | (g > b) << 1 | (r > b) << 2`.
+const TETRAHEDRA: [(u8, u8); 8] = [
+    (2, 1), // b >= g >= r
+    (2, 0), // b >= r > g
+    (1, 2), // g > b >= r
+    (0, 1), // unreachable: r > g > b but r <= b
+    (1, 0), // unreachable: r > b >= g >= r
+    (0, 2), // r > b >= g
+    (1, 0), // g >= r > b
+    (0, 1), // r > g > b
+];
+
 /// Maps a value in `[min, max]` to a fractional index in `[0, last]`; NaN and below-range to 0.
 #[derive(Debug, Clone, Copy)]
 struct Axis {
@@ -85,35 +98,28 @@ impl<'a> Sampler<'a> {
     }
 
     /// Tetrahedral interpolation (Kasson, Nin & Plouffe 1995): the unit cell is split into six
-    /// tetrahedra along its black–white diagonal; the fractional order picks one.
+    /// tetrahedra along its black–white diagonal and the order of the fractions picks one. The
+    /// pick is branch-free (a table indexed by the three comparisons), because on real images the
+    /// six cases are close to random and mispredicted branches cost more than the arithmetic.
     #[inline(always)]
     fn tetrahedral(&self, idx: [f32; 3]) -> Rgb {
         let (base, [fr, fg, fb]) = self.base(idx);
-        let (sr, sg, sb) = (1, self.size, self.size * self.size);
+        let case = usize::from(fr > fg) | usize::from(fg > fb) << 1 | usize::from(fr > fb) << 2;
+        let (first, second) = TETRAHEDRA[case];
+        let strides = [1, self.size, self.size * self.size];
+        let c1 = base + strides[first as usize];
+        let c2 = c1 + strides[second as usize];
+        let hi = fr.max(fg).max(fb);
+        let lo = fr.min(fg).min(fb);
+        let mid = fr.min(fg).max(fr.max(fg).min(fb)); // the median, exactly
         let t = &self.table;
-        let c000 = t[base];
-        let c111 = t[base + sr + sg + sb];
-        // (first corner, second corner, weights of: c000, first, second, c111)
-        let (c1, c2, w) = if fr > fg {
-            if fg > fb {
-                (t[base + sr], t[base + sr + sg], [1.0 - fr, fr - fg, fg - fb, fb])
-            } else if fr > fb {
-                (t[base + sr], t[base + sr + sb], [1.0 - fr, fr - fb, fb - fg, fg])
-            } else {
-                (t[base + sb], t[base + sr + sb], [1.0 - fb, fb - fr, fr - fg, fg])
-            }
-        } else if fb > fg {
-            (t[base + sb], t[base + sg + sb], [1.0 - fb, fb - fg, fg - fr, fr])
-        } else if fb > fr {
-            (t[base + sg], t[base + sg + sb], [1.0 - fg, fg - fb, fb - fr, fr])
-        } else {
-            (t[base + sg], t[base + sr + sg], [1.0 - fg, fg - fr, fr - fb, fb])
-        };
-        let mut out = [0.0; 3];
-        for c in 0..3 {
-            out[c] = w[0] * c000[c] + w[1] * c1[c] + w[2] * c2[c] + w[3] * c111[c];
+        let (v0, v1, v2, v3) = (t[base], t[c1], t[c2], t[base + strides[0] + strides[1] + strides[2]]);
+        let w = [1.0 - hi, hi - mid, mid - lo, lo];
+        let mut out = [0.0f32; 4];
+        for c in 0..4 {
+            out[c] = w[0] * v0[c] + w[1] * v1[c] + w[2] * v2[c] + w[3] * v3[c];
         }
-        out
+        [out[0], out[1], out[2]]
     }
 
     #[inline(always)]

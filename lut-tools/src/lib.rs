@@ -11,10 +11,15 @@
 
 pub mod apply;
 pub mod bake;
+pub mod bench;
+pub mod check;
 pub mod color;
 pub mod error;
+pub mod formats;
+pub mod image_io;
 pub mod lut;
 pub mod recipe;
+pub mod report;
 
 pub use apply::{ApplyOptions, Interpolation, Sampler};
 pub use bake::{bake, Baked};

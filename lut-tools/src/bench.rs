@@ -1,0 +1,71 @@
+//! `lut bench`: in-memory timings of a bake, a `.cube` parse and an apply, medians of several
+//! runs. A benchmark, not a test: nothing here asserts a time.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::apply::{apply_pixels, ApplyOptions};
+use crate::bake::bake;
+use crate::error::Result;
+use crate::formats::cube;
+use crate::lut::Rgb;
+use crate::recipe::Recipe;
+
+pub const BENCH_WIDTH: usize = 1920;
+pub const BENCH_HEIGHT: usize = 1080;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchResult {
+    pub size: usize,
+    pub interpolation: String,
+    pub threads: usize,
+    pub bake_ms: f64,
+    pub parse_ms: f64,
+    pub apply_mpix_s: f64,
+}
+
+pub fn median_ms(runs: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
+    let mut times = Vec::with_capacity(runs);
+    for _ in 0..runs {
+        let start = Instant::now();
+        f()?;
+        times.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(times[times.len() / 2])
+}
+
+/// A 1920×1080 image of uniform random values in `[0, max]`, fixed seed.
+pub fn random_image(max: f32, seed: u64) -> Vec<Rgb> {
+    let mut rng = fastrand::Rng::with_seed(seed);
+    (0..BENCH_WIDTH * BENCH_HEIGHT).map(|_| [rng.f32() * max, rng.f32() * max, rng.f32() * max]).collect()
+}
+
+pub fn run(recipe: &Recipe, size: usize, options: ApplyOptions, runs: usize) -> Result<BenchResult> {
+    let mut baked = None;
+    let bake_ms = median_ms(runs, || {
+        baked = Some(bake(recipe, size)?.lut);
+        Ok(())
+    })?;
+    let lut = baked.ok_or_else(|| crate::Error::Usage("no runs".into()))?;
+    let text = cube::write(&lut)?;
+    let parse_ms = median_ms(runs, || {
+        cube::read(&text).map_err(|e| e.in_source("<bench>"))?;
+        Ok(())
+    })?;
+    let input = random_image(recipe.domain.max as f32, 42);
+    let mut pixels = input.clone();
+    let apply_ms = median_ms(runs, || {
+        pixels.copy_from_slice(&input);
+        apply_pixels(&lut, &mut pixels, BENCH_WIDTH, options, &|_| {})
+    })?;
+    Ok(BenchResult {
+        size,
+        interpolation: format!("{:?}", options.interpolation).to_lowercase(),
+        threads: if options.threads == 0 { rayon::current_num_threads() } else { options.threads },
+        bake_ms,
+        parse_ms,
+        apply_mpix_s: (BENCH_WIDTH * BENCH_HEIGHT) as f64 / 1e6 / (apply_ms / 1e3),
+    })
+}

@@ -1,0 +1,162 @@
+//! `.cube`: the Iridas/Adobe format (Adobe Cube LUT Specification 1.0: `LUT_3D_SIZE`,
+//! `DOMAIN_MIN`, `DOMAIN_MAX`, red-fastest data) and DaVinci Resolve's variant (`LUT_1D_SIZE` +
+//! `LUT_1D_INPUT_RANGE` shaper before `LUT_3D_SIZE` + `LUT_3D_INPUT_RANGE`; the 1D data comes
+//! first). A 1D-only file becomes a shaper in front of a size-2 identity cube, which is exact.
+
+use super::text::{bytes_after, content_lines, guard_entries, parse_floats, parse_usize, push_f32, push_triple, read_triples};
+use crate::error::{Error, ParseError, Result};
+use crate::lut::{Cube, Lut, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
+
+/// Shortest possible data line: `0 0 0\n`.
+const MIN_LINE: usize = 6;
+
+#[derive(Default)]
+struct Header {
+    title: Option<String>,
+    size_3d: Option<usize>,
+    size_1d: Option<usize>,
+    domain_min: Option<[f32; 3]>,
+    domain_max: Option<[f32; 3]>,
+    range_3d: Option<[f32; 2]>,
+    range_1d: Option<[f32; 2]>,
+}
+
+pub fn read(text: &str) -> Result<Lut, ParseError> {
+    let mut header = Header::default();
+    let mut lines = content_lines(text).peekable();
+    let mut last_line = 0;
+    while let Some(&(line, l)) = lines.peek() {
+        let first = l.as_bytes()[0];
+        if first.is_ascii_digit() || matches!(first, b'-' | b'+' | b'.') {
+            break;
+        }
+        lines.next();
+        last_line = line;
+        let (keyword, rest) = l.split_once(char::is_whitespace).unwrap_or((l, ""));
+        let rest = rest.trim();
+        match keyword {
+            "TITLE" => header.title = Some(rest.trim_matches('"').to_string()),
+            "LUT_3D_SIZE" => {
+                let n = parse_usize(rest, line, "LUT_3D_SIZE")?;
+                if !(2..=MAX_CUBE_SIZE).contains(&n) {
+                    return Err(ParseError::at(line, format!("LUT_3D_SIZE {n} is outside 2..={MAX_CUBE_SIZE}")));
+                }
+                header.size_3d = Some(n);
+            }
+            "LUT_1D_SIZE" => {
+                let n = parse_usize(rest, line, "LUT_1D_SIZE")?;
+                if !(2..=MAX_SHAPER_SIZE).contains(&n) {
+                    return Err(ParseError::at(line, format!("LUT_1D_SIZE {n} is outside 2..={MAX_SHAPER_SIZE}")));
+                }
+                header.size_1d = Some(n);
+            }
+            "DOMAIN_MIN" => header.domain_min = Some(parse_floats::<3>(rest, line, "DOMAIN_MIN")?),
+            "DOMAIN_MAX" => header.domain_max = Some(parse_floats::<3>(rest, line, "DOMAIN_MAX")?),
+            "LUT_3D_INPUT_RANGE" => header.range_3d = Some(parse_floats::<2>(rest, line, "LUT_3D_INPUT_RANGE")?),
+            "LUT_1D_INPUT_RANGE" => header.range_1d = Some(parse_floats::<2>(rest, line, "LUT_1D_INPUT_RANGE")?),
+            "LUT_IN_VIDEO_RANGE" | "LUT_OUT_VIDEO_RANGE" => {
+                return Err(ParseError::at(line, format!("{keyword} (video-range scaling) is not supported")));
+            }
+            other => return Err(ParseError::at(line, format!("unknown keyword `{other}`"))),
+        }
+    }
+    if header.size_3d.is_none() && header.size_1d.is_none() {
+        return Err(ParseError::at(last_line.max(1), "no LUT_3D_SIZE or LUT_1D_SIZE before the data"));
+    }
+    let iridas_domain = header.domain_min.is_some() || header.domain_max.is_some();
+    if iridas_domain && (header.range_1d.is_some() || header.range_3d.is_some()) {
+        return Err(ParseError::whole("DOMAIN_MIN/MAX (Iridas) and LUT_*_INPUT_RANGE (Resolve) cannot be mixed"));
+    }
+    if header.size_1d.is_some() && header.size_3d.is_some() && iridas_domain {
+        return Err(ParseError::whole("a file with both a 1D and a 3D table must use LUT_1D/3D_INPUT_RANGE"));
+    }
+    let bytes_left = lines.peek().map(|(_, l)| l.len() + bytes_after(text, l)).unwrap_or(0);
+    let entries = header.size_1d.unwrap_or(0) + header.size_3d.map_or(0, |n| n * n * n);
+    guard_entries(entries, MIN_LINE, bytes_left, last_line.max(1), "the header")?;
+
+    let domain = |range: Option<[f32; 2]>| -> ([f32; 3], [f32; 3]) {
+        match range {
+            Some([lo, hi]) => ([lo; 3], [hi; 3]),
+            None => (header.domain_min.unwrap_or([0.0; 3]), header.domain_max.unwrap_or([1.0; 3])),
+        }
+    };
+    let at_line = |line: usize| move |e: Error| ParseError::at(line, e.to_string());
+
+    let shaper = match header.size_1d {
+        Some(n) => {
+            let (data, line) = read_triples(&mut lines, n, "1D entry", last_line)?;
+            last_line = line;
+            let (lo, hi) = domain(header.range_1d);
+            Some(Shaper::new(lo, hi, data).map_err(at_line(line))?)
+        }
+        None => None,
+    };
+    let cube = match header.size_3d {
+        Some(n) => {
+            let (data, line) = read_triples(&mut lines, n * n * n, "3D entry", last_line)?;
+            let (lo, hi) = domain(header.range_3d);
+            Cube::new(n, lo, hi, data).map_err(at_line(line))?
+        }
+        None => {
+            // 1D only: the shaper's outputs go through an identity cube spanning them.
+            let data = shaper.as_ref().map(|s| s.data()).unwrap_or_default();
+            let lo = [0, 1, 2].map(|c| data.iter().map(|v| v[c]).fold(f32::INFINITY, f32::min));
+            let mut hi = [0, 1, 2].map(|c| data.iter().map(|v| v[c]).fold(f32::NEG_INFINITY, f32::max));
+            for c in 0..3 {
+                if hi[c] <= lo[c] {
+                    hi[c] = lo[c] + 1.0;
+                }
+            }
+            Cube::identity(2, lo, hi).map_err(at_line(last_line))?
+        }
+    };
+    if let Some((line, _)) = lines.next() {
+        return Err(ParseError::at(line, "more entries than the header declares"));
+    }
+    Ok(Lut { title: header.title, shaper, cube })
+}
+
+pub fn write(lut: &Lut) -> Result<String> {
+    let cube = &lut.cube;
+    let n = cube.size();
+    let mut out = String::with_capacity((n * n * n + 4096) * 30);
+    out.push_str("# Written by Kiln lut-tools\n");
+    if let Some(title) = &lut.title {
+        out.push_str(&format!("TITLE \"{}\"\n", title.replace('"', "'")));
+    }
+    match &lut.shaper {
+        None => {
+            out.push_str(&format!("LUT_3D_SIZE {n}\n"));
+            for (keyword, v) in [("DOMAIN_MIN", cube.domain_min), ("DOMAIN_MAX", cube.domain_max)] {
+                out.push_str(keyword);
+                out.push(' ');
+                push_triple(&mut out, v);
+            }
+        }
+        Some(shaper) => {
+            let range = |r: Option<(f32, f32)>, what: &str| {
+                r.ok_or_else(|| Error::Unsupported(format!("Resolve .cube holds one {what} input range for all channels; this LUT's differs per channel (use .clf or .csp)")))
+            };
+            let (s_lo, s_hi) = range(shaper.uniform_domain(), "1D")?;
+            let (c_lo, c_hi) = range(cube.uniform_domain(), "3D")?;
+            out.push_str(&format!("LUT_1D_SIZE {}\nLUT_1D_INPUT_RANGE ", shaper.size()));
+            push_pair(&mut out, s_lo, s_hi);
+            out.push_str(&format!("LUT_3D_SIZE {n}\nLUT_3D_INPUT_RANGE "));
+            push_pair(&mut out, c_lo, c_hi);
+            for v in shaper.data() {
+                push_triple(&mut out, *v);
+            }
+        }
+    }
+    for v in cube.data() {
+        push_triple(&mut out, *v);
+    }
+    Ok(out)
+}
+
+fn push_pair(out: &mut String, a: f32, b: f32) {
+    push_f32(out, a);
+    out.push(' ');
+    push_f32(out, b);
+    out.push('\n');
+}

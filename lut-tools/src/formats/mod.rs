@@ -1,0 +1,160 @@
+//! LUT file formats: one module per format, and this registry that maps names, extensions and
+//! content sniffing to them.
+
+pub mod clf;
+pub mod csp;
+pub mod cube;
+pub mod spi3d;
+pub mod strip;
+mod text;
+pub mod threedl;
+
+use std::path::Path;
+
+pub use threedl::ThreeDlDepth;
+
+use crate::error::{Error, Result};
+use crate::lut::Lut;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Format {
+    Cube,
+    Spi3d,
+    ThreeDl,
+    Csp,
+    Clf,
+    Exr,
+    Png,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WriteOptions {
+    /// EXR strips as half floats instead of f32.
+    pub exr_half: bool,
+    pub threedl_depth: ThreeDlDepth,
+}
+
+impl Format {
+    pub const ALL: [Format; 7] = [Format::Cube, Format::Spi3d, Format::ThreeDl, Format::Csp, Format::Clf, Format::Exr, Format::Png];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Cube => "cube",
+            Format::Spi3d => "spi3d",
+            Format::ThreeDl => "3dl",
+            Format::Csp => "csp",
+            Format::Clf => "clf",
+            Format::Exr => "exr",
+            Format::Png => "png",
+        }
+    }
+
+    /// What the format can hold, for error messages and `lut info`.
+    pub fn description(self) -> &'static str {
+        match self {
+            Format::Cube => "Iridas/Resolve .cube: any domain, optional 1D shaper",
+            Format::Spi3d => "Imageworks .spi3d: 0–1 domain only",
+            Format::ThreeDl => "Lustre/Flame .3dl: 0–1 domain only, integer or float",
+            Format::Csp => "Cinespace .csp: any domain through its pre-LUT, optional shaper",
+            Format::Clf => "ACES CLF: Range + optional LUT1D + LUT3D",
+            Format::Exr => "EXR image strip (half or float), domain in a header attribute",
+            Format::Png => "16-bit PNG image strip, 0–1 values",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Format> {
+        let name = name.trim_start_matches('.').to_ascii_lowercase();
+        Format::ALL.into_iter().find(|f| f.name() == name).or(match name.as_str() {
+            "xml" => Some(Format::Clf),
+            _ => None,
+        })
+    }
+
+    pub fn from_path(path: &Path) -> Result<Format> {
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+        Format::from_name(ext).ok_or_else(|| {
+            let known: Vec<_> = Format::ALL.iter().map(|f| format!(".{}", f.name())).collect();
+            Error::Usage(format!("{}: unknown LUT extension `.{ext}`; known: {}", path.display(), known.join(", ")))
+        })
+    }
+
+    /// Guesses the format from the first bytes.
+    pub fn sniff(bytes: &[u8]) -> Option<Format> {
+        if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+            return Some(Format::Exr);
+        }
+        if bytes.starts_with(b"\x89PNG") {
+            return Some(Format::Png);
+        }
+        let head = std::str::from_utf8(&bytes[..bytes.len().min(4096)]).unwrap_or("").trim_start();
+        if head.starts_with("SPILUT") {
+            Some(Format::Spi3d)
+        } else if head.starts_with("CSPLUTV100") {
+            Some(Format::Csp)
+        } else if head.starts_with("<?xml") || head.starts_with("<ProcessList") {
+            Some(Format::Clf)
+        } else if head.contains("LUT_3D_SIZE") || head.contains("LUT_1D_SIZE") {
+            Some(Format::Cube)
+        } else if head.lines().find(|l| !l.trim().is_empty() && !l.starts_with('#')).is_some_and(|l| l.split_ascii_whitespace().all(|t| t.parse::<f32>().is_ok())) {
+            Some(Format::ThreeDl)
+        } else {
+            None
+        }
+    }
+
+    /// Parses `bytes`; errors name `source` and, for text formats, the line.
+    pub fn read(self, bytes: &[u8], source: &str) -> Result<Lut> {
+        let text = || {
+            std::str::from_utf8(bytes).map_err(|e| Error::Parse {
+                location: crate::error::Location { source: source.to_string(), line: None },
+                message: format!("not UTF-8 text ({e}); is this a {} file?", self.name()),
+            })
+        };
+        let result = match self {
+            Format::Cube => cube::read(text()?),
+            Format::Spi3d => spi3d::read(text()?),
+            Format::ThreeDl => threedl::read(text()?),
+            Format::Csp => csp::read(text()?),
+            Format::Clf => clf::read(text()?),
+            Format::Exr => strip::read_exr(bytes),
+            Format::Png => strip::read_png(bytes),
+        };
+        result.map_err(|e| e.in_source(source))
+    }
+
+    pub fn write(self, lut: &Lut, options: WriteOptions) -> Result<Vec<u8>> {
+        Ok(match self {
+            Format::Cube => cube::write(lut)?.into_bytes(),
+            Format::Spi3d => spi3d::write(lut)?.into_bytes(),
+            Format::ThreeDl => threedl::write(lut, options.threedl_depth)?.into_bytes(),
+            Format::Csp => csp::write(lut)?.into_bytes(),
+            Format::Clf => clf::write(lut)?.into_bytes(),
+            Format::Exr => strip::write_exr(lut, options.exr_half)?,
+            Format::Png => strip::write_png(lut)?,
+        })
+    }
+}
+
+/// Refuses LUTs that a 0–1-only format cannot hold, naming the formats that can.
+fn require_unit_domain(lut: &Lut, format: &str) -> Result<()> {
+    if lut.shaper.is_some() {
+        return Err(Error::Unsupported(format!("{format} holds no 1D shaper; write .cube, .csp or .clf instead")));
+    }
+    if lut.cube.domain_min != [0.0; 3] || lut.cube.domain_max != [1.0; 3] {
+        return Err(Error::Unsupported(format!(
+            "{format} holds only a 0–1 input domain; this LUT's is {:?}–{:?}: write .cube, .csp, .clf or .exr instead (or bake with --input-max 1)",
+            lut.cube.domain_min, lut.cube.domain_max
+        )));
+    }
+    Ok(())
+}
+
+pub fn read_file(path: &Path) -> Result<Lut> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    Format::from_path(path)?.read(&bytes, &path.display().to_string())
+}
+
+pub fn write_file(lut: &Lut, path: &Path, options: WriteOptions) -> Result<()> {
+    let bytes = Format::from_path(path)?.write(lut, options)?;
+    std::fs::write(path, bytes).map_err(|e| Error::io(path, e))
+}

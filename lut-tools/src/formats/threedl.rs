@@ -1,0 +1,106 @@
+//! `.3dl` (Autodesk Lustre / Flame): an optional input mesh line (the lattice positions as
+//! integer input codes), then one `r g b` line per entry, blue fastest. Integer files scale
+//! their outputs by the bit depth the largest value implies (10, 12 or 16 bits); float files
+//! hold 0–1 values directly. The input domain is 0–1.
+
+use super::text::{content_lines, parse_f32};
+use crate::error::{ParseError, Result};
+use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
+
+/// How `.3dl` output values are written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ThreeDlDepth {
+    /// Floats, exact in f32.
+    #[default]
+    Float,
+    /// Integer codes of this many bits (10, 12 or 16); quantises.
+    Integer(u8),
+}
+
+pub fn read(text: &str) -> Result<Lut, ParseError> {
+    let mut rows: Vec<(usize, &str)> = Vec::new();
+    for (line, l) in content_lines(text) {
+        if l.starts_with("3DMESH") || l.starts_with("Mesh") || l.starts_with("LUT8") || l.starts_with("gamma") {
+            continue;
+        }
+        rows.push((line, l));
+    }
+    let Some(&(first_line, first)) = rows.first() else {
+        return Err(ParseError::whole("no data"));
+    };
+    // The mesh line has one value per lattice step; entries have three.
+    let has_mesh = first.split_ascii_whitespace().count() != 3 || !is_cube(rows.len());
+    let entries = if has_mesh { &rows[1..] } else { &rows[..] };
+    let n = cube_root(entries.len()).ok_or_else(|| {
+        ParseError::at(first_line, format!("{} entry lines is not a cube number N³", entries.len()))
+    })?;
+    if !(2..=MAX_CUBE_SIZE).contains(&n) {
+        return Err(ParseError::at(first_line, format!("size {n} is outside 2..={MAX_CUBE_SIZE}")));
+    }
+    if has_mesh {
+        let mesh = first.split_ascii_whitespace().count();
+        if mesh != n {
+            return Err(ParseError::at(first_line, format!("the mesh line has {mesh} values for a {n}³ lattice")));
+        }
+    }
+    let mut values = Vec::with_capacity(entries.len());
+    let mut is_float = false;
+    let mut max = 0.0f32;
+    for &(line, l) in entries {
+        let mut v = [0.0f32; 3];
+        let mut tokens = l.split_ascii_whitespace();
+        for slot in &mut v {
+            let t = tokens.next().ok_or_else(|| ParseError::at(line, "expected 3 numbers"))?;
+            is_float |= t.contains(['.', 'e', 'E']);
+            *slot = parse_f32(t, line, "entry")?;
+        }
+        if tokens.next().is_some() {
+            return Err(ParseError::at(line, "expected 3 numbers, found more"));
+        }
+        max = max.max(v[0]).max(v[1]).max(v[2]);
+        values.push(v);
+    }
+    if !is_float {
+        let bits = [8u32, 10, 12, 14, 16].into_iter().find(|b| max <= ((1u32 << b) - 1) as f32).ok_or_else(|| {
+            ParseError::at(first_line, format!("the largest value {max} is beyond 16-bit integer codes"))
+        })?;
+        let scale = 1.0 / ((1u32 << bits) - 1) as f32;
+        for v in &mut values {
+            *v = v.map(|c| c * scale);
+        }
+    }
+    let data = Cube::blue_fastest_to_red_fastest(n, &values);
+    let cube = Cube::new(n, [0.0; 3], [1.0; 3], data).map_err(|e| ParseError::at(first_line, e.to_string()))?;
+    Ok(Lut::new(cube))
+}
+
+fn cube_root(count: usize) -> Option<usize> {
+    let n = (count as f64).cbrt().round() as usize;
+    (n * n * n == count).then_some(n)
+}
+
+fn is_cube(count: usize) -> bool {
+    cube_root(count).is_some()
+}
+
+pub fn write(lut: &Lut, depth: ThreeDlDepth) -> Result<String> {
+    super::require_unit_domain(lut, ".3dl")?;
+    let n = lut.cube.size();
+    let mut out = String::with_capacity(n * n * n * 30);
+    // Input mesh in 10-bit codes.
+    let mesh: Vec<String> = (0..n).map(|i| ((i * 1023) as f64 / (n - 1) as f64).round().to_string()).collect();
+    out.push_str(&mesh.join(" "));
+    out.push('\n');
+    for (_, v) in lut.cube.blue_fastest() {
+        match depth {
+            // `{:?}` keeps a decimal point (`1.0`), which marks the file as float.
+            ThreeDlDepth::Float => out.push_str(&format!("{:?} {:?} {:?}\n", v[0], v[1], v[2])),
+            ThreeDlDepth::Integer(bits) => {
+                let max = ((1u32 << bits) - 1) as f32;
+                let q = v.map(|c| (c.clamp(0.0, 1.0) * max).round() as u32);
+                out.push_str(&format!("{} {} {}\n", q[0], q[1], q[2]));
+            }
+        }
+    }
+    Ok(out)
+}
