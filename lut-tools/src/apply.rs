@@ -55,12 +55,12 @@ impl Axis {
     }
 }
 
-/// A LUT ready to sample: axis scales precomputed, cube entries padded to 4 lanes.
+/// A LUT ready to sample: axis scales precomputed.
 pub struct Sampler<'a> {
     shaper: Option<(&'a Shaper, [Axis; 3])>,
     axes: [Axis; 3],
     size: usize,
-    table: Vec<[f32; 4]>,
+    table: &'a [Rgb],
     interpolation: Interpolation,
 }
 
@@ -72,7 +72,7 @@ impl<'a> Sampler<'a> {
         let shaper = lut.shaper.as_ref().map(|s| {
             (s, [0, 1, 2].map(|c| Axis::new(s.domain_min[c], s.domain_max[c], s.size())))
         });
-        let table = cube.data().iter().map(|v| [v[0], v[1], v[2], 0.0]).collect();
+        let table = cube.data();
         Self { shaper, axes, size: n, table, interpolation }
     }
 
@@ -86,6 +86,63 @@ impl<'a> Sampler<'a> {
         match self.interpolation {
             Interpolation::Tetrahedral => self.tetrahedral(idx),
             Interpolation::Trilinear => self.trilinear(idx),
+        }
+    }
+
+    /// Samples every pixel in place. Tetrahedral lookups without a shaper go in two passes per
+    /// block: first the cell and weights of each pixel (arithmetic only), then the four loads and
+    /// the blend. The second loop is short enough that the CPU keeps many cache misses in flight
+    /// on large cubes, which a one-pass loop cannot.
+    pub fn sample_slice(&self, pixels: &mut [Rgb]) {
+        if self.shaper.is_some() || self.interpolation != Interpolation::Tetrahedral {
+            for px in pixels.iter_mut() {
+                *px = self.sample(*px);
+            }
+            return;
+        }
+        const BLOCK: usize = 256;
+        let mut corners = [[0usize; 3]; BLOCK];
+        let mut weights = [[0.0f32; 4]; BLOCK];
+        let mut cell = [[0i32; 3]; BLOCK];
+        let mut frac = [[0.0f32; 3]; BLOCK];
+        let diagonal = 1 + self.size + self.size * self.size;
+        let strides = [1, self.size, self.size * self.size];
+        let top = (self.size - 2) as i32;
+        for block in pixels.chunks_mut(BLOCK) {
+            // Pass 1a: cell and fractions, branch-free so that it vectorises.
+            for (i, px) in block.iter().enumerate() {
+                for c in 0..3 {
+                    let idx = self.axes[c].index(px[c]);
+                    let whole = (idx as i32).min(top);
+                    cell[i][c] = whole;
+                    frac[i][c] = idx - whole as f32;
+                }
+            }
+            // Pass 1b: which tetrahedron, its corners and weights.
+            for i in 0..block.len() {
+                let [fr, fg, fb] = frac[i];
+                let [ir, ig, ib] = cell[i].map(|v| v as usize);
+                let base = ir + self.size * (ig + self.size * ib);
+                let case = usize::from(fr > fg) | usize::from(fg > fb) << 1 | usize::from(fr > fb) << 2;
+                let (first, second) = TETRAHEDRA[case];
+                let c1 = base + strides[first as usize];
+                corners[i] = [base, c1, c1 + strides[second as usize]];
+                let hi = fr.max(fg).max(fb);
+                let lo = fr.min(fg).min(fb);
+                let mid = fr.min(fg).max(fr.max(fg).min(fb));
+                weights[i] = [1.0 - hi, hi - mid, mid - lo, lo];
+            }
+            let t = self.table;
+            for (i, px) in block.iter_mut().enumerate() {
+                let [c0, c1, c2] = corners[i];
+                let w = weights[i];
+                let (v0, v1, v2, v3) = (t[c0], t[c1], t[c2], t[c0 + diagonal]);
+                let mut out = [0.0f32; 3];
+                for c in 0..3 {
+                    out[c] = w[0] * v0[c] + w[1] * v1[c] + w[2] * v2[c] + w[3] * v3[c];
+                }
+                *px = [out[0], out[1], out[2]];
+            }
         }
     }
 
@@ -112,11 +169,11 @@ impl<'a> Sampler<'a> {
         let hi = fr.max(fg).max(fb);
         let lo = fr.min(fg).min(fb);
         let mid = fr.min(fg).max(fr.max(fg).min(fb)); // the median, exactly
-        let t = &self.table;
+        let t = self.table;
         let (v0, v1, v2, v3) = (t[base], t[c1], t[c2], t[base + strides[0] + strides[1] + strides[2]]);
         let w = [1.0 - hi, hi - mid, mid - lo, lo];
-        let mut out = [0.0f32; 4];
-        for c in 0..4 {
+        let mut out = [0.0f32; 3];
+        for c in 0..3 {
             out[c] = w[0] * v0[c] + w[1] * v1[c] + w[2] * v2[c] + w[3] * v3[c];
         }
         [out[0], out[1], out[2]]
@@ -126,8 +183,8 @@ impl<'a> Sampler<'a> {
     fn trilinear(&self, idx: [f32; 3]) -> Rgb {
         let (base, [fr, fg, fb]) = self.base(idx);
         let (sr, sg, sb) = (1, self.size, self.size * self.size);
-        let t = &self.table;
-        let lerp = |a: [f32; 4], b: [f32; 4], f: f32| [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2]), 0.0];
+        let t = self.table;
+        let lerp = |a: Rgb, b: Rgb, f: f32| [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2])];
         let x00 = lerp(t[base], t[base + sr], fr);
         let x10 = lerp(t[base + sg], t[base + sr + sg], fr);
         let x01 = lerp(t[base + sb], t[base + sr + sb], fr);
@@ -175,10 +232,12 @@ pub fn apply_pixels(
     let sampler = Sampler::new(lut, options.interpolation);
     let mut run = || {
         pixels.par_chunks_mut(row_len.max(1) * 16).for_each(|rows| {
-            for px in rows.iter_mut() {
-                let input = if options.encode_input_srgb { px.map(srgb::encode_f32) } else { *px };
-                *px = sampler.sample(input);
+            if options.encode_input_srgb {
+                for px in rows.iter_mut() {
+                    *px = px.map(srgb::encode_f32);
+                }
             }
+            sampler.sample_slice(rows);
             progress(rows.len() / row_len.max(1));
         })
     };

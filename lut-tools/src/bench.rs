@@ -42,6 +42,20 @@ pub fn random_image(max: f32, seed: u64) -> Vec<Rgb> {
     (0..BENCH_WIDTH * BENCH_HEIGHT).map(|_| [rng.f32() * max, rng.f32() * max, rng.f32() * max]).collect()
 }
 
+/// Median time of applying `lut` to a fresh copy of `input`; the copy is not timed.
+pub fn time_apply(lut: &crate::Lut, input: &[Rgb], options: ApplyOptions, runs: usize) -> Result<f64> {
+    let mut pixels = input.to_vec();
+    let mut times = Vec::with_capacity(runs);
+    for _ in 0..runs.max(1) {
+        pixels.copy_from_slice(input);
+        let start = Instant::now();
+        apply_pixels(lut, &mut pixels, BENCH_WIDTH, options, &|_| {})?;
+        times.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(times[times.len() / 2])
+}
+
 pub fn run(recipe: &Recipe, size: usize, options: ApplyOptions, runs: usize) -> Result<BenchResult> {
     let mut baked = None;
     let bake_ms = median_ms(runs, || {
@@ -55,11 +69,7 @@ pub fn run(recipe: &Recipe, size: usize, options: ApplyOptions, runs: usize) -> 
         Ok(())
     })?;
     let input = random_image(recipe.domain.max as f32, 42);
-    let mut pixels = input.clone();
-    let apply_ms = median_ms(runs, || {
-        pixels.copy_from_slice(&input);
-        apply_pixels(&lut, &mut pixels, BENCH_WIDTH, options, &|_| {})
-    })?;
+    let apply_ms = time_apply(&lut, &input, options, runs)?;
     Ok(BenchResult {
         size,
         interpolation: format!("{:?}", options.interpolation).to_lowercase(),

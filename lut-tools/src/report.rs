@@ -6,9 +6,9 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::apply::{apply_pixels, ApplyOptions, Interpolation};
+use crate::apply::{ApplyOptions, Interpolation};
 use crate::bake::bake;
-use crate::bench::{median_ms, random_image, BENCH_HEIGHT, BENCH_WIDTH};
+use crate::bench::{median_ms, random_image, time_apply, BENCH_HEIGHT, BENCH_WIDTH};
 use crate::check::{check, sample_domain, Reference, Stats};
 use crate::error::{Error, Result};
 use crate::recipe::{LatticeSpacing, Recipe};
@@ -60,7 +60,6 @@ pub fn run(recipe: &Recipe, sizes: &[usize], progress: &dyn Fn(usize, usize)) ->
     let max = recipe.domain.max as f32;
     let inputs = sample_domain([0.0; 3], [max; 3], ERROR_SAMPLES, 2016);
     let image = random_image(max, 7);
-    let mut pixels = image.clone();
     let mut rows = Vec::with_capacity(total);
     for shaper in shapers {
         let mut recipe = recipe.clone();
@@ -74,12 +73,9 @@ pub fn run(recipe: &Recipe, sizes: &[usize], progress: &dyn Fn(usize, usize)) ->
             })?;
             let lut = lut.ok_or_else(|| Error::Usage("no bake".into()))?;
             for interpolation in interps {
-                let mut throughput = |threads: usize| -> Result<f64> {
+                let throughput = |threads: usize| -> Result<f64> {
                     let options = ApplyOptions { interpolation, encode_input_srgb: false, threads };
-                    let ms = median_ms(3, || {
-                        pixels.copy_from_slice(&image);
-                        apply_pixels(&lut, &mut pixels, BENCH_WIDTH, options, &|_| {})
-                    })?;
+                    let ms = time_apply(&lut, &image, options, 3)?;
                     Ok((BENCH_WIDTH * BENCH_HEIGHT) as f64 / 1e3 / ms)
                 };
                 let one = throughput(1)?;

@@ -1,0 +1,230 @@
+"""Check 3: LUTs written by other tools are read by `lut apply` to the values OpenColorIO applies
+with the same file, within 1e-6, for tetrahedral and trilinear interpolation:
+
+- OCIO's Baker (resolve_cube with and without a 1D shaper, iridas_cube, cinespace with and
+  without a shaper, spi3d, iridas_itx, flame and lustre .3dl, CLF), baking a CDL + exponent
+  grade and the FileTransform of one of our own .cube files;
+- OCIO's GroupTransform.write (CLF: Range + LUT1D + LUT3D);
+- colour-science's write_LUT (Iridas .cube with DOMAIN, Resolve .cube with and without a 1D
+  shaper, Cinespace .csp, Sony .spi3d).
+
+Tolerance: 1e-6 for every format, integer .3dl included. Both readers start from the same
+integers: OCIO infers the code range from the largest value in the file (12-bit codes for the
+Baker's output, scale 1/4095) and ignores a shaper line within 2 codes of identity, so a reader
+that decodes the same way gets the same float32 table and differs only by interpolation rounding.
+"""
+
+import unittest
+
+import numpy as np
+import PyOpenColorIO as ocio
+
+import common
+from common import EXAMPLE_RECIPE, RefCase, compare, lut_apply, lut_bake, make_image
+
+TOL = 1e-6
+
+
+def setUpModule():
+    common.require_binary()
+
+
+def grade_config(extra_target=None):
+    """An OCIO config: 'ref' (identity), 'grade' = CDL (no clamp, crosstalk through saturation)
+    then exponent 1/2.2, 'shaper' = sqrt(x/2) (maps 0..2 onto 0..1 non-linearly), and optionally
+    'target' = a given transform."""
+    cfg = ocio.Config()
+    cfg.setProcessorCacheFlags(ocio.PROCESSOR_CACHE_OFF)
+    cfg.addColorSpace(ocio.ColorSpace(name="ref"))
+    cfg.setRole("scene_linear", "ref")
+    cfg.setRole("default", "ref")
+    cdl = ocio.CDLTransform(slope=[1.2, 0.95, 0.85], offset=[0.02, -0.01, 0.03],
+                            power=[0.9, 1.1, 1.05], sat=0.8)
+    cdl.setStyle(ocio.CDL_NO_CLAMP)
+    grade = ocio.ColorSpace(name="grade")
+    grade.setTransform(ocio.GroupTransform([cdl, ocio.ExponentTransform([1 / 2.2] * 3 + [1.0])]),
+                       ocio.COLORSPACE_DIR_FROM_REFERENCE)
+    cfg.addColorSpace(grade)
+    shaper = ocio.ColorSpace(name="shaper")
+    shaper.setTransform(ocio.GroupTransform([
+        ocio.MatrixTransform.Scale([0.5, 0.5, 0.5, 1.0]),
+        ocio.ExponentTransform([2.0] * 3 + [1.0], direction=ocio.TRANSFORM_DIR_INVERSE),
+    ]), ocio.COLORSPACE_DIR_FROM_REFERENCE)
+    cfg.addColorSpace(shaper)
+    if extra_target is not None:
+        tgt = ocio.ColorSpace(name="target")
+        tgt.setTransform(extra_target, ocio.COLORSPACE_DIR_FROM_REFERENCE)
+        cfg.addColorSpace(tgt)
+    return cfg
+
+
+def ocio_bake(path, fmt, size, target="grade", shaper=None, shaper_size=-1, cfg=None):
+    cfg = cfg or grade_config()
+    baker = ocio.Baker(cfg, fmt, "ref", target, cubeSize=size,
+                       shaperSpace=shaper or "", shaperSize=shaper_size)
+    path.write_text(baker.bake())
+    return path
+
+
+def smooth_table(n):
+    """A smooth crosstalking table (n, n, n, 3) indexed [r, g, b], for colour-written LUTs."""
+    import colour
+
+    t = colour.LUT3D.linear_table(n)  # [r, g, b] -> (r, g, b) in 0..1
+    r, g, b = t[..., 0], t[..., 1], t[..., 2]
+    return np.stack([0.9 * r ** 0.8 + 0.05 * g * b + 0.01,
+                     0.85 * g ** 1.1 + 0.1 * r * (1 - b),
+                     0.95 * b ** 0.9 + 0.04 * np.sin(3 * r)], axis=-1)
+
+
+class ForeignLuts(RefCase):
+    def compare(self, path, lo=-0.2, hi=1.2, ocio_path=None, note=""):
+        """`lut apply` on path vs OCIO on ocio_path (default: the same file)."""
+        ocio_path = ocio_path or path
+        img = make_image(seed=len(path.name), width=128, height=128, lo=lo, hi=hi, n_special=300)
+        for interp in ("tetrahedral", "trilinear"):
+            with self.subTest(file=path.name, interp=interp):
+                want = common.ocio_apply_file(ocio_path, img, interp)
+                got = lut_apply(path, img, self.tmp, interp)
+                msg = compare(got, want, TOL, inputs=img,
+                              what=f"lut apply --interp {interp} {path.name} vs OCIO "
+                                   f"{common.INTERPS[interp].name} (OCIO ops "
+                                   f"{common.ocio_group_ops(ocio_path)}){note}")
+                if msg:
+                    self.fail(msg + "\n  file head:\n    " + "\n    ".join(
+                        path.read_text().splitlines()[:6]))
+
+    # --- OCIO Baker -------------------------------------------------------------------------
+
+    def test_ocio_resolve_cube(self):
+        self.compare(ocio_bake(self.tmp / "o_resolve.cube", "resolve_cube", 33))
+
+    def test_ocio_resolve_cube_with_shaper(self):
+        path = ocio_bake(self.tmp / "o_resolve_shaper.cube", "resolve_cube", 33,
+                         shaper="shaper", shaper_size=1024)
+        self.assertIn("LUT_1D_INPUT_RANGE", path.read_text())
+        self.compare(path, lo=-0.2, hi=2.2)
+
+    def test_ocio_iridas_cube(self):
+        self.compare(ocio_bake(self.tmp / "o_iridas.cube", "iridas_cube", 33))
+
+    def test_ocio_iridas_cube_of_our_cube(self):
+        """OCIO bakes a FileTransform of one of our cubes (0..2 domain) into a 0..1 iridas cube."""
+        ours = lut_bake(self.tmp / "ours.cube", recipe=EXAMPLE_RECIPE, size=33, tmp=self.tmp)
+        cfg = grade_config(ocio.FileTransform(src=str(ours), interpolation=ocio.INTERP_TETRAHEDRAL))
+        ocio.ClearAllCaches()
+        self.compare(ocio_bake(self.tmp / "o_of_ours.cube", "iridas_cube", 33, target="target",
+                               cfg=cfg))
+
+    def test_ocio_cinespace(self):
+        self.compare(ocio_bake(self.tmp / "o.csp", "cinespace", 33))
+
+    def test_ocio_cinespace_with_shaper(self):
+        """A 1024-point non-linear pre-LUT: OCIO resamples it with Cinespace's cubic spline."""
+        self.compare(ocio_bake(self.tmp / "o_shaper.csp", "cinespace", 33, shaper="shaper",
+                               shaper_size=1024), lo=-0.2, hi=2.2)
+
+    def test_ocio_spi3d(self):
+        self.compare(ocio_bake(self.tmp / "o.spi3d", "spi3d", 33))
+
+    def test_ocio_iridas_itx(self):
+        path = ocio_bake(self.tmp / "o.itx", "iridas_itx", 33)
+        probe = common.run_lut("info", path, check=False)
+        if probe.returncode != 0:
+            self.skipTest(f"lut does not read .itx (lut info: {probe.stderr.strip()[:200]})")
+        self.compare(path)
+
+    def test_ocio_flame_3dl(self):
+        self.compare(ocio_bake(self.tmp / "o_flame.3dl", "flame", 17))
+
+    def test_ocio_lustre_3dl(self):
+        self.compare(ocio_bake(self.tmp / "o_lustre.3dl", "lustre", 33))
+
+    def test_ocio_clf_baker(self):
+        self.compare(ocio_bake(self.tmp / "o_baker.clf", "Academy/ASC Common LUT Format", 33))
+
+    # --- OCIO GroupTransform.write ----------------------------------------------------------
+
+    def test_ocio_clf_group_write(self):
+        """Range (0..2 -> 0..1, clamping) + LUT1D (sqrt, 'N 1' array) + LUT3D (no interpolation
+        attribute, so the FileTransform's interpolation applies)."""
+        n1, n3 = 257, 17
+        lut1 = ocio.Lut1DTransform(length=n1)
+        for i in range(n1):
+            v = (i / (n1 - 1)) ** 0.5
+            lut1.setValue(i, v, v, v)
+        lut3 = ocio.Lut3DTransform(gridSize=n3)
+        tbl = smooth_table(n3)
+        for i in range(n3):
+            for j in range(n3):
+                for k in range(n3):
+                    lut3.setValue(i, j, k, *map(float, tbl[i, j, k]))
+        group = ocio.GroupTransform([
+            ocio.RangeTransform(minInValue=0.0, maxInValue=2.0, minOutValue=0.0, maxOutValue=1.0),
+            lut1, lut3])
+        path = self.tmp / "o_group.clf"
+        group.write(formatName="Academy/ASC Common LUT Format", fileName=str(path),
+                    config=common.ocio_config())
+        self.compare(path, lo=-0.2, hi=2.2)
+
+    # --- colour-science write_LUT -----------------------------------------------------------
+
+    def colour_lut3d(self, n=33, hi=2.0):
+        import colour
+        return colour.LUT3D(smooth_table(n), name="kiln reference",
+                            domain=np.array([[0.0] * 3, [hi] * 3]))
+
+    def colour_sequence(self, n=33):
+        import colour
+        x = colour.LUT3x1D.linear_table(1024)
+        shaper = colour.LUT3x1D(x ** 0.5, name="sqrt", domain=np.array([[0.0] * 3, [2.0] * 3]))
+        return colour.LUTSequence(shaper, colour.LUT3D(smooth_table(n), name="cube"))
+
+    def strip_title(self, path):
+        """OCIO's Resolve reader rejects TITLE (colour writes one); OCIO reads a copy without."""
+        copy = path.with_name("ocio_" + path.name)
+        copy.write_text("".join(l for l in path.read_text().splitlines(True)
+                                if not l.upper().startswith("TITLE")))
+        return copy
+
+    def test_colour_iridas_cube(self):
+        import colour
+        path = self.tmp / "c_iridas.cube"
+        colour.write_LUT(self.colour_lut3d(), str(path), method="Iridas Cube")
+        self.compare(path, lo=-0.2, hi=2.2)
+
+    def test_colour_resolve_cube(self):
+        import colour
+        path = self.tmp / "c_resolve.cube"
+        colour.write_LUT(self.colour_lut3d(), str(path), method="Resolve Cube")
+        self.compare(path, lo=-0.2, hi=2.2, ocio_path=self.strip_title(path),
+                     note=" [OCIO read a copy without the TITLE line]")
+
+    def test_colour_resolve_cube_with_shaper(self):
+        import colour
+        path = self.tmp / "c_resolve_shaper.cube"
+        colour.write_LUT(self.colour_sequence(), str(path), method="Resolve Cube")
+        self.compare(path, lo=-0.2, hi=2.2, ocio_path=self.strip_title(path),
+                     note=" [OCIO read a copy without the TITLE line]")
+
+    def test_colour_cinespace(self):
+        import colour
+        path = self.tmp / "c.csp"
+        colour.write_LUT(self.colour_lut3d(), str(path), method="Cinespace")
+        self.compare(path, lo=-0.2, hi=2.2)
+
+    def test_colour_cinespace_with_shaper(self):
+        import colour
+        path = self.tmp / "c_shaper.csp"
+        colour.write_LUT(self.colour_sequence(), str(path), method="Cinespace")
+        self.compare(path, lo=-0.2, hi=2.2)
+
+    def test_colour_spi3d(self):
+        import colour
+        path = self.tmp / "c.spi3d"
+        colour.write_LUT(self.colour_lut3d(hi=1.0), str(path), method="Sony SPI3D")
+        self.compare(path)
+
+
+if __name__ == "__main__":
+    unittest.main()

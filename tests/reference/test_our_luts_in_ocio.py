@@ -1,0 +1,176 @@
+"""Check 1: every LUT `lut bake` writes, in every format OpenColorIO reads, is read by OCIO
+(FileTransform, INTERP_TETRAHEDRAL and INTERP_LINEAR) to the same values `lut apply` gives on the
+same EXR image, within 1e-6; where colour-science reads the format too, colour's reading of our
+file (LUT3D.apply, trilinear) equals our trilinear apply within 1e-6 on in-domain pixels.
+
+One test method per (source, size, format): e.g. test_recipe_33_cube.
+"""
+
+import copy
+import re
+import unittest
+
+import numpy as np
+
+import common
+from common import EXAMPLE_RECIPE, RefCase, compare, lut_apply, lut_bake, make_image
+
+TOL = 1e-6
+
+LOG2_RECIPE = copy.deepcopy(EXAMPLE_RECIPE)
+LOG2_RECIPE["domain"]["shaper"] = "log2"
+
+SOURCES = {
+    "preset": dict(preset="uncharted2-gdc"),
+    "recipe": dict(recipe=EXAMPLE_RECIPE),
+}
+# format -> (file extension, --input-max, extra bake args); spi3d and 3dl hold a 0..1 domain only.
+FORMATS = {
+    "cube": ("cube", None, ()),
+    "spi3d": ("spi3d", 1.0, ()),
+    "3dl": ("3dl", 1.0, ()),           # the CLI's default .3dl encoding (floats)
+    "3dl12": ("3dl", 1.0, ("--3dl-bits", "12")),
+    "3dl16": ("3dl", 1.0, ("--3dl-bits", "16")),
+    "csp": ("csp", None, ()),
+    "clf": ("clf", None, ()),
+}
+COLOUR_READS = {"cube", "spi3d", "csp"}  # formats colour.read_LUT understands
+
+
+def setUpModule():
+    common.require_binary()
+
+
+def colour_apply_trilinear(path, rgb):
+    """colour-science's reading of a LUT file applied with its trilinear 3D interpolator (1D
+    parts of a LUTSequence with their default linear interpolator)."""
+    import colour
+    from colour.algebra import table_interpolation_trilinear
+
+    lut = colour.read_LUT(str(path))
+    nodes = list(lut) if isinstance(lut, colour.LUTSequence) else [lut]
+    x = np.asarray(rgb, np.float64)
+    for node in nodes:
+        if isinstance(node, colour.LUT3D):
+            x = node.apply(x, interpolator=table_interpolation_trilinear)
+        else:
+            x = node.apply(x)
+    return x, nodes
+
+
+class OurLutsInOcio(RefCase):
+    def check_file(self, path, lo, hi, has_shaper=False, size=33):
+        """The core comparison for one of our LUT files whose input domain is [lo, hi]."""
+        img = make_image(seed=size, width=256, height=300, lo=lo - 0.1 * (hi - lo),
+                         hi=hi + 0.1 * (hi - lo), n_special=400, lattice=(size, lo, hi))
+        pixels = img.reshape(-1, 3)
+        file_pins_interp = None
+        if path.suffix == ".clf":
+            m = re.search(r'<LUT3D[^>]*\binterpolation="([a-z]+)"', path.read_text())
+            file_pins_interp = m.group(1) if m else None
+        for interp in ("tetrahedral", "trilinear"):
+            with self.subTest(interp=interp, reader="OCIO"):
+                try:
+                    want = common.ocio_apply_file(path, img, interp)
+                except Exception as e:  # noqa: BLE001 - the OCIO error is the finding
+                    self.fail(f"OCIO cannot read our {path.name}: {e}\nfirst lines:\n"
+                              + "".join(path.read_text().splitlines(True)[:6]))
+                got = lut_apply(path, img, self.tmp, interp)
+                msg = compare(got, want, TOL, inputs=pixels,
+                              what=f"lut apply --interp {interp} vs OCIO FileTransform "
+                                   f"{common.INTERPS[interp].name} on {path.name} "
+                                   f"(OCIO ops {common.ocio_group_ops(path)})")
+                if msg and file_pins_interp and file_pins_interp != interp:
+                    msg += (f"\n  note: the file's <LUT3D interpolation=\"{file_pins_interp}\"> "
+                            f"overrides OCIO's FileTransform interpolation, so OCIO applied "
+                            f"{file_pins_interp} while `lut apply` was asked for {interp}")
+                if msg:
+                    self.fail(msg)
+        ext = path.suffix[1:]
+        if ext in COLOUR_READS:
+            with self.subTest(reader="colour-science"):
+                inside = np.all((pixels >= lo) & (pixels <= hi), axis=1)
+                pts = pixels[inside]
+                if ext == "csp" and has_shaper:
+                    self.skipTest("colour-science interpolates .csp pre-LUTs linearly, OCIO (and "
+                                  "Cinespace) with a cubic spline: a shaper .csp has no single "
+                                  "reference; the OCIO comparison above covers it")
+                try:
+                    want, nodes = colour_apply_trilinear(path, pts)
+                except Exception as e:  # noqa: BLE001 - colour's refusal is the finding
+                    cause = e.__cause__ or e
+                    self.fail(f"colour.read_LUT cannot read our {path.name}: "
+                              f"{type(cause).__name__}: {cause}\nfirst lines:\n"
+                              + "".join(path.read_text().splitlines(True)[:8]))
+                got = lut_apply(path, pts[None], self.tmp, "trilinear", name="colour")[0]
+                self.assertClose(got, want, TOL, inputs=pts,
+                                 what=f"lut apply --interp trilinear vs colour.read_LUT("
+                                      f"{path.name}) -> {[type(n).__name__ for n in nodes]}")
+
+
+def _make(source, size, fmt):
+    ext, input_max, extra = FORMATS[fmt]
+
+    def test(self):
+        out = self.tmp / f"{source}_{size}.{ext}"
+        kwargs = dict(SOURCES[source]) if source in SOURCES else dict(recipe=LOG2_RECIPE)
+        lut_bake(out, size=size, input_max=input_max, tmp=self.tmp, extra=extra, **kwargs)
+        hi = input_max if input_max is not None else 2.0
+        self.check_file(out, 0.0, hi, has_shaper=(source == "log2"), size=size)
+
+    test.__doc__ = f"{source} baked at {size}³ to .{ext} {' '.join(extra)}".strip()
+    return test
+
+
+for _source in ("preset", "recipe"):
+    for _size in (17, 33):
+        for _fmt in FORMATS:
+            setattr(OurLutsInOcio, f"test_{_source}_{_size}_{_fmt}", _make(_source, _size, _fmt))
+# The log2-shaper recipe: only formats that hold a 1D shaper (Resolve .cube, .csp, .clf).
+for _fmt in ("cube", "csp", "clf"):
+    setattr(OurLutsInOcio, f"test_log2_33_{_fmt}", _make("log2", 33, _fmt))
+
+
+
+def _colour_sources(tmp):
+    """LUT files written by colour-science with a TITLE: an Iridas cube (0..2 domain) and a
+    Resolve cube with a 1024-point sqrt shaper over 0..2."""
+    import colour
+
+    t = colour.LUT3D.linear_table(33)
+    tbl = np.stack([0.9 * t[..., 0] ** 0.8 + 0.05 * t[..., 1] * t[..., 2],
+                    0.85 * t[..., 1] ** 1.1 + 0.1 * t[..., 0],
+                    0.95 * t[..., 2] ** 0.9], axis=-1)
+    iridas = tmp / "titled_iridas.cube"
+    colour.write_LUT(colour.LUT3D(tbl, name="titled", domain=np.array([[0.0] * 3, [2.0] * 3])),
+                     str(iridas), method="Iridas Cube")
+    x = colour.LUT3x1D.linear_table(1024)
+    seq = colour.LUTSequence(
+        colour.LUT3x1D(x ** 0.5, name="sqrt", domain=np.array([[0.0] * 3, [2.0] * 3])),
+        colour.LUT3D(tbl, name="cube"))
+    resolve = tmp / "titled_resolve_shaper.cube"
+    colour.write_LUT(seq, str(resolve), method="Resolve Cube")
+    return {"iridas": iridas, "resolve_shaper": resolve}
+
+
+def _make_convert(source, ext):
+    def test(self):
+        src = _colour_sources(self.tmp)[source]
+        out = self.tmp / f"converted_{source}.{ext}"
+        args = ["convert", src, out]
+        common.run_lut(*args)
+        common.expect_output(out, args)
+        self.check_file(out, 0.0, 2.0, has_shaper=(source == "resolve_shaper"), size=33)
+
+    test.__doc__ = f"lut convert of a colour-written {source} .cube (with TITLE) to .{ext}"
+    return test
+
+
+for _ext in ("cube", "csp", "clf"):
+    setattr(OurLutsInOcio, f"test_convert_titled_resolve_shaper_to_{_ext}",
+            _make_convert("resolve_shaper", _ext))
+setattr(OurLutsInOcio, "test_convert_titled_iridas_to_cube", _make_convert("iridas", "cube"))
+
+
+if __name__ == "__main__":
+    unittest.main()
