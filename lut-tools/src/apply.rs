@@ -40,7 +40,11 @@ struct Axis {
 impl Axis {
     fn new(min: f32, max: f32, size: usize) -> Self {
         let last = (size - 1) as f32;
-        Self { min, scale: last / (max - min), last }
+        Self {
+            min,
+            scale: last / (max - min),
+            last,
+        }
     }
 
     #[inline(always)]
@@ -70,10 +74,19 @@ impl<'a> Sampler<'a> {
         let n = cube.size();
         let axes = [0, 1, 2].map(|c| Axis::new(cube.domain_min[c], cube.domain_max[c], n));
         let shaper = lut.shaper.as_ref().map(|s| {
-            (s, [0, 1, 2].map(|c| Axis::new(s.domain_min[c], s.domain_max[c], s.size())))
+            (
+                s,
+                [0, 1, 2].map(|c| Axis::new(s.domain_min[c], s.domain_max[c], s.size())),
+            )
         });
         let table = cube.data();
-        Self { shaper, axes, size: n, table, interpolation }
+        Self {
+            shaper,
+            axes,
+            size: n,
+            table,
+            interpolation,
+        }
     }
 
     #[inline]
@@ -82,7 +95,11 @@ impl<'a> Sampler<'a> {
             Some((shaper, axes)) => shape(shaper, axes, rgb),
             None => rgb,
         };
-        let idx = [self.axes[0].index(rgb[0]), self.axes[1].index(rgb[1]), self.axes[2].index(rgb[2])];
+        let idx = [
+            self.axes[0].index(rgb[0]),
+            self.axes[1].index(rgb[1]),
+            self.axes[2].index(rgb[2]),
+        ];
         match self.interpolation {
             Interpolation::Tetrahedral => self.tetrahedral(idx),
             Interpolation::Trilinear => self.trilinear(idx),
@@ -123,7 +140,8 @@ impl<'a> Sampler<'a> {
                 let [fr, fg, fb] = frac[i];
                 let [ir, ig, ib] = cell[i].map(|v| v as usize);
                 let base = ir + self.size * (ig + self.size * ib);
-                let case = usize::from(fr > fg) | usize::from(fg > fb) << 1 | usize::from(fr > fb) << 2;
+                let case =
+                    usize::from(fr > fg) | usize::from(fg > fb) << 1 | usize::from(fr > fb) << 2;
                 let (first, second) = TETRAHEDRA[case];
                 let c1 = base + strides[first as usize];
                 corners[i] = [base, c1, c1 + strides[second as usize]];
@@ -150,7 +168,11 @@ impl<'a> Sampler<'a> {
     fn base(&self, idx: [f32; 3]) -> (usize, [f32; 3]) {
         let top = self.size - 2;
         let i = idx.map(|v| (v as usize).min(top));
-        let f = [idx[0] - i[0] as f32, idx[1] - i[1] as f32, idx[2] - i[2] as f32];
+        let f = [
+            idx[0] - i[0] as f32,
+            idx[1] - i[1] as f32,
+            idx[2] - i[2] as f32,
+        ];
         (i[0] + self.size * (i[1] + self.size * i[2]), f)
     }
 
@@ -170,7 +192,12 @@ impl<'a> Sampler<'a> {
         let lo = fr.min(fg).min(fb);
         let mid = fr.min(fg).max(fr.max(fg).min(fb)); // the median, exactly
         let t = self.table;
-        let (v0, v1, v2, v3) = (t[base], t[c1], t[c2], t[base + strides[0] + strides[1] + strides[2]]);
+        let (v0, v1, v2, v3) = (
+            t[base],
+            t[c1],
+            t[c2],
+            t[base + strides[0] + strides[1] + strides[2]],
+        );
         let w = [1.0 - hi, hi - mid, mid - lo, lo];
         let mut out = [0.0f32; 3];
         for c in 0..3 {
@@ -184,7 +211,13 @@ impl<'a> Sampler<'a> {
         let (base, [fr, fg, fb]) = self.base(idx);
         let (sr, sg, sb) = (1, self.size, self.size * self.size);
         let t = self.table;
-        let lerp = |a: Rgb, b: Rgb, f: f32| [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2])];
+        let lerp = |a: Rgb, b: Rgb, f: f32| {
+            [
+                a[0] + f * (b[0] - a[0]),
+                a[1] + f * (b[1] - a[1]),
+                a[2] + f * (b[2] - a[2]),
+            ]
+        };
         let x00 = lerp(t[base], t[base + sr], fr);
         let x10 = lerp(t[base + sg], t[base + sr + sg], fr);
         let x01 = lerp(t[base + sb], t[base + sr + sb], fr);
@@ -282,8 +315,14 @@ mod tests {
         let lut = identity(5, 2.0);
         let sampler = Sampler::new(&lut, Interpolation::Tetrahedral);
         let cases = [
-            ([f32::NAN, f32::INFINITY, f32::NEG_INFINITY], [0.0, 2.0, 0.0]),
-            ([-1.0, 1e30, f32::MIN_POSITIVE / 2.0], [0.0, 2.0, f32::MIN_POSITIVE / 2.0]),
+            (
+                [f32::NAN, f32::INFINITY, f32::NEG_INFINITY],
+                [0.0, 2.0, 0.0],
+            ),
+            (
+                [-1.0, 1e30, f32::MIN_POSITIVE / 2.0],
+                [0.0, 2.0, f32::MIN_POSITIVE / 2.0],
+            ),
         ];
         for (input, expected) in cases {
             let out = sampler.sample(input);
@@ -297,7 +336,7 @@ mod tests {
         let data: Vec<Rgb> = (0..27).map(|_| [rng.f32(), rng.f32(), rng.f32()]).collect();
         let lut = Lut::new(Cube::new(3, [0.0; 3], [1.0; 3], data.clone()).expect("cube"));
         let sampler = Sampler::new(&lut, Interpolation::Tetrahedral);
-        assert_eq!(sampler.sample([0.5, 0.0, 1.0]), data[1 + 3 * (0 + 3 * 2)]);
+        assert_eq!(sampler.sample([0.5, 0.0, 1.0]), data[1 + 3 * 3 * 2]);
         // On the grey diagonal of a cell, tetrahedral blends only the two diagonal corners.
         let mid = sampler.sample([0.25, 0.25, 0.25]);
         for c in 0..3 {
@@ -309,7 +348,9 @@ mod tests {
     #[test]
     fn shaper_feeds_the_cube() {
         // A shaper that squares its input, then an identity cube over [0, 1].
-        let table: Vec<Rgb> = (0..1025).map(|i| [(i as f32 / 1024.0).powi(2); 3]).collect();
+        let table: Vec<Rgb> = (0..1025)
+            .map(|i| [(i as f32 / 1024.0).powi(2); 3])
+            .collect();
         let mut lut = identity(2, 1.0);
         lut.shaper = Some(Shaper::new([0.0; 3], [1.0; 3], table).expect("shaper"));
         let out = Sampler::new(&lut, Interpolation::Trilinear).sample([0.5, 0.25, 1.0]);

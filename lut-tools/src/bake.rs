@@ -25,7 +25,9 @@ pub fn bake(recipe: &Recipe, size: usize) -> Result<Baked> {
 
 pub fn bake_compiled(compiled: &Compiled, size: usize) -> Result<Baked> {
     if !(2..=MAX_BAKE_SIZE).contains(&size) {
-        return Err(Error::Usage(format!("--size {size} is outside 2..={MAX_BAKE_SIZE}")));
+        return Err(Error::Usage(format!(
+            "--size {size} is outside 2..={MAX_BAKE_SIZE}"
+        )));
     }
     let last = (size - 1) as f64;
     let axis: Vec<f64> = (0..size)
@@ -54,15 +56,26 @@ pub fn bake_compiled(compiled: &Compiled, size: usize) -> Result<Baked> {
         .collect();
 
     let mut data: Vec<Rgb> = vec![[0.0; 3]; size * size * size];
-    data.par_chunks_mut(size * size).enumerate().for_each(|(b, slice)| {
-        for g in 0..size {
-            for r in 0..size {
-                let v = [axis_out[r][0], axis_out[g][1], axis_out[b][2]];
-                let out = if all_per_channel { v } else { compiled.finish(compiled.run_ops(v, prefix)) };
-                slice[r + size * g] = out.map(|c| c as f32);
+    data.par_chunks_mut(size * size)
+        .enumerate()
+        .for_each(|(b, slice)| {
+            // One blue slice at a time, op by op over the whole slice.
+            let mut values: Vec<[f64; 3]> = Vec::with_capacity(size * size);
+            for g in 0..size {
+                for r in 0..size {
+                    values.push([axis_out[r][0], axis_out[g][1], axis_out[b][2]]);
+                }
             }
-        }
-    });
+            if !all_per_channel {
+                for op in &compiled.ops[prefix..] {
+                    op.apply_slice(&mut values);
+                }
+                compiled.finish_slice(&mut values);
+            }
+            for (out, v) in slice.iter_mut().zip(&values) {
+                *out = [v[0] as f32, v[1] as f32, v[2] as f32];
+            }
+        });
     if let Some(i) = data.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
         return Err(explain_non_finite(compiled, &axis, size, i));
     }
@@ -80,12 +93,23 @@ pub fn bake_compiled(compiled: &Compiled, size: usize) -> Result<Baked> {
             (
                 [0.0; 3],
                 [1.0; 3],
-                Some(Shaper::new([0.0; 3], [compiled.domain.max as f32; 3], table)?),
+                Some(Shaper::new(
+                    [0.0; 3],
+                    [compiled.domain.max as f32; 3],
+                    table,
+                )?),
             )
         }
     };
     let cube = Cube::new(size, cube_min, cube_max, data)?;
-    Ok(Baked { lut: Lut { title: None, shaper, cube }, warnings: compiled.warnings.clone() })
+    Ok(Baked {
+        lut: Lut {
+            title: None,
+            shaper,
+            cube,
+        },
+        warnings: compiled.warnings.clone(),
+    })
 }
 
 /// Finds the op that first produced a non-finite value at lattice entry `index`.
@@ -95,10 +119,17 @@ fn explain_non_finite(compiled: &Compiled, axis: &[f64], size: usize, index: usi
     for (i, op) in compiled.ops.iter().enumerate() {
         v = op.apply(v);
         if !v.iter().all(|c| c.is_finite()) {
-            return Error::recipe(format!("ops[{i}]"), format!("gives {v:?} at lattice node ({r}, {g}, {b})"));
+            let op = compiled.source[i];
+            return Error::recipe(
+                format!("ops[{op}]"),
+                format!("gives {v:?} at lattice node ({r}, {g}, {b})"),
+            );
         }
     }
-    Error::recipe("output", format!("is not finite at lattice node ({r}, {g}, {b})"))
+    Error::recipe(
+        "output",
+        format!("is not finite at lattice node ({r}, {g}, {b})"),
+    )
 }
 
 #[cfg(test)]
@@ -121,9 +152,16 @@ mod tests {
         for (r, g, b) in [(0, 0, 0), (8, 8, 8), (3, 5, 7), (8, 0, 4)] {
             let u = [r, g, b].map(|i| 2.0 * f64::from(i) / 8.0);
             let expected = compiled.eval_code(u).map(|c| c as f32);
-            assert_eq!(baked.lut.cube.at(r as usize, g as usize, b as usize), expected);
+            assert_eq!(
+                baked.lut.cube.at(r as usize, g as usize, b as usize),
+                expected
+            );
         }
-        assert_eq!(baked.lut.cube.at(0, 0, 0), [0.0; 3], "black maps to exactly 0");
+        assert_eq!(
+            baked.lut.cube.at(0, 0, 0),
+            [0.0; 3],
+            "black maps to exactly 0"
+        );
     }
 
     #[test]
@@ -132,7 +170,10 @@ mod tests {
         let baked = bake(&recipe, 5).expect("bake");
         let compiled = recipe.compile().expect("compile");
         let u = [0.5, 1.0, 2.0];
-        assert_eq!(baked.lut.cube.at(1, 2, 4), compiled.eval_code(u).map(|c| c as f32));
+        assert_eq!(
+            baked.lut.cube.at(1, 2, 4),
+            compiled.eval_code(u).map(|c| c as f32)
+        );
     }
 
     #[test]

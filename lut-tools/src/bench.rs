@@ -39,11 +39,18 @@ pub fn median_ms(runs: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> 
 /// A 1920×1080 image of uniform random values in `[0, max]`, fixed seed.
 pub fn random_image(max: f32, seed: u64) -> Vec<Rgb> {
     let mut rng = fastrand::Rng::with_seed(seed);
-    (0..BENCH_WIDTH * BENCH_HEIGHT).map(|_| [rng.f32() * max, rng.f32() * max, rng.f32() * max]).collect()
+    (0..BENCH_WIDTH * BENCH_HEIGHT)
+        .map(|_| [rng.f32() * max, rng.f32() * max, rng.f32() * max])
+        .collect()
 }
 
 /// Median time of applying `lut` to a fresh copy of `input`; the copy is not timed.
-pub fn time_apply(lut: &crate::Lut, input: &[Rgb], options: ApplyOptions, runs: usize) -> Result<f64> {
+pub fn time_apply(
+    lut: &crate::Lut,
+    input: &[Rgb],
+    options: ApplyOptions,
+    runs: usize,
+) -> Result<f64> {
     let mut pixels = input.to_vec();
     let mut times = Vec::with_capacity(runs);
     for _ in 0..runs.max(1) {
@@ -56,7 +63,12 @@ pub fn time_apply(lut: &crate::Lut, input: &[Rgb], options: ApplyOptions, runs: 
     Ok(times[times.len() / 2])
 }
 
-pub fn run(recipe: &Recipe, size: usize, options: ApplyOptions, runs: usize) -> Result<BenchResult> {
+pub fn run(
+    recipe: &Recipe,
+    size: usize,
+    options: ApplyOptions,
+    runs: usize,
+) -> Result<BenchResult> {
     let mut baked = None;
     let bake_ms = median_ms(runs, || {
         baked = Some(bake(recipe, size)?.lut);
@@ -73,7 +85,11 @@ pub fn run(recipe: &Recipe, size: usize, options: ApplyOptions, runs: usize) -> 
     Ok(BenchResult {
         size,
         interpolation: format!("{:?}", options.interpolation).to_lowercase(),
-        threads: if options.threads == 0 { rayon::current_num_threads() } else { options.threads },
+        threads: if options.threads == 0 {
+            rayon::current_num_threads()
+        } else {
+            options.threads
+        },
         bake_ms,
         parse_ms,
         apply_mpix_s: (BENCH_WIDTH * BENCH_HEIGHT) as f64 / 1e6 / (apply_ms / 1e3),

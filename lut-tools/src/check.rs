@@ -34,13 +34,21 @@ pub struct Stats {
 impl Stats {
     fn of(mut values: Vec<f64>) -> Self {
         if values.is_empty() {
-            return Stats { max: 0.0, mean: 0.0, p99: 0.0 };
+            return Stats {
+                max: 0.0,
+                mean: 0.0,
+                p99: 0.0,
+            };
         }
         values.sort_by(f64::total_cmp);
         let n = values.len();
         let mean = values.iter().sum::<f64>() / n as f64;
         let p99 = values[((n as f64 * 0.99).ceil() as usize).clamp(1, n) - 1];
-        Stats { max: values[n - 1], mean, p99 }
+        Stats {
+            max: values[n - 1],
+            mean,
+            p99,
+        }
     }
 }
 
@@ -92,7 +100,13 @@ pub fn sample_domain(lo: Rgb, hi: Rgb, count: usize, seed: u64) -> Vec<Rgb> {
 }
 
 /// Compares `lut` (sampled with `interpolation`) against `reference` on `inputs`.
-pub fn check(lut: &Lut, reference: &Reference, inputs: &[Rgb], interpolation: Interpolation, keep_samples: bool) -> (CheckReport, Vec<Sample>) {
+pub fn check(
+    lut: &Lut,
+    reference: &Reference,
+    inputs: &[Rgb],
+    interpolation: Interpolation,
+    keep_samples: bool,
+) -> (CheckReport, Vec<Sample>) {
     let sampler = Sampler::new(lut, interpolation);
     let de = DeltaE::default();
     let samples: Vec<Sample> = inputs
@@ -100,7 +114,9 @@ pub fn check(lut: &Lut, reference: &Reference, inputs: &[Rgb], interpolation: In
         .map(|input| {
             let ours = sampler.sample(*input).map(f64::from);
             let reference = reference.eval(*input);
-            let abs = (0..3).map(|c| (ours[c] - reference[c]).abs()).fold(0.0, f64::max);
+            let abs = (0..3)
+                .map(|c| (ours[c] - reference[c]).abs())
+                .fold(0.0, f64::max);
             Sample {
                 input: *input,
                 ours,
@@ -111,7 +127,10 @@ pub fn check(lut: &Lut, reference: &Reference, inputs: &[Rgb], interpolation: In
             }
         })
         .collect();
-    let worst = samples.iter().max_by(|a, b| a.abs.total_cmp(&b.abs)).map_or([0.0; 3], |s| s.input);
+    let worst = samples
+        .iter()
+        .max_by(|a, b| a.abs.total_cmp(&b.abs))
+        .map_or([0.0; 3], |s| s.input);
     let report = CheckReport {
         samples: samples.len(),
         interpolation: format!("{interpolation:?}").to_lowercase(),
@@ -131,9 +150,17 @@ mod tests {
 
     #[test]
     fn a_lut_checked_against_itself_has_zero_error() {
-        let lut = bake(&Recipe::from_preset("uncharted2-blog"), 17).expect("bake").lut;
+        let lut = bake(&Recipe::from_preset("uncharted2-blog"), 17)
+            .expect("bake")
+            .lut;
         let inputs = sample_domain([0.0; 3], [2.0; 3], 5000, 1);
-        let (report, _) = check(&lut, &Reference::Lut(Sampler::new(&lut, Interpolation::Tetrahedral)), &inputs, Interpolation::Tetrahedral, false);
+        let (report, _) = check(
+            &lut,
+            &Reference::Lut(Sampler::new(&lut, Interpolation::Tetrahedral)),
+            &inputs,
+            Interpolation::Tetrahedral,
+            false,
+        );
         assert_eq!(report.abs.max, 0.0);
         assert_eq!(report.delta_e_2000.max, 0.0);
     }
@@ -145,7 +172,16 @@ mod tests {
         let inputs = sample_domain([0.0; 3], [2.0; 3], 20_000, 2);
         let error = |size| {
             let lut = bake(&recipe, size).expect("bake").lut;
-            check(&lut, &Reference::Recipe(&compiled), &inputs, Interpolation::Tetrahedral, false).0.abs.max
+            check(
+                &lut,
+                &Reference::Recipe(&compiled),
+                &inputs,
+                Interpolation::Tetrahedral,
+                false,
+            )
+            .0
+            .abs
+            .max
         };
         let (small, large) = (error(9), error(65));
         assert!(large < small / 4.0, "9³: {small}, 65³: {large}");

@@ -22,7 +22,10 @@ impl fmt::Display for Location {
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
 
     /// Malformed input: the file (and line) and what is wrong with it.
     #[error("{location}: {message}")]
@@ -52,16 +55,25 @@ pub struct ParseError {
 
 impl ParseError {
     pub fn at(line: usize, message: impl Into<String>) -> Self {
-        Self { line: Some(line), message: message.into() }
+        Self {
+            line: Some(line),
+            message: message.into(),
+        }
     }
 
     pub fn whole(message: impl Into<String>) -> Self {
-        Self { line: None, message: message.into() }
+        Self {
+            line: None,
+            message: message.into(),
+        }
     }
 
     pub fn in_source(self, source: &str) -> Error {
         Error::Parse {
-            location: Location { source: source.to_string(), line: self.line },
+            location: Location {
+                source: source.to_string(),
+                line: self.line,
+            },
             message: self.message,
         }
     }
@@ -69,11 +81,17 @@ impl ParseError {
 
 impl Error {
     pub fn io(path: &Path, source: std::io::Error) -> Self {
-        Error::Io { path: path.to_path_buf(), source }
+        Error::Io {
+            path: path.to_path_buf(),
+            source,
+        }
     }
 
     pub fn recipe(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Error::Recipe { field: field.into(), message: message.into() }
+        Error::Recipe {
+            field: field.into(),
+            message: message.into(),
+        }
     }
 
     /// The line of a text format the error points at, if any.

@@ -23,35 +23,56 @@ pub struct RgbImage {
 fn check_size(path: &Path, width: usize, height: usize) -> Result<()> {
     if width == 0 || height == 0 || width.saturating_mul(height) > MAX_PIXELS {
         return Err(Error::Parse {
-            location: crate::error::Location { source: path.display().to_string(), line: None },
-            message: format!("image size {width}×{height} is empty or over the {MAX_PIXELS}-pixel limit"),
+            location: crate::error::Location {
+                source: path.display().to_string(),
+                line: None,
+            },
+            message: format!(
+                "image size {width}×{height} is empty or over the {MAX_PIXELS}-pixel limit"
+            ),
         });
     }
     Ok(())
 }
 
 fn parse_error(path: &Path, message: String) -> Error {
-    Error::Parse { location: crate::error::Location { source: path.display().to_string(), line: None }, message }
+    Error::Parse {
+        location: crate::error::Location {
+            source: path.display().to_string(),
+            line: None,
+        },
+        message,
+    }
 }
 
 type Planes = (usize, Vec<Rgb>, Vec<f32>);
 
 pub fn read_image(path: &Path) -> Result<RgbImage> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     match ext.as_str() {
         "exr" => read_exr(path, &bytes),
         "png" => read_png(path, &bytes),
-        _ => Err(Error::Usage(format!("{}: images must be .exr or .png", path.display()))),
+        _ => Err(Error::Usage(format!(
+            "{}: images must be .exr or .png",
+            path.display()
+        ))),
     }
 }
 
 fn read_exr(path: &Path, bytes: &[u8]) -> Result<RgbImage> {
     let bad = |e: exr::error::Error| parse_error(path, format!("not a readable EXR: {e}"));
     let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false).map_err(bad)?;
-    let header = meta.headers.first().ok_or_else(|| parse_error(path, "no layers".into()))?;
+    let header = meta
+        .headers
+        .first()
+        .ok_or_else(|| parse_error(path, "no layers".into()))?;
     check_size(path, header.layer_size.width(), header.layer_size.height())?;
-    let has_alpha = header.channels.list.iter().any(|c| c.name == Text::from("A"));
+    let has_alpha = header.channels.list.iter().any(|c| c.name == "A");
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -72,7 +93,12 @@ fn read_exr(path: &Path, bytes: &[u8]) -> Result<RgbImage> {
         .map_err(bad)?;
     let size = image.layer_data.size;
     let (_, pixels, alpha) = image.layer_data.channel_data.pixels;
-    Ok(RgbImage { width: size.width(), height: size.height(), pixels, alpha: has_alpha.then_some(alpha) })
+    Ok(RgbImage {
+        width: size.width(),
+        height: size.height(),
+        pixels,
+        alpha: has_alpha.then_some(alpha),
+    })
 }
 
 fn read_png(path: &Path, bytes: &[u8]) -> Result<RgbImage> {
@@ -98,21 +124,39 @@ fn read_png(path: &Path, bytes: &[u8]) -> Result<RgbImage> {
     let mut alpha = (channels == 4 || channels == 2).then(|| Vec::with_capacity(n));
     for p in 0..n {
         let base = p * channels;
-        let rgb = if channels >= 3 { [sample(base), sample(base + 1), sample(base + 2)] } else { [sample(base); 3] };
+        let rgb = if channels >= 3 {
+            [sample(base), sample(base + 1), sample(base + 2)]
+        } else {
+            [sample(base); 3]
+        };
         pixels.push(rgb);
         if let Some(a) = alpha.as_mut() {
             a.push(sample(base + channels - 1));
         }
     }
-    Ok(RgbImage { width, height, pixels, alpha })
+    Ok(RgbImage {
+        width,
+        height,
+        pixels,
+        alpha,
+    })
 }
 
 pub fn write_image(path: &Path, image: &RgbImage) -> Result<()> {
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     let bytes = match ext.as_str() {
         "exr" => encode_exr(image)?,
         "png" => encode_png(image)?,
-        _ => return Err(Error::Usage(format!("{}: images must be .exr or .png", path.display()))),
+        _ => {
+            return Err(Error::Usage(format!(
+                "{}: images must be .exr or .png",
+                path.display()
+            )))
+        }
     };
     std::fs::write(path, bytes).map_err(|e| Error::io(path, e))
 }
@@ -130,14 +174,20 @@ pub fn encode_exr(image: &RgbImage) -> Result<Vec<u8>> {
                 let v = image.pixels[i];
                 (v[0], v[1], v[2], alpha[i])
             });
-            Image::from_channels(size, channels).write().to_buffered(&mut out).map_err(failed)?;
+            Image::from_channels(size, channels)
+                .write()
+                .to_buffered(&mut out)
+                .map_err(failed)?;
         }
         None => {
             let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
                 let v = image.pixels[p.y() * w + p.x()];
                 (v[0], v[1], v[2])
             });
-            Image::from_channels(size, channels).write().to_buffered(&mut out).map_err(failed)?;
+            Image::from_channels(size, channels)
+                .write()
+                .to_buffered(&mut out)
+                .map_err(failed)?;
         }
     }
     Ok(out.into_inner())
@@ -148,7 +198,11 @@ pub fn encode_png(image: &RgbImage) -> Result<Vec<u8>> {
     let mut data = Vec::with_capacity(image.pixels.len() * 6);
     for px in &image.pixels {
         for c in px {
-            let code = if *c > 0.0 { (c.min(1.0) * 65535.0).round() as u16 } else { 0 };
+            let code = if *c > 0.0 {
+                (c.min(1.0) * 65535.0).round() as u16
+            } else {
+                0
+            };
             data.extend_from_slice(&code.to_be_bytes());
         }
     }

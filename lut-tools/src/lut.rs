@@ -51,7 +51,10 @@ fn check_domain(min: Rgb, max: Rgb, what: &str) -> Result<()> {
 
 fn check_finite(data: &[Rgb], what: &str) -> Result<()> {
     match data.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
-        Some(i) => Err(Error::Usage(format!("{what} entry {i} is not finite: {:?}", data[i]))),
+        Some(i) => Err(Error::Usage(format!(
+            "{what} entry {i} is not finite: {:?}",
+            data[i]
+        ))),
         None => Ok(()),
     }
 }
@@ -60,14 +63,25 @@ impl Cube {
     /// A lattice of `size³` red-fastest entries; every entry must be finite.
     pub fn new(size: usize, domain_min: Rgb, domain_max: Rgb, data: Vec<Rgb>) -> Result<Self> {
         if !(2..=MAX_CUBE_SIZE).contains(&size) {
-            return Err(Error::Usage(format!("3D size {size} is outside 2..={MAX_CUBE_SIZE}")));
+            return Err(Error::Usage(format!(
+                "3D size {size} is outside 2..={MAX_CUBE_SIZE}"
+            )));
         }
         if data.len() != size * size * size {
-            return Err(Error::Usage(format!("3D size {size} needs {} entries, got {}", size * size * size, data.len())));
+            return Err(Error::Usage(format!(
+                "3D size {size} needs {} entries, got {}",
+                size * size * size,
+                data.len()
+            )));
         }
         check_domain(domain_min, domain_max, "3D")?;
         check_finite(&data, "3D")?;
-        Ok(Self { size, domain_min, domain_max, data })
+        Ok(Self {
+            size,
+            domain_min,
+            domain_max,
+            data,
+        })
     }
 
     pub fn identity(size: usize, domain_min: Rgb, domain_max: Rgb) -> Result<Self> {
@@ -102,7 +116,9 @@ impl Cube {
     /// Entries in blue-fastest order (`.3dl`, `.spi3d`, CLF).
     pub fn blue_fastest(&self) -> impl Iterator<Item = ((usize, usize, usize), Rgb)> + '_ {
         let n = self.size;
-        (0..n).flat_map(move |r| (0..n).flat_map(move |g| (0..n).map(move |b| ((r, g, b), self.at(r, g, b)))))
+        (0..n).flat_map(move |r| {
+            (0..n).flat_map(move |g| (0..n).map(move |b| ((r, g, b), self.at(r, g, b))))
+        })
     }
 
     pub fn blue_fastest_to_red_fastest(size: usize, blue_fastest: &[Rgb]) -> Vec<Rgb> {
@@ -123,11 +139,18 @@ impl Cube {
 impl Shaper {
     pub fn new(domain_min: Rgb, domain_max: Rgb, data: Vec<Rgb>) -> Result<Self> {
         if !(2..=MAX_SHAPER_SIZE).contains(&data.len()) {
-            return Err(Error::Usage(format!("1D size {} is outside 2..={MAX_SHAPER_SIZE}", data.len())));
+            return Err(Error::Usage(format!(
+                "1D size {} is outside 2..={MAX_SHAPER_SIZE}",
+                data.len()
+            )));
         }
         check_domain(domain_min, domain_max, "1D")?;
         check_finite(&data, "1D")?;
-        Ok(Self { domain_min, domain_max, data })
+        Ok(Self {
+            domain_min,
+            domain_max,
+            data,
+        })
     }
 
     pub fn size(&self) -> usize {
@@ -146,7 +169,11 @@ impl Shaper {
 
 impl Lut {
     pub fn new(cube: Cube) -> Self {
-        Self { title: None, shaper: None, cube }
+        Self {
+            title: None,
+            shaper: None,
+            cube,
+        }
     }
 
     /// The range of input values the LUT covers (the shaper's when there is one).

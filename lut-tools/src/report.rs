@@ -49,7 +49,8 @@ pub struct Report {
 }
 
 pub fn example_recipe() -> Recipe {
-    Recipe::from_json(EXAMPLE_RECIPE, "<example>").unwrap_or_else(|_| Recipe::from_preset("uncharted2-blog"))
+    Recipe::from_json(EXAMPLE_RECIPE, "<example>")
+        .unwrap_or_else(|_| Recipe::from_preset("uncharted2-blog"))
 }
 
 /// Runs the sweep; `progress(done, total)` after each configuration.
@@ -74,13 +75,23 @@ pub fn run(recipe: &Recipe, sizes: &[usize], progress: &dyn Fn(usize, usize)) ->
             let lut = lut.ok_or_else(|| Error::Usage("no bake".into()))?;
             for interpolation in interps {
                 let throughput = |threads: usize| -> Result<f64> {
-                    let options = ApplyOptions { interpolation, encode_input_srgb: false, threads };
+                    let options = ApplyOptions {
+                        interpolation,
+                        encode_input_srgb: false,
+                        threads,
+                    };
                     let ms = time_apply(&lut, &image, options, 3)?;
                     Ok((BENCH_WIDTH * BENCH_HEIGHT) as f64 / 1e3 / ms)
                 };
                 let one = throughput(1)?;
                 let all = throughput(0)?;
-                let (errors, _) = check(&lut, &Reference::Recipe(&compiled), &inputs, interpolation, false);
+                let (errors, _) = check(
+                    &lut,
+                    &Reference::Recipe(&compiled),
+                    &inputs,
+                    interpolation,
+                    false,
+                );
                 rows.push(Row {
                     size,
                     interpolation: format!("{interpolation:?}").to_lowercase(),
@@ -112,7 +123,16 @@ pub fn markdown(report: &Report) -> String {
         let _ = writeln!(
             md,
             "| {} | {} | {} | {:.2} | {:.1} | {:.1} | {:.2e} | {:.2e} | {:.4} | {:.4} |",
-            r.size, r.interpolation, r.shaper, r.bake_ms, r.apply_mpix_s_1_thread, r.apply_mpix_s_all_threads, r.abs.max, r.abs.p99, r.delta_e_2000.max, r.delta_e_2000.p99
+            r.size,
+            r.interpolation,
+            r.shaper,
+            r.bake_ms,
+            r.apply_mpix_s_1_thread,
+            r.apply_mpix_s_all_threads,
+            r.abs.max,
+            r.abs.p99,
+            r.delta_e_2000.max,
+            r.delta_e_2000.p99
         );
     }
     md
@@ -121,20 +141,59 @@ pub fn markdown(report: &Report) -> String {
 /// Max ΔE2000 (log scale) against single-thread apply time per megapixel.
 pub fn svg(report: &Report) -> String {
     let (w, h, pad) = (720.0, 420.0, 60.0);
-    let points: Vec<(f64, f64, &Row)> = report.rows.iter().map(|r| (1e3 / r.apply_mpix_s_1_thread, r.delta_e_2000.max.max(1e-6), r)).collect();
+    let points: Vec<(f64, f64, &Row)> = report
+        .rows
+        .iter()
+        .map(|r| {
+            (
+                1e3 / r.apply_mpix_s_1_thread,
+                r.delta_e_2000.max.max(1e-6),
+                r,
+            )
+        })
+        .collect();
     let x_max = points.iter().map(|p| p.0).fold(1e-9, f64::max) * 1.1;
-    let (y_lo, y_hi) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.1.log10()), hi.max(p.1.log10())));
+    let (y_lo, y_hi) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.1.log10()), hi.max(p.1.log10()))
+        });
     let (y_lo, y_hi) = (y_lo.floor(), y_hi.ceil().max(y_lo.floor() + 1.0));
     let px = |x: f64| pad + x / x_max * (w - 2.0 * pad);
     let py = |y: f64| h - pad - (y.log10() - y_lo) / (y_hi - y_lo) * (h - 2.0 * pad);
     let mut s = String::new();
-    let _ = writeln!(s, r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="11">"#);
-    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/><text x="{}" y="20" font-size="14">Max ΔE2000 against apply time (1 thread, 1920×1080)</text>"#, pad);
-    let _ = writeln!(s, r#"<line x1="{pad}" y1="{}" x2="{}" y2="{}" stroke="black"/><line x1="{pad}" y1="{pad}" x2="{pad}" y2="{}" stroke="black"/>"#, h - pad, w - pad, h - pad, h - pad);
-    let _ = writeln!(s, r#"<text x="{}" y="{}" text-anchor="middle">ms per megapixel</text>"#, w / 2.0, h - 20.0);
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="11">"#
+    );
+    let _ = writeln!(
+        s,
+        r#"<rect width="100%" height="100%" fill="white"/><text x="{}" y="20" font-size="14">Max ΔE2000 against apply time (1 thread, 1920×1080)</text>"#,
+        pad
+    );
+    let _ = writeln!(
+        s,
+        r#"<line x1="{pad}" y1="{}" x2="{}" y2="{}" stroke="black"/><line x1="{pad}" y1="{pad}" x2="{pad}" y2="{}" stroke="black"/>"#,
+        h - pad,
+        w - pad,
+        h - pad,
+        h - pad
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">ms per megapixel</text>"#,
+        w / 2.0,
+        h - 20.0
+    );
     for e in (y_lo as i32)..=(y_hi as i32) {
         let y = py(10f64.powi(e));
-        let _ = writeln!(s, r##"<text x="{}" y="{}" text-anchor="end">1e{e}</text><line x1="{pad}" y1="{y}" x2="{}" y2="{y}" stroke="#ddd"/>"##, pad - 5.0, y + 4.0, w - pad);
+        let _ = writeln!(
+            s,
+            r##"<text x="{}" y="{}" text-anchor="end">1e{e}</text><line x1="{pad}" y1="{y}" x2="{}" y2="{y}" stroke="#ddd"/>"##,
+            pad - 5.0,
+            y + 4.0,
+            w - pad
+        );
     }
     for (x, y, r) in &points {
         let colour = match (r.interpolation.as_str(), r.shaper.as_str()) {
@@ -143,11 +202,36 @@ pub fn svg(report: &Report) -> String {
             ("tetrahedral", _) => "#ff9896",
             _ => "#aec7e8",
         };
-        let _ = writeln!(s, r#"<circle cx="{:.1}" cy="{:.1}" r="4" fill="{colour}"><title>{}³ {} {}</title></circle><text x="{:.1}" y="{:.1}">{}</text>"#, px(*x), py(*y), r.size, r.interpolation, r.shaper, px(*x) + 6.0, py(*y) - 4.0, r.size);
+        let _ = writeln!(
+            s,
+            r#"<circle cx="{:.1}" cy="{:.1}" r="4" fill="{colour}"><title>{}³ {} {}</title></circle><text x="{:.1}" y="{:.1}">{}</text>"#,
+            px(*x),
+            py(*y),
+            r.size,
+            r.interpolation,
+            r.shaper,
+            px(*x) + 6.0,
+            py(*y) - 4.0,
+            r.size
+        );
     }
-    for (i, (label, colour)) in [("tetrahedral, sRGB", "#d62728"), ("trilinear, sRGB", "#1f77b4"), ("tetrahedral, log2", "#ff9896"), ("trilinear, log2", "#aec7e8")].iter().enumerate() {
+    for (i, (label, colour)) in [
+        ("tetrahedral, sRGB", "#d62728"),
+        ("trilinear, sRGB", "#1f77b4"),
+        ("tetrahedral, log2", "#ff9896"),
+        ("trilinear, log2", "#aec7e8"),
+    ]
+    .iter()
+    .enumerate()
+    {
         let y = pad + 16.0 * i as f64;
-        let _ = writeln!(s, r#"<circle cx="{}" cy="{y}" r="4" fill="{colour}"/><text x="{}" y="{}">{label}</text>"#, w - 170.0, w - 160.0, y + 4.0);
+        let _ = writeln!(
+            s,
+            r#"<circle cx="{}" cy="{y}" r="4" fill="{colour}"/><text x="{}" y="{}">{label}</text>"#,
+            w - 170.0,
+            w - 160.0,
+            y + 4.0
+        );
     }
     s.push_str("</svg>\n");
     s
@@ -156,7 +240,10 @@ pub fn svg(report: &Report) -> String {
 pub fn write(report: &Report, dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let files = [
-        ("report.json", serde_json::to_string_pretty(report).unwrap_or_default()),
+        (
+            "report.json",
+            serde_json::to_string_pretty(report).unwrap_or_default(),
+        ),
         ("report.md", markdown(report)),
         ("report.svg", svg(report)),
     ];

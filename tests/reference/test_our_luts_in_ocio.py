@@ -132,6 +132,41 @@ for _fmt in ("cube", "csp", "clf"):
 
 
 
+DARK_RECIPE = {"ops": [{"op": "exposure", "stops": -4}], "output": "linear"}  # max output 1/16
+
+
+def _make_3dl_roundtrip(name, recipe, bits):
+    def test(self):
+        """An integer .3dl quantises to 1/(2^bits - 1): `lut apply` on it must stay within half
+        a code of `lut apply` on the .cube of the same recipe, and OCIO must agree with ours
+        within 1e-6. OCIO infers the code range from the file's largest value (8-bit if it is
+        <= 511, 10-bit <= 2047, 12-bit <= 8191, else 16-bit) and ignores the mesh line's
+        range, so a LUT whose outputs stay below half of full scale cannot be told apart from
+        one of a lower bit depth."""
+        cube = lut_bake(self.tmp / f"{name}.cube", recipe=recipe, size=17, input_max=1.0,
+                        tmp=self.tmp)
+        tdl = lut_bake(self.tmp / f"{name}.3dl", recipe=recipe, size=17, input_max=1.0,
+                       tmp=self.tmp, extra=("--3dl-bits", str(bits)))
+        img = make_image(seed=3, width=64, height=64, lo=0.0, hi=1.0, lattice=(17, 0.0, 1.0))
+        ref = lut_apply(cube, img, self.tmp, name="cube")
+        got = lut_apply(tdl, img, self.tmp, name="3dl")
+        half_code = 0.5 / (2 ** bits - 1)
+        with self.subTest(check="lut apply .3dl vs lut apply .cube"):
+            self.assertClose(got, ref, half_code + 1e-6, inputs=img,
+                             what=f"{name}: --3dl-bits {bits} read back by lut apply vs the .cube "
+                                  f"(tolerance half a code)")
+        with self.subTest(check="OCIO vs lut apply on the .3dl"):
+            self.assertClose(got, common.ocio_apply_file(tdl, img), TOL, inputs=img,
+                             what=f"{name}: lut apply vs OCIO on the --3dl-bits {bits} file")
+
+    return test
+
+
+OurLutsInOcio.test_3dl12_roundtrip_recipe = _make_3dl_roundtrip("recipe", EXAMPLE_RECIPE, 12)
+OurLutsInOcio.test_3dl12_roundtrip_dark = _make_3dl_roundtrip("dark", DARK_RECIPE, 12)
+OurLutsInOcio.test_3dl16_roundtrip_dark = _make_3dl_roundtrip("dark", DARK_RECIPE, 16)
+
+
 def _colour_sources(tmp):
     """LUT files written by colour-science with a TITLE: an Iridas cube (0..2 domain) and a
     Resolve cube with a 1024-point sqrt shaper over 0..2."""

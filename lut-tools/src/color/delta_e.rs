@@ -29,7 +29,11 @@ pub fn rgb_to_xyz_matrix(primaries: [(f64, f64); 3], white: (f64, f64)) -> DMat3
         xy_to_xyz(primaries[2]),
     );
     let scale = columns.inverse() * xy_to_xyz(white);
-    DMat3::from_cols(columns.x_axis * scale.x, columns.y_axis * scale.y, columns.z_axis * scale.z)
+    DMat3::from_cols(
+        columns.x_axis * scale.x,
+        columns.y_axis * scale.y,
+        columns.z_axis * scale.z,
+    )
 }
 
 pub fn bt709_to_xyz() -> DMat3 {
@@ -50,7 +54,11 @@ pub struct DeltaE {
 
 impl Default for DeltaE {
     fn default() -> Self {
-        Self { to_xyz: bt709_to_xyz(), white: xy_to_xyz(D65_XY), to_2020: bt709_to_bt2020() }
+        Self {
+            to_xyz: bt709_to_xyz(),
+            white: xy_to_xyz(D65_XY),
+            to_2020: bt709_to_bt2020(),
+        }
     }
 }
 
@@ -59,7 +67,11 @@ impl DeltaE {
         let linear = DVec3::from_array(code.map(srgb::decode));
         let xyz = (self.to_xyz * linear) / self.white;
         let f = xyz.to_array().map(lab_f);
-        DVec3::new(116.0 * f[1] - 16.0, 500.0 * (f[0] - f[1]), 200.0 * (f[1] - f[2]))
+        DVec3::new(
+            116.0 * f[1] - 16.0,
+            500.0 * (f[0] - f[1]),
+            200.0 * (f[1] - f[2]),
+        )
     }
 
     pub fn ictcp(&self, code: [f64; 3]) -> DVec3 {
@@ -69,7 +81,9 @@ impl DeltaE {
             1688.0, 683.0, 99.0, 2146.0, 2951.0, 309.0, 262.0, 462.0, 3688.0,
         ]) / 4096.0
             * rgb2020;
-        let pq = (lms * (ITP_REFERENCE_WHITE_NITS / 10_000.0)).to_array().map(pq_inverse_eotf);
+        let pq = (lms * (ITP_REFERENCE_WHITE_NITS / 10_000.0))
+            .to_array()
+            .map(pq_inverse_eotf);
         let to_ictcp = DMat3::from_cols_array(&[
             2048.0, 6610.0, 17933.0, 2048.0, -13613.0, -17390.0, 0.0, 7003.0, -543.0,
         ]) / 4096.0;
@@ -191,7 +205,10 @@ mod tests {
         ];
         for (a, b, expected) in cases {
             let got = ciede2000(DVec3::from_array(a), DVec3::from_array(b));
-            assert!((got - expected).abs() < 1e-4, "{a:?} {b:?}: {got} != {expected}");
+            assert!(
+                (got - expected).abs() < 1e-4,
+                "{a:?} {b:?}: {got} != {expected}"
+            );
         }
     }
 

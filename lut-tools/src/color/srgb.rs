@@ -22,11 +22,17 @@ pub fn encode(x: f64) -> f64 {
     }
 }
 
-/// `x^(5/12)` (= `x^(1/2.4)`) as `sqrt(sqrt(x * cbrt(x)^2))`: a few ulps from exact and about three
-/// times cheaper than `powf`, which matters because baking encodes every lattice point.
+/// `x^(1/2.4)` for `x > 0`; see [`pow_positive`].
 fn pow_5_12(x: f64) -> f64 {
-    let c = x.cbrt();
-    (x * c * c).sqrt().sqrt()
+    pow_positive(x, 1.0 / 2.4)
+}
+
+/// `x^a` for `x > 0` as `exp(a·ln x)`: about twice as fast as `powf` here, which matters because
+/// baking runs several powers per lattice point. The relative error is about `(1 + |a ln x|)·ε`,
+/// under 1e-14 for the values a LUT sees and far below the f32 it is stored in.
+#[inline]
+pub fn pow_positive(x: f64, a: f64) -> f64 {
+    (a * x.ln()).exp()
 }
 
 /// f32 encode for the apply path (`--encode-input srgb`).
@@ -52,10 +58,13 @@ mod tests {
 
     #[test]
     fn fast_power_matches_powf() {
-        for i in 1..=10_000 {
+        for i in 1..=100_000 {
             let x = f64::from(i) * 1e-3;
             let exact = x.powf(1.0 / 2.4);
-            assert!((pow_5_12(x) - exact).abs() <= 4.0 * f64::EPSILON * exact, "x={x}");
+            assert!(
+                (pow_5_12(x) - exact).abs() <= 8.0 * f64::EPSILON * exact,
+                "x={x}"
+            );
         }
     }
 
@@ -66,6 +75,9 @@ mod tests {
         assert!((below - above).abs() < 1e-7);
         assert_eq!(decode(0.0), 0.0);
         assert_eq!(encode(0.0), 0.0);
-        assert!((decode(2.0) - 4.9538).abs() < 1e-3, "2.0 sRGB is about 4.95 linear");
+        assert!(
+            (decode(2.0) - 4.9538).abs() < 1e-3,
+            "2.0 sRGB is about 4.95 linear"
+        );
     }
 }

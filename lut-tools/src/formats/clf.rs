@@ -32,26 +32,45 @@ fn child_f64(node: Node, name: &str, doc: &Document) -> Result<Option<f64>, Pars
                 .ok()
                 .filter(|v| v.is_finite())
                 .map(Some)
-                .ok_or_else(|| ParseError::at(line_of(doc, c), format!("<{name}> `{text}` is not a finite number")))
+                .ok_or_else(|| {
+                    ParseError::at(
+                        line_of(doc, c),
+                        format!("<{name}> `{text}` is not a finite number"),
+                    )
+                })
         }
     }
 }
 
 /// The numbers of an `<Array dim="...">`, checked against the declared dimensions.
-fn array_values(node: Node, doc: &Document, expect_dims: usize) -> Result<(Vec<usize>, Vec<f32>), ParseError> {
+fn array_values(
+    node: Node,
+    doc: &Document,
+    expect_dims: usize,
+) -> Result<(Vec<usize>, Vec<f32>), ParseError> {
     let line = line_of(doc, node);
     let array = node
         .children()
         .find(|c| c.has_tag_name("Array"))
-        .ok_or_else(|| ParseError::at(line, format!("<{}> has no <Array>", node.tag_name().name())))?;
+        .ok_or_else(|| {
+            ParseError::at(line, format!("<{}> has no <Array>", node.tag_name().name()))
+        })?;
     let aline = line_of(doc, array);
-    let dim_text = array.attribute("dim").ok_or_else(|| ParseError::at(aline, "<Array> has no dim attribute"))?;
+    let dim_text = array
+        .attribute("dim")
+        .ok_or_else(|| ParseError::at(aline, "<Array> has no dim attribute"))?;
     let dims: Vec<usize> = dim_text
         .split_ascii_whitespace()
-        .map(|t| t.parse::<usize>().map_err(|_| ParseError::at(aline, format!("dim `{dim_text}` is not integers"))))
+        .map(|t| {
+            t.parse::<usize>()
+                .map_err(|_| ParseError::at(aline, format!("dim `{dim_text}` is not integers")))
+        })
         .collect::<Result<_, _>>()?;
     if dims.len() != expect_dims || dims.last() != Some(&3) {
-        return Err(ParseError::at(aline, format!("dim `{dim_text}` should have {expect_dims} values ending in 3")));
+        return Err(ParseError::at(
+            aline,
+            format!("dim `{dim_text}` should have {expect_dims} values ending in 3"),
+        ));
     }
     let entries = dims[..dims.len() - 1]
         .iter()
@@ -60,18 +79,36 @@ fn array_values(node: Node, doc: &Document, expect_dims: usize) -> Result<(Vec<u
     let text = array.text().unwrap_or("");
     // Each number takes at least two bytes ("0 "): refuse a dim the text cannot hold.
     if entries.saturating_mul(6) > text.len() + 1 {
-        return Err(ParseError::at(aline, format!("dim `{dim_text}` declares {entries} entries but the array holds at most {}", text.len() / 6)));
+        return Err(ParseError::at(
+            aline,
+            format!(
+                "dim `{dim_text}` declares {entries} entries but the array holds at most {}",
+                text.len() / 6
+            ),
+        ));
     }
     let mut values = Vec::with_capacity(entries * 3);
     for token in text.split_ascii_whitespace() {
-        let v: f32 = token.parse().map_err(|_| ParseError::at(aline, format!("`{token}` in <Array> is not a number")))?;
+        let v: f32 = token
+            .parse()
+            .map_err(|_| ParseError::at(aline, format!("`{token}` in <Array> is not a number")))?;
         if !v.is_finite() {
-            return Err(ParseError::at(aline, format!("`{token}` in <Array> is not finite")));
+            return Err(ParseError::at(
+                aline,
+                format!("`{token}` in <Array> is not finite"),
+            ));
         }
         values.push(v);
     }
     if values.len() != entries * 3 {
-        return Err(ParseError::at(aline, format!("<Array dim=\"{dim_text}\"> needs {} values, found {}", entries * 3, values.len())));
+        return Err(ParseError::at(
+            aline,
+            format!(
+                "<Array dim=\"{dim_text}\"> needs {} values, found {}",
+                entries * 3,
+                values.len()
+            ),
+        ));
     }
     Ok((dims, values))
 }
@@ -87,25 +124,47 @@ fn read_range(node: Node, doc: &Document) -> Result<Range, ParseError> {
     let in_scale = bit_depth_scale(node.attribute("inBitDepth").unwrap_or("32f"), line)?;
     let out_scale = bit_depth_scale(node.attribute("outBitDepth").unwrap_or("32f"), line)?;
     let get = |name: &str| child_f64(node, name, doc);
-    let (Some(min_in), Some(max_in), Some(min_out), Some(max_out)) =
-        (get("minInValue")?, get("maxInValue")?, get("minOutValue")?, get("maxOutValue")?)
-    else {
-        return Err(ParseError::at(line, "<Range> needs minInValue, maxInValue, minOutValue and maxOutValue"));
+    let (Some(min_in), Some(max_in), Some(min_out), Some(max_out)) = (
+        get("minInValue")?,
+        get("maxInValue")?,
+        get("minOutValue")?,
+        get("maxOutValue")?,
+    ) else {
+        return Err(ParseError::at(
+            line,
+            "<Range> needs minInValue, maxInValue, minOutValue and maxOutValue",
+        ));
     };
-    let (min_in, max_in, min_out, max_out) = (min_in / in_scale, max_in / in_scale, min_out / out_scale, max_out / out_scale);
+    let (min_in, max_in, min_out, max_out) = (
+        min_in / in_scale,
+        max_in / in_scale,
+        min_out / out_scale,
+        max_out / out_scale,
+    );
     if !(max_in > min_in && max_out > min_out) {
         return Err(ParseError::at(line, "<Range> must increase"));
     }
     // Inputs that land on 0 and 1 after the range.
     let at = |t: f64| min_in + (t - min_out) * (max_in - min_in) / (max_out - min_out);
-    Ok(Range { lo: at(0.0), hi: at(1.0), line })
+    Ok(Range {
+        lo: at(0.0),
+        hi: at(1.0),
+        line,
+    })
 }
 
 pub fn read(text: &str) -> Result<Lut, ParseError> {
-    let doc = Document::parse(text).map_err(|e| ParseError::at(e.pos().row as usize, format!("not well-formed XML: {e}")))?;
+    let doc = Document::parse(text)
+        .map_err(|e| ParseError::at(e.pos().row as usize, format!("not well-formed XML: {e}")))?;
     let root = doc.root_element();
     if !root.has_tag_name("ProcessList") {
-        return Err(ParseError::at(line_of(&doc, root), format!("the root element is <{}>, not <ProcessList>", root.tag_name().name())));
+        return Err(ParseError::at(
+            line_of(&doc, root),
+            format!(
+                "the root element is <{}>, not <ProcessList>",
+                root.tag_name().name()
+            ),
+        ));
     }
     let mut ranges: Vec<Range> = Vec::new();
     let mut shaper: Option<(Vec<Rgb>, usize, Option<Range>)> = None;
@@ -113,7 +172,13 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
     for node in root.children().filter(Node::is_element) {
         let line = line_of(&doc, node);
         if cube.is_some() {
-            return Err(ParseError::at(line, format!("<{}> after <LUT3D> is not supported", node.tag_name().name())));
+            return Err(ParseError::at(
+                line,
+                format!(
+                    "<{}> after <LUT3D> is not supported",
+                    node.tag_name().name()
+                ),
+            ));
         }
         match node.tag_name().name() {
             "Description" | "Info" | "InputDescriptor" | "OutputDescriptor" => {}
@@ -123,39 +188,73 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
                     return Err(ParseError::at(line, "only one <LUT1D> is supported"));
                 }
                 if node.attribute("halfDomain").is_some() || node.attribute("rawHalfs").is_some() {
-                    return Err(ParseError::at(line, "<LUT1D> with halfDomain or rawHalfs is not supported"));
+                    return Err(ParseError::at(
+                        line,
+                        "<LUT1D> with halfDomain or rawHalfs is not supported",
+                    ));
                 }
-                let out_scale = bit_depth_scale(node.attribute("outBitDepth").unwrap_or("32f"), line)?;
+                let out_scale =
+                    bit_depth_scale(node.attribute("outBitDepth").unwrap_or("32f"), line)?;
                 let (dims, values) = array_values(node, &doc, 2)?;
                 if !(2..=MAX_SHAPER_SIZE).contains(&dims[0]) {
-                    return Err(ParseError::at(line, format!("LUT1D size {} is outside 2..={MAX_SHAPER_SIZE}", dims[0])));
+                    return Err(ParseError::at(
+                        line,
+                        format!("LUT1D size {} is outside 2..={MAX_SHAPER_SIZE}", dims[0]),
+                    ));
                 }
-                let table = values.chunks_exact(3).map(|v| [v[0], v[1], v[2]].map(|c| (f64::from(c) / out_scale) as f32)).collect();
+                let table = values
+                    .chunks_exact(3)
+                    .map(|v| [v[0], v[1], v[2]].map(|c| (f64::from(c) / out_scale) as f32))
+                    .collect();
                 shaper = Some((table, line, ranges.pop()));
                 if !ranges.is_empty() {
-                    return Err(ParseError::at(line, "more than one <Range> before <LUT1D> is not supported"));
+                    return Err(ParseError::at(
+                        line,
+                        "more than one <Range> before <LUT1D> is not supported",
+                    ));
                 }
             }
             "LUT3D" => {
-                let out_scale = bit_depth_scale(node.attribute("outBitDepth").unwrap_or("32f"), line)?;
+                let out_scale =
+                    bit_depth_scale(node.attribute("outBitDepth").unwrap_or("32f"), line)?;
                 let (dims, values) = array_values(node, &doc, 4)?;
                 let n = dims[0];
                 if dims[1] != n || dims[2] != n || !(2..=MAX_CUBE_SIZE).contains(&n) {
-                    return Err(ParseError::at(line, format!("LUT3D dims {:?} must be equal and in 2..={MAX_CUBE_SIZE}", &dims[..3])));
+                    return Err(ParseError::at(
+                        line,
+                        format!(
+                            "LUT3D dims {:?} must be equal and in 2..={MAX_CUBE_SIZE}",
+                            &dims[..3]
+                        ),
+                    ));
                 }
-                let blue_fastest: Vec<Rgb> = values.chunks_exact(3).map(|v| [v[0], v[1], v[2]].map(|c| (f64::from(c) / out_scale) as f32)).collect();
+                let blue_fastest: Vec<Rgb> = values
+                    .chunks_exact(3)
+                    .map(|v| [v[0], v[1], v[2]].map(|c| (f64::from(c) / out_scale) as f32))
+                    .collect();
                 let (lo, hi) = match ranges.pop() {
                     Some(r) => (r.lo as f32, r.hi as f32),
                     None => (0.0, 1.0),
                 };
                 if let Some(extra) = ranges.first() {
-                    return Err(ParseError::at(extra.line, "more than one <Range> before <LUT3D> is not supported"));
+                    return Err(ParseError::at(
+                        extra.line,
+                        "more than one <Range> before <LUT3D> is not supported",
+                    ));
                 }
                 let data = Cube::blue_fastest_to_red_fastest(n, &blue_fastest);
-                cube = Some(Cube::new(n, [lo; 3], [hi; 3], data).map_err(|e| ParseError::at(line, e.to_string()))?);
+                cube = Some(
+                    Cube::new(n, [lo; 3], [hi; 3], data)
+                        .map_err(|e| ParseError::at(line, e.to_string()))?,
+                );
             }
             other => {
-                return Err(ParseError::at(line, format!("CLF node <{other}> is not supported (Kiln reads Range, LUT1D and LUT3D)")));
+                return Err(ParseError::at(
+                    line,
+                    format!(
+                        "CLF node <{other}> is not supported (Kiln reads Range, LUT1D and LUT3D)"
+                    ),
+                ));
             }
         }
     }
@@ -164,15 +263,29 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         None => None,
         Some((table, line, range)) => {
             let (lo, hi) = range.map_or((0.0, 1.0), |r| (r.lo as f32, r.hi as f32));
-            Some(Shaper::new([lo; 3], [hi; 3], table).map_err(|e| ParseError::at(line, e.to_string()))?)
+            Some(
+                Shaper::new([lo; 3], [hi; 3], table)
+                    .map_err(|e| ParseError::at(line, e.to_string()))?,
+            )
         }
     };
-    let title = root.children().find(|c| c.has_tag_name("Description")).and_then(|d| d.text()).map(|t| t.trim().to_string());
-    Ok(Lut { title, shaper, cube })
+    let title = root
+        .children()
+        .find(|c| c.has_tag_name("Description"))
+        .and_then(|d| d.text())
+        .map(|t| t.trim().to_string());
+    Ok(Lut {
+        title,
+        shaper,
+        cube,
+    })
 }
 
 fn escape(text: &str) -> String {
-    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 fn push_range(out: &mut String, lo: f32, hi: f32) {
@@ -199,7 +312,10 @@ pub fn write(lut: &Lut) -> Result<String> {
     let (c_lo, c_hi) = uniform(cube.uniform_domain(), "3D")?;
     let mut out = String::with_capacity(n * n * n * 36 + 4096);
     out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<ProcessList id=\"kiln-lut\" compCLFversion=\"3.0\">\n");
-    out.push_str(&format!("  <Description>{}</Description>\n", escape(lut.title.as_deref().unwrap_or("Written by Kiln lut-tools"))));
+    out.push_str(&format!(
+        "  <Description>{}</Description>\n",
+        escape(lut.title.as_deref().unwrap_or("Written by Kiln lut-tools"))
+    ));
     match &lut.shaper {
         None => push_range(&mut out, c_lo, c_hi),
         Some(shaper) => {
@@ -207,7 +323,13 @@ pub fn write(lut: &Lut) -> Result<String> {
             push_range(&mut out, s_lo, s_hi);
             out.push_str(&format!("  <LUT1D interpolation=\"linear\" inBitDepth=\"32f\" outBitDepth=\"32f\">\n    <Array dim=\"{} 3\">\n", shaper.size()));
             // The 1D outputs address the cube in 0–1.
-            let normalise = |v: f32| if c_lo == 0.0 && c_hi == 1.0 { v } else { ((f64::from(v) - f64::from(c_lo)) / f64::from(c_hi - c_lo)) as f32 };
+            let normalise = |v: f32| {
+                if c_lo == 0.0 && c_hi == 1.0 {
+                    v
+                } else {
+                    ((f64::from(v) - f64::from(c_lo)) / f64::from(c_hi - c_lo)) as f32
+                }
+            };
             push_rows(&mut out, shaper.data().iter().map(|v| v.map(normalise)));
             out.push_str("    </Array>\n  </LUT1D>\n");
         }

@@ -3,7 +3,10 @@
 //! red-fastest entries. A two-point pre-LUT is a linear map and carries the LUT's domain
 //! (`0 2` → `0 1` for the talk's 0–2 input); a longer uniform one is read as a 1D shaper.
 
-use super::text::{content_lines, parse_f32, parse_usize, push_f32, push_triple, read_triples, guard_entries, bytes_after};
+use super::text::{
+    bytes_after, content_lines, guard_entries, parse_f32, parse_usize, push_f32, push_triple,
+    read_triples,
+};
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
 
@@ -17,17 +20,25 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
     let mut lines = content_lines(text).peekable();
     let mut last = 0;
     let mut next = |what: &str| -> Result<(usize, &str), ParseError> {
-        let item = lines.next().ok_or_else(|| ParseError::at(last.max(1), format!("the file ends before {what}")))?;
+        let item = lines
+            .next()
+            .ok_or_else(|| ParseError::at(last.max(1), format!("the file ends before {what}")))?;
         last = item.0;
         Ok(item)
     };
     let (l, magic) = next("the header")?;
     if magic != "CSPLUTV100" {
-        return Err(ParseError::at(l, format!("expected `CSPLUTV100`, found `{magic}`")));
+        return Err(ParseError::at(
+            l,
+            format!("expected `CSPLUTV100`, found `{magic}`"),
+        ));
     }
     let (l, kind) = next("the LUT type")?;
     if kind != "3D" {
-        return Err(ParseError::at(l, format!("only 3D .csp files are read, found `{kind}`")));
+        return Err(ParseError::at(
+            l,
+            format!("only 3D .csp files are read, found `{kind}`"),
+        ));
     }
     let mut title = None;
     let mut prelut_start = next("the pre-LUT")?;
@@ -43,16 +54,29 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
     }
     let mut preluts = Vec::with_capacity(3);
     for channel in 0..3 {
-        let (l, count_text) = if channel == 0 { prelut_start } else { next("the pre-LUT")? };
+        let (l, count_text) = if channel == 0 {
+            prelut_start
+        } else {
+            next("the pre-LUT")?
+        };
         let count = parse_usize(count_text, l, "pre-LUT point count")?;
         if !(2..=MAX_SHAPER_SIZE).contains(&count) {
-            return Err(ParseError::at(l, format!("pre-LUT point count {count} is outside 2..={MAX_SHAPER_SIZE}")));
+            return Err(ParseError::at(
+                l,
+                format!("pre-LUT point count {count} is outside 2..={MAX_SHAPER_SIZE}"),
+            ));
         }
         let mut row = |what: &str| -> Result<Vec<f32>, ParseError> {
             let (line, values) = next(what)?;
-            let v: Vec<f32> = values.split_ascii_whitespace().map(|t| parse_f32(t, line, what)).collect::<Result<_, _>>()?;
+            let v: Vec<f32> = values
+                .split_ascii_whitespace()
+                .map(|t| parse_f32(t, line, what))
+                .collect::<Result<_, _>>()?;
             if v.len() != count {
-                return Err(ParseError::at(line, format!("{what}: expected {count} values, found {}", v.len())));
+                return Err(ParseError::at(
+                    line,
+                    format!("{what}: expected {count} values, found {}", v.len()),
+                ));
             }
             Ok(v)
         };
@@ -61,21 +85,45 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         if inputs.windows(2).any(|w| w[1] <= w[0]) {
             return Err(ParseError::at(l + 1, "pre-LUT inputs must increase"));
         }
-        preluts.push(PreLut { inputs, outputs, line: l });
+        preluts.push(PreLut {
+            inputs,
+            outputs,
+            line: l,
+        });
     }
     let (l, size_line) = next("the size line")?;
-    let sizes: Vec<usize> = size_line.split_ascii_whitespace().map(|t| parse_usize(t, l, "size")).collect::<Result<_, _>>()?;
+    let sizes: Vec<usize> = size_line
+        .split_ascii_whitespace()
+        .map(|t| parse_usize(t, l, "size"))
+        .collect::<Result<_, _>>()?;
     let n = match sizes[..] {
         [a, b, c] if a == b && b == c => a,
-        _ => return Err(ParseError::at(l, format!("expected three equal sizes, found `{size_line}`"))),
+        _ => {
+            return Err(ParseError::at(
+                l,
+                format!("expected three equal sizes, found `{size_line}`"),
+            ))
+        }
     };
     if !(2..=MAX_CUBE_SIZE).contains(&n) {
-        return Err(ParseError::at(l, format!("size {n} is outside 2..={MAX_CUBE_SIZE}")));
+        return Err(ParseError::at(
+            l,
+            format!("size {n} is outside 2..={MAX_CUBE_SIZE}"),
+        ));
     }
-    guard_entries(n * n * n, 6, bytes_after(text, size_line), l, "the size line")?;
+    guard_entries(
+        n * n * n,
+        6,
+        bytes_after(text, size_line),
+        l,
+        "the size line",
+    )?;
     let (data, end) = read_triples(&mut lines, n * n * n, "3D entry", l)?;
     if let Some((line, _)) = lines.next() {
-        return Err(ParseError::at(line, "more entries than the size line declares"));
+        return Err(ParseError::at(
+            line,
+            "more entries than the size line declares",
+        ));
     }
     let to_err = |line: usize| move |e: Error| ParseError::at(line, e.to_string());
 
@@ -84,34 +132,63 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         let mut lo = [0.0; 3];
         let mut hi = [0.0; 3];
         for (c, p) in preluts.iter().enumerate() {
-            let (x0, x1, y0, y1) = (f64::from(p.inputs[0]), f64::from(p.inputs[1]), f64::from(p.outputs[0]), f64::from(p.outputs[1]));
+            let (x0, x1, y0, y1) = (
+                f64::from(p.inputs[0]),
+                f64::from(p.inputs[1]),
+                f64::from(p.outputs[0]),
+                f64::from(p.outputs[1]),
+            );
             if y1 <= y0 {
-                return Err(ParseError::at(p.line, "a pre-LUT whose outputs do not increase is not supported"));
+                return Err(ParseError::at(
+                    p.line,
+                    "a pre-LUT whose outputs do not increase is not supported",
+                ));
             }
             let at = |t: f64| (x0 + (t - y0) * (x1 - x0) / (y1 - y0)) as f32;
             lo[c] = at(0.0);
             hi[c] = at(1.0);
         }
         let cube = Cube::new(n, lo, hi, data).map_err(to_err(end))?;
-        return Ok(Lut { title, shaper: None, cube });
+        return Ok(Lut {
+            title,
+            shaper: None,
+            cube,
+        });
     }
     let size = preluts[0].inputs.len();
     let uniform = preluts.iter().all(|p| {
         p.inputs.len() == size && {
             let (a, b) = (p.inputs[0], p.inputs[size - 1]);
             let step = (b - a) / (size - 1) as f32;
-            p.inputs.iter().enumerate().all(|(i, x)| (x - (a + step * i as f32)).abs() <= 1e-5 * step.abs().max(1e-30) * size as f32)
+            p.inputs.iter().enumerate().all(|(i, x)| {
+                (x - (a + step * i as f32)).abs() <= 1e-5 * step.abs().max(1e-30) * size as f32
+            })
         }
     });
     if !uniform {
-        return Err(ParseError::at(preluts[0].line, "non-uniform pre-LUTs with more than two points are not supported"));
+        return Err(ParseError::at(
+            preluts[0].line,
+            "non-uniform pre-LUTs with more than two points are not supported",
+        ));
     }
     let lo = [0, 1, 2].map(|c| preluts[c].inputs[0]);
     let hi = [0, 1, 2].map(|c| preluts[c].inputs[size - 1]);
-    let table = (0..size).map(|i| [preluts[0].outputs[i], preluts[1].outputs[i], preluts[2].outputs[i]]).collect();
+    let table = (0..size)
+        .map(|i| {
+            [
+                preluts[0].outputs[i],
+                preluts[1].outputs[i],
+                preluts[2].outputs[i],
+            ]
+        })
+        .collect();
     let shaper = Shaper::new(lo, hi, table).map_err(to_err(preluts[0].line))?;
     let cube = Cube::new(n, [0.0; 3], [1.0; 3], data).map_err(to_err(end))?;
-    Ok(Lut { title, shaper: Some(shaper), cube })
+    Ok(Lut {
+        title,
+        shaper: Some(shaper),
+        cube,
+    })
 }
 
 pub fn write(lut: &Lut) -> Result<String> {
@@ -120,7 +197,10 @@ pub fn write(lut: &Lut) -> Result<String> {
     let mut out = String::with_capacity(n * n * n * 30 + 65536);
     out.push_str("CSPLUTV100\n3D\n\n");
     if let Some(title) = &lut.title {
-        out.push_str(&format!("BEGIN METADATA\n{}\nEND METADATA\n\n", title.replace('\n', " ")));
+        out.push_str(&format!(
+            "BEGIN METADATA\n{}\nEND METADATA\n\n",
+            title.replace('\n', " ")
+        ));
     }
     let push_row = |out: &mut String, values: &mut dyn Iterator<Item = f32>| {
         let mut first = true;
@@ -143,11 +223,23 @@ pub fn write(lut: &Lut) -> Result<String> {
             }
             Some(shaper) => {
                 let m = shaper.size();
-                let (s_lo, s_hi) = (f64::from(shaper.domain_min[c]), f64::from(shaper.domain_max[c]));
+                let (s_lo, s_hi) = (
+                    f64::from(shaper.domain_min[c]),
+                    f64::from(shaper.domain_max[c]),
+                );
                 out.push_str(&format!("{m}\n"));
-                push_row(&mut out, &mut (0..m).map(|i| (s_lo + (s_hi - s_lo) * i as f64 / (m - 1) as f64) as f32));
+                push_row(
+                    &mut out,
+                    &mut (0..m).map(|i| (s_lo + (s_hi - s_lo) * i as f64 / (m - 1) as f64) as f32),
+                );
                 // Pre-LUT outputs address the cube in 0–1.
-                let normalise = |v: f32| if lo == 0.0 && hi == 1.0 { v } else { ((f64::from(v) - f64::from(lo)) / f64::from(hi - lo)) as f32 };
+                let normalise = |v: f32| {
+                    if lo == 0.0 && hi == 1.0 {
+                        v
+                    } else {
+                        ((f64::from(v) - f64::from(lo)) / f64::from(hi - lo)) as f32
+                    }
+                };
                 push_row(&mut out, &mut shaper.data().iter().map(|v| normalise(v[c])));
             }
         }

@@ -3,7 +3,10 @@
 //! `LUT_1D_INPUT_RANGE` shaper before `LUT_3D_SIZE` + `LUT_3D_INPUT_RANGE`; the 1D data comes
 //! first). A 1D-only file becomes a shaper in front of a size-2 identity cube, which is exact.
 
-use super::text::{bytes_after, content_lines, guard_entries, parse_floats, parse_usize, push_f32, push_triple, read_triples};
+use super::text::{
+    bytes_after, content_lines, guard_entries, parse_floats, parse_triple_lines, parse_usize,
+    push_f32, push_triple,
+};
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
 
@@ -39,81 +42,134 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             "LUT_3D_SIZE" => {
                 let n = parse_usize(rest, line, "LUT_3D_SIZE")?;
                 if !(2..=MAX_CUBE_SIZE).contains(&n) {
-                    return Err(ParseError::at(line, format!("LUT_3D_SIZE {n} is outside 2..={MAX_CUBE_SIZE}")));
+                    return Err(ParseError::at(
+                        line,
+                        format!("LUT_3D_SIZE {n} is outside 2..={MAX_CUBE_SIZE}"),
+                    ));
                 }
                 header.size_3d = Some(n);
             }
             "LUT_1D_SIZE" => {
                 let n = parse_usize(rest, line, "LUT_1D_SIZE")?;
                 if !(2..=MAX_SHAPER_SIZE).contains(&n) {
-                    return Err(ParseError::at(line, format!("LUT_1D_SIZE {n} is outside 2..={MAX_SHAPER_SIZE}")));
+                    return Err(ParseError::at(
+                        line,
+                        format!("LUT_1D_SIZE {n} is outside 2..={MAX_SHAPER_SIZE}"),
+                    ));
                 }
                 header.size_1d = Some(n);
             }
             "DOMAIN_MIN" => header.domain_min = Some(parse_floats::<3>(rest, line, "DOMAIN_MIN")?),
             "DOMAIN_MAX" => header.domain_max = Some(parse_floats::<3>(rest, line, "DOMAIN_MAX")?),
-            "LUT_3D_INPUT_RANGE" => header.range_3d = Some(parse_floats::<2>(rest, line, "LUT_3D_INPUT_RANGE")?),
-            "LUT_1D_INPUT_RANGE" => header.range_1d = Some(parse_floats::<2>(rest, line, "LUT_1D_INPUT_RANGE")?),
+            "LUT_3D_INPUT_RANGE" => {
+                header.range_3d = Some(parse_floats::<2>(rest, line, "LUT_3D_INPUT_RANGE")?)
+            }
+            "LUT_1D_INPUT_RANGE" => {
+                header.range_1d = Some(parse_floats::<2>(rest, line, "LUT_1D_INPUT_RANGE")?)
+            }
             "LUT_IN_VIDEO_RANGE" | "LUT_OUT_VIDEO_RANGE" => {
-                return Err(ParseError::at(line, format!("{keyword} (video-range scaling) is not supported")));
+                return Err(ParseError::at(
+                    line,
+                    format!("{keyword} (video-range scaling) is not supported"),
+                ));
             }
             other => return Err(ParseError::at(line, format!("unknown keyword `{other}`"))),
         }
     }
     if header.size_3d.is_none() && header.size_1d.is_none() {
-        return Err(ParseError::at(last_line.max(1), "no LUT_3D_SIZE or LUT_1D_SIZE before the data"));
+        return Err(ParseError::at(
+            last_line.max(1),
+            "no LUT_3D_SIZE or LUT_1D_SIZE before the data",
+        ));
     }
     let iridas_domain = header.domain_min.is_some() || header.domain_max.is_some();
     if iridas_domain && (header.range_1d.is_some() || header.range_3d.is_some()) {
-        return Err(ParseError::whole("DOMAIN_MIN/MAX (Iridas) and LUT_*_INPUT_RANGE (Resolve) cannot be mixed"));
+        return Err(ParseError::whole(
+            "DOMAIN_MIN/MAX (Iridas) and LUT_*_INPUT_RANGE (Resolve) cannot be mixed",
+        ));
     }
     if header.size_1d.is_some() && header.size_3d.is_some() && iridas_domain {
-        return Err(ParseError::whole("a file with both a 1D and a 3D table must use LUT_1D/3D_INPUT_RANGE"));
+        return Err(ParseError::whole(
+            "a file with both a 1D and a 3D table must use LUT_1D/3D_INPUT_RANGE",
+        ));
     }
-    let bytes_left = lines.peek().map(|(_, l)| l.len() + bytes_after(text, l)).unwrap_or(0);
+    let bytes_left = lines
+        .peek()
+        .map(|(_, l)| l.len() + bytes_after(text, l))
+        .unwrap_or(0);
     let entries = header.size_1d.unwrap_or(0) + header.size_3d.map_or(0, |n| n * n * n);
-    guard_entries(entries, MIN_LINE, bytes_left, last_line.max(1), "the header")?;
+    guard_entries(
+        entries,
+        MIN_LINE,
+        bytes_left,
+        last_line.max(1),
+        "the header",
+    )?;
 
     let domain = |range: Option<[f32; 2]>| -> ([f32; 3], [f32; 3]) {
         match range {
             Some([lo, hi]) => ([lo; 3], [hi; 3]),
-            None => (header.domain_min.unwrap_or([0.0; 3]), header.domain_max.unwrap_or([1.0; 3])),
+            None => (
+                header.domain_min.unwrap_or([0.0; 3]),
+                header.domain_max.unwrap_or([1.0; 3]),
+            ),
         }
     };
     let at_line = |line: usize| move |e: Error| ParseError::at(line, e.to_string());
 
+    // The data: parsed in parallel, then split into the 1D and 3D tables.
+    let (start, first_data_line) = match lines.peek() {
+        Some(&(line, l)) => (l.as_ptr() as usize - text.as_ptr() as usize, line),
+        None => (text.len(), last_line + 1),
+    };
+    let mut values = parse_triple_lines(text, start, first_data_line, "entry")?;
+    if values.len() != entries {
+        let last_line_no = text.lines().count().max(1);
+        let message = if values.len() < entries {
+            format!(
+                "expected {entries} entries, the file ends after {}",
+                values.len()
+            )
+        } else {
+            format!(
+                "{} entries, more than the {entries} the header declares",
+                values.len()
+            )
+        };
+        return Err(ParseError::at(last_line_no, message));
+    }
+    let cube_data = values.split_off(header.size_1d.unwrap_or(0));
     let shaper = match header.size_1d {
-        Some(n) => {
-            let (data, line) = read_triples(&mut lines, n, "1D entry", last_line)?;
-            last_line = line;
+        Some(_) => {
             let (lo, hi) = domain(header.range_1d);
-            Some(Shaper::new(lo, hi, data).map_err(at_line(line))?)
+            Some(Shaper::new(lo, hi, values).map_err(at_line(first_data_line))?)
         }
         None => None,
     };
     let cube = match header.size_3d {
         Some(n) => {
-            let (data, line) = read_triples(&mut lines, n * n * n, "3D entry", last_line)?;
             let (lo, hi) = domain(header.range_3d);
-            Cube::new(n, lo, hi, data).map_err(at_line(line))?
+            Cube::new(n, lo, hi, cube_data).map_err(at_line(first_data_line))?
         }
         None => {
             // 1D only: the shaper's outputs go through an identity cube spanning them.
             let data = shaper.as_ref().map(|s| s.data()).unwrap_or_default();
             let lo = [0, 1, 2].map(|c| data.iter().map(|v| v[c]).fold(f32::INFINITY, f32::min));
-            let mut hi = [0, 1, 2].map(|c| data.iter().map(|v| v[c]).fold(f32::NEG_INFINITY, f32::max));
+            let mut hi =
+                [0, 1, 2].map(|c| data.iter().map(|v| v[c]).fold(f32::NEG_INFINITY, f32::max));
             for c in 0..3 {
                 if hi[c] <= lo[c] {
                     hi[c] = lo[c] + 1.0;
                 }
             }
-            Cube::identity(2, lo, hi).map_err(at_line(last_line))?
+            Cube::identity(2, lo, hi).map_err(at_line(first_data_line))?
         }
     };
-    if let Some((line, _)) = lines.next() {
-        return Err(ParseError::at(line, "more entries than the header declares"));
-    }
-    Ok(Lut { title: header.title, shaper, cube })
+    Ok(Lut {
+        title: header.title,
+        shaper,
+        cube,
+    })
 }
 
 pub fn write(lut: &Lut) -> Result<String> {
@@ -127,7 +183,10 @@ pub fn write(lut: &Lut) -> Result<String> {
     match &lut.shaper {
         None => {
             out.push_str(&format!("LUT_3D_SIZE {n}\n"));
-            for (keyword, v) in [("DOMAIN_MIN", cube.domain_min), ("DOMAIN_MAX", cube.domain_max)] {
+            for (keyword, v) in [
+                ("DOMAIN_MIN", cube.domain_min),
+                ("DOMAIN_MAX", cube.domain_max),
+            ] {
                 out.push_str(keyword);
                 out.push(' ');
                 push_triple(&mut out, v);
@@ -139,7 +198,10 @@ pub fn write(lut: &Lut) -> Result<String> {
             };
             let (s_lo, s_hi) = range(shaper.uniform_domain(), "1D")?;
             let (c_lo, c_hi) = range(cube.uniform_domain(), "3D")?;
-            out.push_str(&format!("LUT_1D_SIZE {}\nLUT_1D_INPUT_RANGE ", shaper.size()));
+            out.push_str(&format!(
+                "LUT_1D_SIZE {}\nLUT_1D_INPUT_RANGE ",
+                shaper.size()
+            ));
             push_pair(&mut out, s_lo, s_hi);
             out.push_str(&format!("LUT_3D_SIZE {n}\nLUT_3D_INPUT_RANGE "));
             push_pair(&mut out, c_lo, c_hi);

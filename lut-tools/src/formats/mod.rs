@@ -35,7 +35,15 @@ pub struct WriteOptions {
 }
 
 impl Format {
-    pub const ALL: [Format; 7] = [Format::Cube, Format::Spi3d, Format::ThreeDl, Format::Csp, Format::Clf, Format::Exr, Format::Png];
+    pub const ALL: [Format; 7] = [
+        Format::Cube,
+        Format::Spi3d,
+        Format::ThreeDl,
+        Format::Csp,
+        Format::Clf,
+        Format::Exr,
+        Format::Png,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -64,17 +72,27 @@ impl Format {
 
     pub fn from_name(name: &str) -> Option<Format> {
         let name = name.trim_start_matches('.').to_ascii_lowercase();
-        Format::ALL.into_iter().find(|f| f.name() == name).or(match name.as_str() {
-            "xml" => Some(Format::Clf),
-            _ => None,
-        })
+        Format::ALL
+            .into_iter()
+            .find(|f| f.name() == name)
+            .or(match name.as_str() {
+                "xml" => Some(Format::Clf),
+                _ => None,
+            })
     }
 
     pub fn from_path(path: &Path) -> Result<Format> {
         let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
         Format::from_name(ext).ok_or_else(|| {
-            let known: Vec<_> = Format::ALL.iter().map(|f| format!(".{}", f.name())).collect();
-            Error::Usage(format!("{}: unknown LUT extension `.{ext}`; known: {}", path.display(), known.join(", ")))
+            let known: Vec<_> = Format::ALL
+                .iter()
+                .map(|f| format!(".{}", f.name()))
+                .collect();
+            Error::Usage(format!(
+                "{}: unknown LUT extension `.{ext}`; known: {}",
+                path.display(),
+                known.join(", ")
+            ))
         })
     }
 
@@ -86,7 +104,9 @@ impl Format {
         if bytes.starts_with(b"\x89PNG") {
             return Some(Format::Png);
         }
-        let head = std::str::from_utf8(&bytes[..bytes.len().min(4096)]).unwrap_or("").trim_start();
+        let head = std::str::from_utf8(&bytes[..bytes.len().min(4096)])
+            .unwrap_or("")
+            .trim_start();
         if head.starts_with("SPILUT") {
             Some(Format::Spi3d)
         } else if head.starts_with("CSPLUTV100") {
@@ -95,7 +115,11 @@ impl Format {
             Some(Format::Clf)
         } else if head.contains("LUT_3D_SIZE") || head.contains("LUT_1D_SIZE") {
             Some(Format::Cube)
-        } else if head.lines().find(|l| !l.trim().is_empty() && !l.starts_with('#')).is_some_and(|l| l.split_ascii_whitespace().all(|t| t.parse::<f32>().is_ok())) {
+        } else if head
+            .lines()
+            .find(|l| !l.trim().is_empty() && !l.starts_with('#'))
+            .is_some_and(|l| l.split_ascii_whitespace().all(|t| t.parse::<f32>().is_ok()))
+        {
             Some(Format::ThreeDl)
         } else {
             None
@@ -106,7 +130,10 @@ impl Format {
     pub fn read(self, bytes: &[u8], source: &str) -> Result<Lut> {
         let text = || {
             std::str::from_utf8(bytes).map_err(|e| Error::Parse {
-                location: crate::error::Location { source: source.to_string(), line: None },
+                location: crate::error::Location {
+                    source: source.to_string(),
+                    line: None,
+                },
                 message: format!("not UTF-8 text ({e}); is this a {} file?", self.name()),
             })
         };
@@ -138,7 +165,9 @@ impl Format {
 /// Refuses LUTs that a 0–1-only format cannot hold, naming the formats that can.
 fn require_unit_domain(lut: &Lut, format: &str) -> Result<()> {
     if lut.shaper.is_some() {
-        return Err(Error::Unsupported(format!("{format} holds no 1D shaper; write .cube, .csp or .clf instead")));
+        return Err(Error::Unsupported(format!(
+            "{format} holds no 1D shaper; write .cube, .csp or .clf instead"
+        )));
     }
     if lut.cube.domain_min != [0.0; 3] || lut.cube.domain_max != [1.0; 3] {
         return Err(Error::Unsupported(format!(

@@ -2,30 +2,52 @@
 //! `r_index g_index b_index r g b` line per entry (blue fastest by convention, any order read).
 //! The domain is fixed at 0–1 and there is no shaper.
 
-use super::text::{bytes_after, content_lines, guard_entries, parse_floats, parse_usize, push_triple};
+use super::text::{
+    bytes_after, content_lines, guard_entries, parse_floats, parse_usize, push_triple,
+};
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
 
 pub fn read(text: &str) -> Result<Lut, ParseError> {
     let mut lines = content_lines(text);
-    let mut next = |what: &str, after: usize| lines.next().ok_or_else(|| ParseError::at(after.max(1), format!("the file ends before {what}")));
+    let mut next = |what: &str, after: usize| {
+        lines
+            .next()
+            .ok_or_else(|| ParseError::at(after.max(1), format!("the file ends before {what}")))
+    };
     let (l1, magic) = next("the SPILUT header", 0)?;
     if !magic.starts_with("SPILUT") {
-        return Err(ParseError::at(l1, format!("expected `SPILUT 1.0`, found `{magic}`")));
+        return Err(ParseError::at(
+            l1,
+            format!("expected `SPILUT 1.0`, found `{magic}`"),
+        ));
     }
     let (l2, dims) = next("the `3 3` line", l1)?;
     if dims.split_ascii_whitespace().collect::<Vec<_>>() != ["3", "3"] {
-        return Err(ParseError::at(l2, format!("expected `3 3` (a 3D LUT), found `{dims}`")));
+        return Err(ParseError::at(
+            l2,
+            format!("expected `3 3` (a 3D LUT), found `{dims}`"),
+        ));
     }
     let (l3, size_line) = next("the size line", l2)?;
-    let sizes: Vec<usize> =
-        size_line.split_ascii_whitespace().map(|t| parse_usize(t, l3, "size")).collect::<Result<_, _>>()?;
+    let sizes: Vec<usize> = size_line
+        .split_ascii_whitespace()
+        .map(|t| parse_usize(t, l3, "size"))
+        .collect::<Result<_, _>>()?;
     let n = match sizes[..] {
         [a, b, c] if a == b && b == c => a,
-        _ => return Err(ParseError::at(l3, format!("expected three equal sizes, found `{size_line}`"))),
+        _ => {
+            return Err(ParseError::at(
+                l3,
+                format!("expected three equal sizes, found `{size_line}`"),
+            ))
+        }
     };
     if !(2..=MAX_CUBE_SIZE).contains(&n) {
-        return Err(ParseError::at(l3, format!("size {n} is outside 2..={MAX_CUBE_SIZE}")));
+        return Err(ParseError::at(
+            l3,
+            format!("size {n} is outside 2..={MAX_CUBE_SIZE}"),
+        ));
     }
     let count = n * n * n;
     // Shortest entry line: `0 0 0 0 0 0\n`.
@@ -34,23 +56,45 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
     let mut seen = vec![false; count];
     let mut last = l3;
     for _ in 0..count {
-        let (line, entry) = next("all entries", last).map_err(|_| ParseError::at(last, format!("expected {count} entries, the file ends early")))?;
+        let (line, entry) = next("all entries", last).map_err(|_| {
+            ParseError::at(
+                last,
+                format!("expected {count} entries, the file ends early"),
+            )
+        })?;
         last = line;
         let v = parse_floats::<6>(entry, line, "entry")?;
         let idx = [v[0], v[1], v[2]].map(|i| i as usize);
-        if [v[0], v[1], v[2]].iter().any(|i| *i < 0.0 || i.fract() != 0.0) || idx.iter().any(|i| *i >= n) {
-            return Err(ParseError::at(line, format!("indices {} {} {} are not integers in 0..{n}", v[0], v[1], v[2])));
+        if [v[0], v[1], v[2]]
+            .iter()
+            .any(|i| *i < 0.0 || i.fract() != 0.0)
+            || idx.iter().any(|i| *i >= n)
+        {
+            return Err(ParseError::at(
+                line,
+                format!(
+                    "indices {} {} {} are not integers in 0..{n}",
+                    v[0], v[1], v[2]
+                ),
+            ));
         }
         let at = idx[0] + n * (idx[1] + n * idx[2]);
         if std::mem::replace(&mut seen[at], true) {
-            return Err(ParseError::at(line, format!("entry {} {} {} appears twice", idx[0], idx[1], idx[2])));
+            return Err(ParseError::at(
+                line,
+                format!("entry {} {} {} appears twice", idx[0], idx[1], idx[2]),
+            ));
         }
         data[at] = [v[3], v[4], v[5]];
     }
     if let Some((line, _)) = lines.next() {
-        return Err(ParseError::at(line, "more entries than the size line declares"));
+        return Err(ParseError::at(
+            line,
+            "more entries than the size line declares",
+        ));
     }
-    let cube = Cube::new(n, [0.0; 3], [1.0; 3], data).map_err(|e| ParseError::at(last, e.to_string()))?;
+    let cube =
+        Cube::new(n, [0.0; 3], [1.0; 3], data).map_err(|e| ParseError::at(last, e.to_string()))?;
     Ok(Lut::new(cube))
 }
 

@@ -45,7 +45,9 @@ fn lattice_pixel(cube: &Cube, x: usize, y: usize) -> Rgb {
 
 fn no_shaper(lut: &Lut, format: &str) -> Result<()> {
     if lut.shaper.is_some() {
-        return Err(Error::Unsupported(format!("{format} strips hold no 1D shaper; write .cube, .csp or .clf")));
+        return Err(Error::Unsupported(format!(
+            "{format} strips hold no 1D shaper; write .cube, .csp or .clf"
+        )));
     }
     Ok(())
 }
@@ -54,13 +56,21 @@ pub fn read_exr(bytes: &[u8]) -> Result<Lut, ParseError> {
     let bad = |e: exr::error::Error| ParseError::whole(format!("not a readable EXR: {e}"));
     // Check the size in the header before any pixel is allocated.
     let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false).map_err(bad)?;
-    let header = meta.headers.first().ok_or_else(|| ParseError::whole("the EXR has no layers"))?;
+    let header = meta
+        .headers
+        .first()
+        .ok_or_else(|| ParseError::whole("the EXR has no layers"))?;
     let n = strip_size(header.layer_size.width(), header.layer_size.height())?;
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
         .rgb_channels(
-            |resolution, _| (resolution.width(), vec![[0.0f32; 3]; resolution.width() * resolution.height()]),
+            |resolution, _| {
+                (
+                    resolution.width(),
+                    vec![[0.0f32; 3]; resolution.width() * resolution.height()],
+                )
+            },
             |(width, pixels): &mut (usize, Vec<Rgb>), position, (r, g, b): (f32, f32, f32)| {
                 pixels[position.y() * *width + position.x()] = [r, g, b];
             },
@@ -72,15 +82,26 @@ pub fn read_exr(bytes: &[u8]) -> Result<Lut, ParseError> {
     let layer = &image.layer_data;
     let pixels = &layer.channel_data.pixels.1;
     if let Some(i) = pixels.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-        return Err(ParseError::whole(format!("pixel ({}, {}) is not finite: {:?}", i % (n * n), i / (n * n), pixels[i])));
+        return Err(ParseError::whole(format!(
+            "pixel ({}, {}) is not finite: {:?}",
+            i % (n * n),
+            i / (n * n),
+            pixels[i]
+        )));
     }
-    let vec3 = |name: &str| match layer.attributes.other.get(&Text::from(name)).or_else(|| image.attributes.other.get(&Text::from(name))) {
+    let vec3 = |name: &str| match layer
+        .attributes
+        .other
+        .get(&Text::from(name))
+        .or_else(|| image.attributes.other.get(&Text::from(name)))
+    {
         Some(AttributeValue::FloatVec3((a, b, c))) => Some([*a, *b, *c]),
         _ => None,
     };
     let lo = vec3(DOMAIN_MIN_ATTR).unwrap_or([0.0; 3]);
     let hi = vec3(DOMAIN_MAX_ATTR).unwrap_or([DEFAULT_INPUT_MAX as f32; 3]);
-    let cube = Cube::new(n, lo, hi, strip_to_lattice(n, pixels)).map_err(|e| ParseError::whole(e.to_string()))?;
+    let cube = Cube::new(n, lo, hi, strip_to_lattice(n, pixels))
+        .map_err(|e| ParseError::whole(e.to_string()))?;
     Ok(Lut::new(cube))
 }
 
@@ -90,28 +111,48 @@ pub fn write_exr(lut: &Lut, half: bool) -> Result<Vec<u8>> {
     let n = cube.size();
     let mut attributes = LayerAttributes::named("lut");
     let (lo, hi) = (cube.domain_min, cube.domain_max);
-    attributes.other.insert(Text::from(DOMAIN_MIN_ATTR), AttributeValue::FloatVec3((lo[0], lo[1], lo[2])));
-    attributes.other.insert(Text::from(DOMAIN_MAX_ATTR), AttributeValue::FloatVec3((hi[0], hi[1], hi[2])));
+    attributes.other.insert(
+        Text::from(DOMAIN_MIN_ATTR),
+        AttributeValue::FloatVec3((lo[0], lo[1], lo[2])),
+    );
+    attributes.other.insert(
+        Text::from(DOMAIN_MAX_ATTR),
+        AttributeValue::FloatVec3((hi[0], hi[1], hi[2])),
+    );
     let mut out = Cursor::new(Vec::new());
     let failed = |e: exr::error::Error| Error::Unsupported(format!("EXR encoding failed: {e}"));
     if half {
         let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
             let v = lattice_pixel(cube, p.x(), p.y());
-            (f16::from_f32(v[0]), f16::from_f32(v[1]), f16::from_f32(v[2]))
+            (
+                f16::from_f32(v[0]),
+                f16::from_f32(v[1]),
+                f16::from_f32(v[2]),
+            )
         });
-        Image::from_layer(Layer::new((n * n, n), attributes, Encoding::FAST_LOSSLESS, channels))
-            .write()
-            .to_buffered(&mut out)
-            .map_err(failed)?;
+        Image::from_layer(Layer::new(
+            (n * n, n),
+            attributes,
+            Encoding::FAST_LOSSLESS,
+            channels,
+        ))
+        .write()
+        .to_buffered(&mut out)
+        .map_err(failed)?;
     } else {
         let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
             let v = lattice_pixel(cube, p.x(), p.y());
             (v[0], v[1], v[2])
         });
-        Image::from_layer(Layer::new((n * n, n), attributes, Encoding::FAST_LOSSLESS, channels))
-            .write()
-            .to_buffered(&mut out)
-            .map_err(failed)?;
+        Image::from_layer(Layer::new(
+            (n * n, n),
+            attributes,
+            Encoding::FAST_LOSSLESS,
+            channels,
+        ))
+        .write()
+        .to_buffered(&mut out)
+        .map_err(failed)?;
     }
     Ok(out.into_inner())
 }
@@ -132,26 +173,52 @@ pub fn read_png(bytes: &[u8]) -> Result<Lut, ParseError> {
     let frame = reader.next_frame(&mut buffer).map_err(bad)?;
     let channels = frame.color_type.samples();
     if channels < 3 {
-        return Err(ParseError::whole("a LUT strip must be RGB or RGBA, not greyscale"));
+        return Err(ParseError::whole(
+            "a LUT strip must be RGB or RGBA, not greyscale",
+        ));
     }
-    let bytes_per = if frame.bit_depth == png::BitDepth::Sixteen { 2 } else { 1 };
+    let bytes_per = if frame.bit_depth == png::BitDepth::Sixteen {
+        2
+    } else {
+        1
+    };
     let max = if bytes_per == 2 { 65535.0 } else { 255.0 };
     let sample = |i: usize| -> f32 {
-        let v = if bytes_per == 2 { u16::from_be_bytes([buffer[2 * i], buffer[2 * i + 1]]) as f32 } else { buffer[i] as f32 };
+        let v = if bytes_per == 2 {
+            u16::from_be_bytes([buffer[2 * i], buffer[2 * i + 1]]) as f32
+        } else {
+            buffer[i] as f32
+        };
         v / max
     };
-    let pixels: Vec<Rgb> = (0..n * n * n).map(|p| [sample(p * channels), sample(p * channels + 1), sample(p * channels + 2)]).collect();
+    let pixels: Vec<Rgb> = (0..n * n * n)
+        .map(|p| {
+            [
+                sample(p * channels),
+                sample(p * channels + 1),
+                sample(p * channels + 2),
+            ]
+        })
+        .collect();
     let (lo, hi) = match domain {
         None => (0.0, DEFAULT_INPUT_MAX as f32),
         Some(text) => {
-            let v: Vec<f32> = text.split_ascii_whitespace().filter_map(|t| t.parse().ok()).collect();
+            let v: Vec<f32> = text
+                .split_ascii_whitespace()
+                .filter_map(|t| t.parse().ok())
+                .collect();
             match v[..] {
                 [lo, hi] if lo.is_finite() && hi.is_finite() => (lo, hi),
-                _ => return Err(ParseError::whole(format!("the {PNG_DOMAIN_KEY} text `{text}` is not `min max`"))),
+                _ => {
+                    return Err(ParseError::whole(format!(
+                        "the {PNG_DOMAIN_KEY} text `{text}` is not `min max`"
+                    )))
+                }
             }
         }
     };
-    let cube = Cube::new(n, [lo; 3], [hi; 3], strip_to_lattice(n, &pixels)).map_err(|e| ParseError::whole(e.to_string()))?;
+    let cube = Cube::new(n, [lo; 3], [hi; 3], strip_to_lattice(n, &pixels))
+        .map_err(|e| ParseError::whole(e.to_string()))?;
     Ok(Lut::new(cube))
 }
 
@@ -167,14 +234,21 @@ pub fn write_png(lut: &Lut) -> Result<Vec<u8>> {
     for y in 0..n {
         for x in 0..n * n {
             for c in lattice_pixel(cube, x, y) {
-                data.extend_from_slice(&((c.clamp(0.0, 1.0) * 65535.0).round() as u16).to_be_bytes());
+                data.extend_from_slice(
+                    &((c.clamp(0.0, 1.0) * 65535.0).round() as u16).to_be_bytes(),
+                );
             }
         }
     }
     encode_png16(&data, (n * n) as u32, n as u32, Some(format!("{lo} {hi}")))
 }
 
-pub fn encode_png16(data: &[u8], width: u32, height: u32, domain: Option<String>) -> Result<Vec<u8>> {
+pub fn encode_png16(
+    data: &[u8],
+    width: u32,
+    height: u32,
+    domain: Option<String>,
+) -> Result<Vec<u8>> {
     let failed = |e: png::EncodingError| Error::Unsupported(format!("PNG encoding failed: {e}"));
     let mut out = Vec::new();
     {
@@ -182,7 +256,9 @@ pub fn encode_png16(data: &[u8], width: u32, height: u32, domain: Option<String>
         encoder.set_color(png::ColorType::Rgb);
         encoder.set_depth(png::BitDepth::Sixteen);
         if let Some(domain) = domain {
-            encoder.add_text_chunk(PNG_DOMAIN_KEY.to_string(), domain).map_err(failed)?;
+            encoder
+                .add_text_chunk(PNG_DOMAIN_KEY.to_string(), domain)
+                .map_err(failed)?;
         }
         let mut writer = encoder.write_header().map_err(failed)?;
         writer.write_image_data(data).map_err(failed)?;

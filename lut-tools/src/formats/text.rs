@@ -15,35 +15,57 @@ pub fn content_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
 pub fn parse_f32(token: &str, line: usize, what: &str) -> Result<f32, ParseError> {
     match token.parse::<f32>() {
         Ok(v) if v.is_finite() => Ok(v),
-        Ok(v) => Err(ParseError::at(line, format!("{what} is not finite: `{token}` ({v})"))),
-        Err(_) => Err(ParseError::at(line, format!("{what}: `{token}` is not a number"))),
+        Ok(v) => Err(ParseError::at(
+            line,
+            format!("{what} is not finite: `{token}` ({v})"),
+        )),
+        Err(_) => Err(ParseError::at(
+            line,
+            format!("{what}: `{token}` is not a number"),
+        )),
     }
 }
 
 pub fn parse_usize(token: &str, line: usize, what: &str) -> Result<usize, ParseError> {
-    token
-        .parse::<usize>()
-        .map_err(|_| ParseError::at(line, format!("{what}: `{token}` is not a non-negative integer")))
+    token.parse::<usize>().map_err(|_| {
+        ParseError::at(
+            line,
+            format!("{what}: `{token}` is not a non-negative integer"),
+        )
+    })
 }
 
 /// Exactly `N` numbers on a line.
-pub fn parse_floats<const N: usize>(line_text: &str, line: usize, what: &str) -> Result<[f32; N], ParseError> {
+pub fn parse_floats<const N: usize>(
+    line_text: &str,
+    line: usize,
+    what: &str,
+) -> Result<[f32; N], ParseError> {
     let mut out = [0.0; N];
     let mut tokens = line_text.split_ascii_whitespace();
     for (i, slot) in out.iter_mut().enumerate() {
-        let token = tokens
-            .next()
-            .ok_or_else(|| ParseError::at(line, format!("{what}: expected {N} numbers, found {i}")))?;
+        let token = tokens.next().ok_or_else(|| {
+            ParseError::at(line, format!("{what}: expected {N} numbers, found {i}"))
+        })?;
         *slot = parse_f32(token, line, what)?;
     }
     if tokens.next().is_some() {
-        return Err(ParseError::at(line, format!("{what}: expected {N} numbers, found more")));
+        return Err(ParseError::at(
+            line,
+            format!("{what}: expected {N} numbers, found more"),
+        ));
     }
     Ok(out)
 }
 
 /// Refuses to allocate for `entries` lines of `min_line_bytes` each when fewer bytes follow.
-pub fn guard_entries(entries: usize, min_line_bytes: usize, bytes_left: usize, line: usize, what: &str) -> Result<(), ParseError> {
+pub fn guard_entries(
+    entries: usize,
+    min_line_bytes: usize,
+    bytes_left: usize,
+    line: usize,
+    what: &str,
+) -> Result<(), ParseError> {
     let needed = entries.saturating_mul(min_line_bytes).saturating_sub(1);
     if needed > bytes_left {
         return Err(ParseError::at(
@@ -66,7 +88,10 @@ pub fn read_triples<'a>(
         let Some((line, text)) = lines.next() else {
             return Err(ParseError::at(
                 last_line,
-                format!("{what}: expected {count} entries, the file ends after {}", out.len()),
+                format!(
+                    "{what}: expected {count} entries, the file ends after {}",
+                    out.len()
+                ),
             ));
         };
         out.push(parse_floats::<3>(text, line, what)?);
@@ -94,4 +119,57 @@ pub fn push_triple(out: &mut String, v: Rgb) {
 pub fn bytes_after(text: &str, line_text: &str) -> usize {
     let end = line_text.as_ptr() as usize - text.as_ptr() as usize + line_text.len();
     text.len().saturating_sub(end)
+}
+
+/// Parses every non-comment line of `text[start..]` as three numbers, in parallel chunks split
+/// at line ends. `first_line` is the line number at `start`. Errors carry the true line.
+pub fn parse_triple_lines(
+    text: &str,
+    start: usize,
+    first_line: usize,
+    what: &str,
+) -> Result<Vec<Rgb>, ParseError> {
+    use rayon::prelude::*;
+    let data = &text[start..];
+    let pieces = (rayon::current_num_threads() * 4).max(1);
+    let mut chunks = Vec::with_capacity(pieces);
+    let mut from = 0;
+    while from < data.len() {
+        let mut to = (from + data.len() / pieces + 1).min(data.len());
+        while to < data.len() && data.as_bytes()[to - 1] != b'\n' {
+            to += 1;
+        }
+        chunks.push(from..to);
+        from = to;
+    }
+    let parsed: Vec<Result<Vec<Rgb>, (usize, ParseError)>> = chunks
+        .par_iter()
+        .map(|range| {
+            let chunk = &data[range.clone()];
+            let mut out = Vec::with_capacity(chunk.len() / 16);
+            for (i, line) in chunk.lines().enumerate() {
+                let line = line.trim();
+                if line.is_empty() || line.starts_with('#') {
+                    continue;
+                }
+                out.push(parse_floats::<3>(line, i, what).map_err(|e| (range.start, e))?);
+            }
+            Ok(out)
+        })
+        .collect();
+    let mut out = Vec::with_capacity(parsed.iter().map(|p| p.as_ref().map_or(0, Vec::len)).sum());
+    for piece in parsed {
+        match piece {
+            Ok(values) => out.extend_from_slice(&values),
+            Err((chunk_start, mut e)) => {
+                let before = data.as_bytes()[..chunk_start]
+                    .iter()
+                    .filter(|b| **b == b'\n')
+                    .count();
+                e.line = e.line.map(|local| first_line + before + local);
+                return Err(e);
+            }
+        }
+    }
+    Ok(out)
 }

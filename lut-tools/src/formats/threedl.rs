@@ -20,7 +20,11 @@ pub enum ThreeDlDepth {
 pub fn read(text: &str) -> Result<Lut, ParseError> {
     let mut rows: Vec<(usize, &str)> = Vec::new();
     for (line, l) in content_lines(text) {
-        if l.starts_with("3DMESH") || l.starts_with("Mesh") || l.starts_with("LUT8") || l.starts_with("gamma") {
+        if l.starts_with("3DMESH")
+            || l.starts_with("Mesh")
+            || l.starts_with("LUT8")
+            || l.starts_with("gamma")
+        {
             continue;
         }
         rows.push((line, l));
@@ -32,15 +36,24 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
     let has_mesh = first.split_ascii_whitespace().count() != 3 || !is_cube(rows.len());
     let entries = if has_mesh { &rows[1..] } else { &rows[..] };
     let n = cube_root(entries.len()).ok_or_else(|| {
-        ParseError::at(first_line, format!("{} entry lines is not a cube number N³", entries.len()))
+        ParseError::at(
+            first_line,
+            format!("{} entry lines is not a cube number N³", entries.len()),
+        )
     })?;
     if !(2..=MAX_CUBE_SIZE).contains(&n) {
-        return Err(ParseError::at(first_line, format!("size {n} is outside 2..={MAX_CUBE_SIZE}")));
+        return Err(ParseError::at(
+            first_line,
+            format!("size {n} is outside 2..={MAX_CUBE_SIZE}"),
+        ));
     }
     if has_mesh {
         let mesh = first.split_ascii_whitespace().count();
         if mesh != n {
-            return Err(ParseError::at(first_line, format!("the mesh line has {mesh} values for a {n}³ lattice")));
+            return Err(ParseError::at(
+                first_line,
+                format!("the mesh line has {mesh} values for a {n}³ lattice"),
+            ));
         }
     }
     let mut values = Vec::with_capacity(entries.len());
@@ -50,7 +63,9 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         let mut v = [0.0f32; 3];
         let mut tokens = l.split_ascii_whitespace();
         for slot in &mut v {
-            let t = tokens.next().ok_or_else(|| ParseError::at(line, "expected 3 numbers"))?;
+            let t = tokens
+                .next()
+                .ok_or_else(|| ParseError::at(line, "expected 3 numbers"))?;
             is_float |= t.contains(['.', 'e', 'E']);
             *slot = parse_f32(t, line, "entry")?;
         }
@@ -61,16 +76,23 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         values.push(v);
     }
     if !is_float {
-        let bits = [8u32, 10, 12, 14, 16].into_iter().find(|b| max <= ((1u32 << b) - 1) as f32).ok_or_else(|| {
-            ParseError::at(first_line, format!("the largest value {max} is beyond 16-bit integer codes"))
-        })?;
+        let bits = [8u32, 10, 12, 14, 16]
+            .into_iter()
+            .find(|b| max <= ((1u32 << b) - 1) as f32)
+            .ok_or_else(|| {
+                ParseError::at(
+                    first_line,
+                    format!("the largest value {max} is beyond 16-bit integer codes"),
+                )
+            })?;
         let scale = 1.0 / ((1u32 << bits) - 1) as f32;
         for v in &mut values {
             *v = v.map(|c| c * scale);
         }
     }
     let data = Cube::blue_fastest_to_red_fastest(n, &values);
-    let cube = Cube::new(n, [0.0; 3], [1.0; 3], data).map_err(|e| ParseError::at(first_line, e.to_string()))?;
+    let cube = Cube::new(n, [0.0; 3], [1.0; 3], data)
+        .map_err(|e| ParseError::at(first_line, e.to_string()))?;
     Ok(Lut::new(cube))
 }
 
@@ -88,7 +110,9 @@ pub fn write(lut: &Lut, depth: ThreeDlDepth) -> Result<String> {
     let n = lut.cube.size();
     let mut out = String::with_capacity(n * n * n * 30);
     // Input mesh in 10-bit codes.
-    let mesh: Vec<String> = (0..n).map(|i| ((i * 1023) as f64 / (n - 1) as f64).round().to_string()).collect();
+    let mesh: Vec<String> = (0..n)
+        .map(|i| ((i * 1023) as f64 / (n - 1) as f64).round().to_string())
+        .collect();
     out.push_str(&mesh.join(" "));
     out.push('\n');
     for (_, v) in lut.cube.blue_fastest() {

@@ -116,17 +116,19 @@ impl HableCurve {
     }
 
     /// `f(x)` of the published formula, for `x >= 0`, evaluated without cancellation or overflow.
+    #[inline]
     pub fn raw(&self, x: f64) -> f64 {
         if x <= 1.0 {
-            x * self.p.mul_add(x, self.q) / (self.f * (self.a * x + self.b).mul_add(x, self.df))
+            x * (self.p * x + self.q) / (self.f * ((self.a * x + self.b) * x + self.df))
         } else {
             // Divide through by x² so that 1e30 (or more) stays finite.
             let r = 1.0 / x;
-            self.q.mul_add(r, self.p) / (self.f * (self.df * r + self.b).mul_add(r, self.a))
+            (self.q * r + self.p) / (self.f * ((self.df * r + self.b) * r + self.a))
         }
     }
 
     /// The tonemap as baked: `f(max(x,0)·2^bias) / f(W)` (unnormalised when `W` is 0).
+    #[inline]
     pub fn eval(&self, x: f64) -> f64 {
         let x = if x > 0.0 { x * self.input_scale } else { 0.0 };
         self.raw(x) * self.output_scale
@@ -167,18 +169,36 @@ impl HableCurve {
             }
         }
         if p.toe_denominator == 0.0 {
-            return Err(("toe_denominator", "must not be 0 (the curve divides by E/F)".into()));
+            return Err((
+                "toe_denominator",
+                "must not be 0 (the curve divides by E/F)".into(),
+            ));
         }
         if p.white_point < 0.0 {
-            return Err(("white_point", format!("must be 0 (unnormalised) or positive, got {}", p.white_point)));
+            return Err((
+                "white_point",
+                format!(
+                    "must be 0 (unnormalised) or positive, got {}",
+                    p.white_point
+                ),
+            ));
         }
         if !(-64.0..=64.0).contains(&p.exposure_bias) {
-            return Err(("exposure_bias", format!("{} stops is outside -64..=64", p.exposure_bias)));
+            return Err((
+                "exposure_bias",
+                format!("{} stops is outside -64..=64", p.exposure_bias),
+            ));
         }
         let x_max = x_max * self.input_scale;
         let span = x_max.max(p.white_point);
-        if let Some(pole) = first_root_in(self.a * self.f, self.b * self.f, self.df * self.f, 0.0, span)
-            .or_else(|| (self.denominator(0.0) == 0.0).then_some(0.0))
+        if let Some(pole) = first_root_in(
+            self.a * self.f,
+            self.b * self.f,
+            self.df * self.f,
+            0.0,
+            span,
+        )
+        .or_else(|| (self.denominator(0.0) == 0.0).then_some(0.0))
         {
             return Err((
                 "shoulder_strength",
@@ -202,7 +222,11 @@ impl HableCurve {
         let (c2, c1, c0) = self.slope_quadratic();
         let slope_at = |x: f64| c2.mul_add(x * x, c1.mul_add(x, c0));
         let mut probes = vec![0.0, x_max];
-        probes.extend(roots(c2, c1, c0).into_iter().filter(|r| *r > 0.0 && *r < x_max));
+        probes.extend(
+            roots(c2, c1, c0)
+                .into_iter()
+                .filter(|r| *r > 0.0 && *r < x_max),
+        );
         probes.sort_by(f64::total_cmp);
         for w in probes.windows(2) {
             let mid = 0.5 * (w[0] + w[1]);
@@ -222,7 +246,10 @@ impl HableCurve {
             warnings.push(format!("f(0) = {at_zero}, not 0"));
         }
         if self.eval(0.18 / self.input_scale) < 0.0 {
-            return Err(("toe_numerator", "the curve is negative at mid grey (0.18)".into()));
+            return Err((
+                "toe_numerator",
+                "the curve is negative at mid grey (0.18)".into(),
+            ));
         }
         Ok(warnings)
     }
@@ -245,7 +272,10 @@ pub(crate) fn roots(a: f64, b: f64, c: f64) -> Vec<f64> {
 }
 
 fn first_root_in(a: f64, b: f64, c: f64, lo: f64, hi: f64) -> Option<f64> {
-    roots(a, b, c).into_iter().filter(|r| *r >= lo && *r <= hi).min_by(f64::total_cmp)
+    roots(a, b, c)
+        .into_iter()
+        .filter(|r| *r >= lo && *r <= hi)
+        .min_by(f64::total_cmp)
 }
 
 #[cfg(test)]
@@ -253,7 +283,11 @@ mod tests {
     use super::*;
 
     fn preset(name: &str) -> HableParams {
-        HABLE_PRESETS.iter().find(|(n, _)| *n == name).map(|(_, p)| *p).expect("preset")
+        HABLE_PRESETS
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, p)| *p)
+            .expect("preset")
     }
 
     #[test]
@@ -309,7 +343,10 @@ mod tests {
     fn negative_white_point_is_an_error() {
         let mut p = preset("uncharted2-gdc");
         p.white_point = -1.0;
-        assert_eq!(HableCurve::new(p).check(5.0).expect_err("negative").0, "white_point");
+        assert_eq!(
+            HableCurve::new(p).check(5.0).expect_err("negative").0,
+            "white_point"
+        );
     }
 
     #[test]

@@ -51,7 +51,11 @@ fn default_log2_offset() -> f64 {
 
 impl Default for Domain {
     fn default() -> Self {
-        Self { shaper: LatticeSpacing::Srgb, max: DEFAULT_INPUT_MAX, log2_offset: default_log2_offset() }
+        Self {
+            shaper: LatticeSpacing::Srgb,
+            max: DEFAULT_INPUT_MAX,
+            log2_offset: default_log2_offset(),
+        }
     }
 }
 
@@ -89,7 +93,10 @@ impl Recipe {
     /// Parses recipe JSON; the error names `source` with serde's line and the offending field.
     pub fn from_json(text: &str, source: &str) -> Result<Self> {
         serde_json::from_str(text).map_err(|e| Error::Parse {
-            location: crate::error::Location { source: source.to_string(), line: Some(e.line()) },
+            location: crate::error::Location {
+                source: source.to_string(),
+                line: Some(e.line()),
+            },
             message: format!("bad recipe: {e}"),
         })
     }
@@ -102,26 +109,50 @@ impl Recipe {
     pub fn compile(&self) -> Result<Compiled> {
         let d = self.domain;
         if !(d.max.is_finite() && d.max > 0.0 && d.max <= 16.0) {
-            return Err(Error::recipe("domain.max", format!("must be in (0, 16], got {}", d.max)));
+            return Err(Error::recipe(
+                "domain.max",
+                format!("must be in (0, 16], got {}", d.max),
+            ));
         }
         if !(d.log2_offset.is_finite() && d.log2_offset > 0.0) {
-            return Err(Error::recipe("domain.log2_offset", format!("must be > 0, got {}", d.log2_offset)));
+            return Err(Error::recipe(
+                "domain.log2_offset",
+                format!("must be > 0, got {}", d.log2_offset),
+            ));
         }
         let x_max = srgb::decode(d.max);
         let mut bounds = [Interval { lo: 0.0, hi: x_max }; 3];
         let mut ops = Vec::with_capacity(self.ops.len());
         let mut warnings = Vec::new();
+        let mut source = Vec::with_capacity(self.ops.len());
         for (i, op) in self.ops.iter().enumerate() {
-            let (compiled, op_warnings) =
-                op.compile(bounds).map_err(|(field, message)| Error::recipe(format!("ops[{i}].{field}"), message))?;
+            let (compiled, op_warnings) = op
+                .compile(bounds)
+                .map_err(|(field, message)| Error::recipe(format!("ops[{i}].{field}"), message))?;
             warnings.extend(op_warnings.into_iter().map(|w| format!("ops[{i}]: {w}")));
-            bounds = compiled.bounds(bounds);
-            if bounds.iter().any(|b| !(b.lo.is_finite() && b.hi.is_finite())) {
-                return Err(Error::recipe(format!("ops[{i}]"), "values overflow to infinity over the domain"));
+            for step in compiled {
+                bounds = step.bounds(bounds);
+                if bounds
+                    .iter()
+                    .any(|b| !(b.lo.is_finite() && b.hi.is_finite()))
+                {
+                    return Err(Error::recipe(
+                        format!("ops[{i}]"),
+                        "values overflow to infinity over the domain",
+                    ));
+                }
+                ops.push(step);
+                source.push(i);
             }
-            ops.push(compiled);
         }
-        Ok(Compiled { domain: d, x_max, ops, output: self.output, warnings })
+        Ok(Compiled {
+            domain: d,
+            x_max,
+            ops,
+            source,
+            output: self.output,
+            warnings,
+        })
     }
 }
 
@@ -132,6 +163,8 @@ pub struct Compiled {
     /// Linear value at the top of the domain.
     pub x_max: f64,
     pub ops: Vec<CompiledOp>,
+    /// For each compiled op, the index of the recipe op it came from.
+    pub source: Vec<usize>,
     pub output: Output,
     pub warnings: Vec<String>,
 }
@@ -156,9 +189,19 @@ impl Compiled {
     }
 
     pub fn finish(&self, x: [f64; 3]) -> [f64; 3] {
-        match self.output {
-            Output::Srgb => x.map(|v| srgb::encode(if v > 0.0 { v.min(1.0) } else { 0.0 })),
-            Output::Linear => x,
+        let mut one = [x];
+        self.finish_slice(&mut one);
+        one[0]
+    }
+
+    /// The output encoding: clamp to [0, 1] and sRGB-encode, or nothing for linear output.
+    pub fn finish_slice(&self, values: &mut [[f64; 3]]) {
+        if self.output == Output::Srgb {
+            for v in values {
+                for c in 0..3 {
+                    v[c] = srgb::encode(if v[c] > 0.0 { v[c].min(1.0) } else { 0.0 });
+                }
+            }
         }
     }
 
@@ -198,7 +241,12 @@ mod tests {
     fn the_documented_example_parses_compiles_and_round_trips() {
         let recipe = Recipe::from_json(ISSUE_EXAMPLE, "example.json").expect("parse");
         let compiled = recipe.compile().expect("valid");
-        assert_eq!(compiled.ops.len(), 6);
+        assert_eq!(
+            compiled.ops.len(),
+            7,
+            "the CDL compiles to its per-channel part and a saturation"
+        );
+        assert_eq!(compiled.source, [0, 1, 1, 2, 3, 4, 5]);
         assert!(compiled.warnings.is_empty(), "{:?}", compiled.warnings);
         // The CDL offset lifts red black and pushes blue below 0, which the output clamps.
         let black = compiled.eval_code([0.0; 3]);
@@ -210,29 +258,47 @@ mod tests {
     #[test]
     fn errors_name_the_op_and_field() {
         let bad = r#"{"ops": [{"op": "exposure", "stops": 1}, {"op": "tonemap", "preset": "uncharted2-gdc", "white_point": -2}]}"#;
-        let err = Recipe::from_json(bad, "r.json").expect("parse").compile().expect_err("negative white");
+        let err = Recipe::from_json(bad, "r.json")
+            .expect("parse")
+            .compile()
+            .expect_err("negative white");
         assert!(err.to_string().contains("ops[1].white_point"), "{err}");
         let unknown = r#"{"ops": [], "grade": 1}"#;
         let err = Recipe::from_json(unknown, "r.json").expect_err("unknown field");
-        assert!(err.to_string().contains("r.json:1") && err.to_string().contains("grade"), "{err}");
+        assert!(
+            err.to_string().contains("r.json:1") && err.to_string().contains("grade"),
+            "{err}"
+        );
     }
 
     #[test]
     fn tonemap_is_checked_over_what_reaches_it() {
         // +3 stops before the talk's curve pushes the domain far past its turning point.
         let recipe = Recipe {
-            ops: vec![Op::Exposure { stops: 3.0 }, Op::Tonemap(TonemapSpec::preset("uncharted4-talk"))],
+            ops: vec![
+                Op::Exposure { stops: 3.0 },
+                Op::Tonemap(TonemapSpec::preset("uncharted4-talk")),
+            ],
             ..Recipe::from_preset("uncharted4-talk")
         };
         let compiled = recipe.compile().expect("valid");
-        assert!(compiled.warnings.iter().any(|w| w.starts_with("ops[1]") && w.contains("monotonic")));
+        assert!(compiled
+            .warnings
+            .iter()
+            .any(|w| w.starts_with("ops[1]") && w.contains("monotonic")));
     }
 
     #[test]
     fn log2_shaper_round_trips_and_keeps_black() {
-        let compiled = Recipe { domain: Domain { shaper: LatticeSpacing::Log2, ..Domain::default() }, ..Recipe::from_preset("uncharted2-blog") }
-            .compile()
-            .expect("valid");
+        let compiled = Recipe {
+            domain: Domain {
+                shaper: LatticeSpacing::Log2,
+                ..Domain::default()
+            },
+            ..Recipe::from_preset("uncharted2-blog")
+        }
+        .compile()
+        .expect("valid");
         assert_eq!(compiled.log2_coordinate(0.0), 0.0);
         assert!((compiled.log2_coordinate(compiled.x_max) - 1.0).abs() < 1e-15);
         for i in 0..=100 {

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::tonemap::{Tonemap, TonemapSpec};
 use crate::color::delta_e::bt709_to_xyz;
+use crate::color::srgb::pow_positive;
 
 /// Rec.709 luma weights, used by `saturation` and by the CDL saturation (as in OpenColorIO).
 pub const LUMA_709: [f64; 3] = [0.2126, 0.7152, 0.0722];
@@ -73,7 +74,10 @@ pub struct Interval {
 
 impl Interval {
     pub fn map_monotonic(self, f: impl Fn(f64) -> f64) -> Self {
-        Interval { lo: f(self.lo), hi: f(self.hi) }
+        Interval {
+            lo: f(self.lo),
+            hi: f(self.hi),
+        }
     }
 }
 
@@ -81,10 +85,22 @@ impl Interval {
 #[derive(Debug, Clone, PartialEq)]
 pub enum CompiledOp {
     Scale([f64; 3]),
-    Cdl { slope: [f64; 3], offset: [f64; 3], power: [f64; 3], saturation: f64 },
+    Cdl {
+        slope: [f64; 3],
+        offset: [f64; 3],
+        power: [f64; 3],
+        saturation: f64,
+    },
     Saturation(f64),
-    Contrast { amount: f64, pivot: f64 },
-    LiftGammaGain { lift: [f64; 3], inv_gamma: [f64; 3], gain: [f64; 3] },
+    Contrast {
+        amount: f64,
+        pivot: f64,
+    },
+    LiftGammaGain {
+        lift: [f64; 3],
+        inv_gamma: [f64; 3],
+        gain: [f64; 3],
+    },
     Matrix(DMat3),
     Tonemap(Tonemap),
 }
@@ -96,11 +112,20 @@ fn check_finite(field: &str, values: &[f64]) -> Result<(), (String, String)> {
     }
 }
 
-fn check_range(field: &str, values: &[f64], ok: impl Fn(f64) -> bool, rule: &str) -> Result<(), (String, String)> {
+fn check_range(
+    field: &str,
+    values: &[f64],
+    ok: impl Fn(f64) -> bool,
+    rule: &str,
+) -> Result<(), (String, String)> {
     check_finite(field, values)?;
     for (i, v) in values.iter().enumerate() {
         if !ok(*v) {
-            let at = if values.len() > 1 { format!("[{i}]") } else { String::new() };
+            let at = if values.len() > 1 {
+                format!("[{i}]")
+            } else {
+                String::new()
+            };
             return Err((format!("{field}{at}"), format!("must be {rule}, got {v}")));
         }
     }
@@ -111,7 +136,10 @@ impl Op {
     /// Checks the parameters and precomputes. `input` bounds the values reaching this op, so the
     /// tonemap can be checked over everything it will see. Returns the op and its warnings;
     /// errors carry the field name (relative to the op) and the reason.
-    pub fn compile(&self, input: [Interval; 3]) -> Result<(CompiledOp, Vec<String>), (String, String)> {
+    pub fn compile(
+        &self,
+        input: [Interval; 3],
+    ) -> Result<(Vec<CompiledOp>, Vec<String>), (String, String)> {
         let mut warnings = Vec::new();
         let op = match self {
             Op::Exposure { stops } => {
@@ -122,12 +150,29 @@ impl Op {
                 check_range("rgb", rgb, |v| v >= 0.0, ">= 0")?;
                 CompiledOp::Scale(*rgb)
             }
-            Op::Cdl { slope, offset, power, saturation } => {
+            Op::Cdl {
+                slope,
+                offset,
+                power,
+                saturation,
+            } => {
                 check_range("slope", slope, |v| v >= 0.0, ">= 0")?;
                 check_finite("offset", offset)?;
                 check_range("power", power, |v| v > 0.0, "> 0")?;
                 check_range("saturation", &[*saturation], |v| v >= 0.0, ">= 0")?;
-                CompiledOp::Cdl { slope: *slope, offset: *offset, power: *power, saturation: *saturation }
+                // Split off the saturation so that baking can run the per-channel part per axis.
+                let per_channel = CompiledOp::Cdl {
+                    slope: *slope,
+                    offset: *offset,
+                    power: *power,
+                    saturation: 1.0,
+                };
+                let ops = if *saturation == 1.0 {
+                    vec![per_channel]
+                } else {
+                    vec![per_channel, CompiledOp::Saturation(*saturation)]
+                };
+                return Ok((ops, warnings));
             }
             Op::Saturation { amount } => {
                 check_range("amount", &[*amount], |v| v >= 0.0, ">= 0")?;
@@ -136,16 +181,28 @@ impl Op {
             Op::Contrast { amount, pivot } => {
                 check_range("amount", &[*amount], |v| v > 0.0, "> 0")?;
                 check_range("pivot", &[*pivot], |v| v > 0.0, "> 0")?;
-                CompiledOp::Contrast { amount: *amount, pivot: *pivot }
+                CompiledOp::Contrast {
+                    amount: *amount,
+                    pivot: *pivot,
+                }
             }
             Op::LiftGammaGain { lift, gamma, gain } => {
                 check_range("lift", lift, |v| v < 1.0, "< 1")?;
                 check_range("gamma", gamma, |v| v > 0.0, "> 0")?;
                 check_range("gain", gain, |v| v >= 0.0, ">= 0")?;
-                CompiledOp::LiftGammaGain { lift: *lift, inv_gamma: gamma.map(|g| 1.0 / g), gain: *gain }
+                CompiledOp::LiftGammaGain {
+                    lift: *lift,
+                    inv_gamma: gamma.map(|g| 1.0 / g),
+                    gain: *gain,
+                }
             }
             Op::WhiteBalance { temperature } => {
-                check_range("temperature", &[*temperature], |t| (4000.0..=25000.0).contains(&t), "in 4000..=25000 K (the CIE daylight locus)")?;
+                check_range(
+                    "temperature",
+                    &[*temperature],
+                    |t| (4000.0..=25000.0).contains(&t),
+                    "in 4000..=25000 K (the CIE daylight locus)",
+                )?;
                 CompiledOp::Matrix(white_balance_matrix(*temperature))
             }
             Op::Tonemap(spec) => {
@@ -155,7 +212,7 @@ impl Op {
                 CompiledOp::Tonemap(curve)
             }
         };
-        Ok((op, warnings))
+        Ok((vec![op], warnings))
     }
 }
 
@@ -172,31 +229,95 @@ impl CompiledOp {
     }
 
     pub fn apply(&self, rgb: [f64; 3]) -> [f64; 3] {
+        let mut one = [rgb];
+        self.apply_slice(&mut one);
+        one[0]
+    }
+
+    /// Applies the op to every value; the match on the op is outside the loop, which is what
+    /// makes baking a large lattice fast.
+    pub fn apply_slice(&self, values: &mut [[f64; 3]]) {
         match self {
-            CompiledOp::Scale(s) => [rgb[0] * s[0], rgb[1] * s[1], rgb[2] * s[2]],
-            CompiledOp::Cdl { slope, offset, power, saturation } => {
-                let mut out = [0.0; 3];
-                for c in 0..3 {
-                    let y = slope[c].mul_add(rgb[c], offset[c]);
-                    out[c] = if y > 0.0 && power[c] != 1.0 { y.powf(power[c]) } else { y };
+            CompiledOp::Scale(s) => {
+                for v in values {
+                    for c in 0..3 {
+                        v[c] *= s[c];
+                    }
                 }
-                saturate(out, *saturation)
             }
-            CompiledOp::Saturation(amount) => saturate(rgb, *amount),
+            CompiledOp::Cdl {
+                slope,
+                offset,
+                power,
+                saturation,
+            } => {
+                for v in values.iter_mut() {
+                    for c in 0..3 {
+                        let y = slope[c] * v[c] + offset[c];
+                        v[c] = if y > 0.0 && power[c] != 1.0 {
+                            pow_positive(y, power[c])
+                        } else {
+                            y
+                        };
+                    }
+                }
+                if *saturation != 1.0 {
+                    CompiledOp::Saturation(*saturation).apply_slice(values);
+                }
+            }
+            CompiledOp::Saturation(amount) => {
+                for v in values {
+                    *v = saturate(*v, *amount);
+                }
+            }
             CompiledOp::Contrast { amount, pivot } => {
-                rgb.map(|x| if x > 0.0 { pivot * (x / pivot).powf(*amount) } else { 0.0 })
-            }
-            CompiledOp::LiftGammaGain { lift, inv_gamma, gain } => {
-                let mut out = [0.0; 3];
-                for c in 0..3 {
-                    // x + lift(1 − x) written as (1 − lift)x + lift: no cancellation near x = 1.
-                    let y = gain[c] * (1.0 - lift[c]).mul_add(rgb[c], lift[c]);
-                    out[c] = if y > 0.0 && inv_gamma[c] != 1.0 { y.powf(inv_gamma[c]) } else { y };
+                let inv_pivot = 1.0 / pivot;
+                for v in values {
+                    for c in 0..3 {
+                        v[c] = if v[c] > 0.0 {
+                            pivot * pow_positive(v[c] * inv_pivot, *amount)
+                        } else {
+                            0.0
+                        };
+                    }
                 }
-                out
             }
-            CompiledOp::Matrix(m) => (*m * DVec3::from_array(rgb)).to_array(),
-            CompiledOp::Tonemap(curve) => rgb.map(|x| curve.eval(x)),
+            CompiledOp::LiftGammaGain {
+                lift,
+                inv_gamma,
+                gain,
+            } => {
+                for v in values {
+                    for c in 0..3 {
+                        // x + lift(1 − x) written as (1 − lift)x + lift: no cancellation near x = 1.
+                        let y = gain[c] * ((1.0 - lift[c]) * v[c] + lift[c]);
+                        v[c] = if y > 0.0 && inv_gamma[c] != 1.0 {
+                            pow_positive(y, inv_gamma[c])
+                        } else {
+                            y
+                        };
+                    }
+                }
+            }
+            CompiledOp::Matrix(m) => {
+                for v in values {
+                    *v = (*m * DVec3::from_array(*v)).to_array();
+                }
+            }
+            CompiledOp::Tonemap(Tonemap::Hable(curve)) => {
+                for v in values {
+                    for c in 0..3 {
+                        v[c] = curve.eval(v[c]);
+                    }
+                }
+            }
+            CompiledOp::Tonemap(Tonemap::Piecewise(curve)) => {
+                for v in values {
+                    for c in 0..3 {
+                        v[c] = curve.eval(v[c]);
+                    }
+                }
+            }
         }
     }
 
@@ -205,20 +326,28 @@ impl CompiledOp {
         match self {
             CompiledOp::Saturation(amount) => linear_bounds(&saturation_matrix(*amount), input),
             CompiledOp::Matrix(m) => linear_bounds(m, input),
-            CompiledOp::Cdl { slope, offset, power, saturation } => {
-                let per_channel = CompiledOp::Cdl { slope: *slope, offset: *offset, power: *power, saturation: 1.0 };
+            CompiledOp::Cdl {
+                slope,
+                offset,
+                power,
+                saturation,
+            } => {
+                let per_channel = CompiledOp::Cdl {
+                    slope: *slope,
+                    offset: *offset,
+                    power: *power,
+                    saturation: 1.0,
+                };
                 let mut mapped = [input[0]; 3];
                 for c in 0..3 {
                     mapped[c] = per_channel_interval(&per_channel, c, input[c]);
                 }
                 linear_bounds(&saturation_matrix(*saturation), mapped)
             }
-            CompiledOp::Tonemap(curve) => {
-                input.map(|i| {
-                    let (lo, hi) = curve.range_on(i.lo, i.hi);
-                    Interval { lo, hi }
-                })
-            }
+            CompiledOp::Tonemap(curve) => input.map(|i| {
+                let (lo, hi) = curve.range_on(i.lo, i.hi);
+                Interval { lo, hi }
+            }),
             _ => {
                 let mut out = input;
                 for c in 0..3 {
@@ -245,7 +374,7 @@ fn saturate(rgb: [f64; 3], amount: f64) -> [f64; 3] {
         return rgb;
     }
     let luma = LUMA_709[0] * rgb[0] + LUMA_709[1] * rgb[1] + LUMA_709[2] * rgb[2];
-    rgb.map(|x| amount.mul_add(x - luma, luma))
+    [0, 1, 2].map(|c| amount * (rgb[c] - luma) + luma)
 }
 
 fn saturation_matrix(amount: f64) -> DMat3 {
@@ -303,9 +432,21 @@ mod tests {
         [Interval { lo: 0.0, hi: 5.0 }; 3]
     }
 
-    fn compile(json: &str) -> CompiledOp {
+    /// The compiled ops of one recipe op, as one op (a CDL with saturation compiles to two).
+    struct Compiled(Vec<CompiledOp>);
+
+    impl Compiled {
+        fn apply(&self, rgb: [f64; 3]) -> [f64; 3] {
+            self.0.iter().fold(rgb, |v, op| op.apply(v))
+        }
+        fn bounds(&self, input: [Interval; 3]) -> [Interval; 3] {
+            self.0.iter().fold(input, |b, op| op.bounds(b))
+        }
+    }
+
+    fn compile(json: &str) -> Compiled {
         let op: Op = serde_json::from_str(json).expect("parse");
-        op.compile(everything()).expect("valid").0
+        Compiled(op.compile(everything()).expect("valid").0)
     }
 
     #[test]
@@ -345,9 +486,15 @@ mod tests {
     #[test]
     fn white_balance_at_d65_is_nearly_identity_and_warm_light_is_cooled() {
         let near = white_balance_matrix(6504.0);
-        assert!((near - DMat3::IDENTITY).to_cols_array().iter().all(|v| v.abs() < 2e-3));
+        assert!((near - DMat3::IDENTITY)
+            .to_cols_array()
+            .iter()
+            .all(|v| v.abs() < 2e-3));
         let warm = white_balance_matrix(4000.0) * DVec3::ONE;
-        assert!(warm.z > warm.x, "adapting a 4000 K white to D65 adds blue: {warm:?}");
+        assert!(
+            warm.z > warm.x,
+            "adapting a 4000 K white to D65 adds blue: {warm:?}"
+        );
     }
 
     #[test]
@@ -361,14 +508,17 @@ mod tests {
     fn unknown_ops_and_fields_are_rejected() {
         let err = serde_json::from_str::<Op>(r#"{"op":"blur","radius":2}"#).expect_err("op");
         assert!(err.to_string().contains("blur"), "{err}");
-        let err = serde_json::from_str::<Op>(r#"{"op":"exposure","stops":1,"gain":2}"#).expect_err("field");
+        let err = serde_json::from_str::<Op>(r#"{"op":"exposure","stops":1,"gain":2}"#)
+            .expect_err("field");
         assert!(err.to_string().contains("gain"), "{err}");
     }
 
     #[test]
     fn bounds_contain_every_sampled_output() {
         let ops = [
-            compile(r#"{"op":"cdl","slope":[1.1,1,0.9],"offset":[0.01,0,-0.01],"power":[1,1.1,0.95],"saturation":1.3}"#),
+            compile(
+                r#"{"op":"cdl","slope":[1.1,1,0.9],"offset":[0.01,0,-0.01],"power":[1,1.1,0.95],"saturation":1.3}"#,
+            ),
             compile(r#"{"op":"saturation","amount":1.6}"#),
             compile(r#"{"op":"white_balance","temperature":4500}"#),
         ];

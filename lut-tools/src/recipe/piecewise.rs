@@ -77,14 +77,25 @@ struct Segment {
 impl Segment {
     fn eval(&self, x: f64) -> f64 {
         let x0 = (x - self.offset_x) * self.scale_x;
-        let y0 = if x0 > 0.0 { (self.ln_a + self.b * x0.ln()).exp() } else { 0.0 };
+        let y0 = if x0 > 0.0 {
+            (self.ln_a + self.b * x0.ln()).exp()
+        } else {
+            0.0
+        };
         y0 * self.scale_y + self.offset_y
     }
 
     fn is_finite(&self) -> bool {
-        [self.offset_x, self.offset_y, self.scale_x, self.scale_y, self.ln_a, self.b]
-            .iter()
-            .all(|v| v.is_finite())
+        [
+            self.offset_x,
+            self.offset_y,
+            self.scale_x,
+            self.scale_y,
+            self.ln_a,
+            self.b,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
     }
 }
 
@@ -132,8 +143,19 @@ impl PiecewiseCurve {
 
         // Work in x normalised by the white point.
         let (x0, x1, overshoot_x) = (x0 / white, x1 / white, overshoot_x / white);
-        let (m, b) = if x1 > x0 { ((y1 - y0) / (x1 - x0), y0 - (y1 - y0) / (x1 - x0) * x0) } else { (1.0, y0 - x0) };
-        let mid = Segment { offset_x: -(b / m), offset_y: 0.0, scale_x: 1.0, scale_y: 1.0, ln_a: g * m.ln(), b: g };
+        let (m, b) = if x1 > x0 {
+            ((y1 - y0) / (x1 - x0), y0 - (y1 - y0) / (x1 - x0) * x0)
+        } else {
+            (1.0, y0 - x0)
+        };
+        let mid = Segment {
+            offset_x: -(b / m),
+            offset_y: 0.0,
+            scale_x: 1.0,
+            scale_y: 1.0,
+            ln_a: g * m.ln(),
+            b: g,
+        };
         let slope_gamma = |x: f64| g * m * (m * x + b).powf(g - 1.0);
         let toe_m = slope_gamma(x0);
         let shoulder_m = slope_gamma(x1);
@@ -148,7 +170,14 @@ impl PiecewiseCurve {
         };
         let toe = if x0 > 0.0 {
             let (ln_a, b) = solve(x0, y0, toe_m);
-            Segment { offset_x: 0.0, offset_y: 0.0, scale_x: 1.0, scale_y: 1.0, ln_a, b }
+            Segment {
+                offset_x: 0.0,
+                offset_y: 0.0,
+                scale_x: 1.0,
+                scale_y: 1.0,
+                ln_a,
+                b,
+            }
         } else {
             mid // a zero-length toe is never evaluated
         };
@@ -186,10 +215,16 @@ impl PiecewiseCurve {
             input_scale: params.exposure_bias.exp2(),
         };
         if !(inv_scale.is_finite() && inv_scale > 0.0 && segments.iter().all(Segment::is_finite)) {
-            return Err(("shoulder_strength", "the curve's segments are not finite for these parameters".into()));
+            return Err((
+                "shoulder_strength",
+                "the curve's segments are not finite for these parameters".into(),
+            ));
         }
         if segments.iter().any(|s| s.b <= 0.0) {
-            return Err(("toe_strength", "a segment of the curve would decrease (power ≤ 0)".into()));
+            return Err((
+                "toe_strength",
+                "a segment of the curve would decrease (power ≤ 0)".into(),
+            ));
         }
         Ok(curve)
     }
@@ -231,7 +266,10 @@ mod tests {
             let mut last = 0.0;
             for i in 1..=100_000 {
                 let y = curve.eval(f64::from(i) * 1e-4 * white * 2.0);
-                assert!(y.is_finite() && y >= last - 1e-15, "{name} at step {i}: {y} < {last}");
+                assert!(
+                    y.is_finite() && y >= last - 1e-15,
+                    "{name} at step {i}: {y} < {last}"
+                );
                 // Joins are continuous: no step larger than the slope allows.
                 assert!(y - last < 0.01, "{name} jumps at step {i}");
                 last = y;

@@ -52,7 +52,11 @@ pub fn preset_names() -> Vec<(&'static str, CurveFamily)> {
     HABLE_PRESETS
         .iter()
         .map(|(n, _)| (*n, CurveFamily::Hable))
-        .chain(PIECEWISE_PRESETS.iter().map(|(n, _)| (*n, CurveFamily::HablePiecewise)))
+        .chain(
+            PIECEWISE_PRESETS
+                .iter()
+                .map(|(n, _)| (*n, CurveFamily::HablePiecewise)),
+        )
         .collect()
 }
 
@@ -66,7 +70,10 @@ type FieldError = (String, String);
 
 impl TonemapSpec {
     pub fn preset(name: &str) -> Self {
-        TonemapSpec { preset: Some(name.to_string()), ..Default::default() }
+        TonemapSpec {
+            preset: Some(name.to_string()),
+            ..Default::default()
+        }
     }
 
     /// The curve these fields describe, or the field that is wrong.
@@ -77,30 +84,46 @@ impl TonemapSpec {
                 Some((_, family)) => Some(family),
                 None => {
                     let known: Vec<_> = preset_names().into_iter().map(|(n, _)| n).collect();
-                    return Err(("preset".into(), format!("unknown preset `{name}`; known: {}", known.join(", "))));
+                    return Err((
+                        "preset".into(),
+                        format!("unknown preset `{name}`; known: {}", known.join(", ")),
+                    ));
                 }
             },
         };
         let family = match (self.curve, preset_family) {
             (Some(c), Some(p)) if c != p => {
-                return Err(("preset".into(), format!("preset `{}` is a {p:?} curve, not {c:?}", self.preset.as_deref().unwrap_or_default())));
+                return Err((
+                    "preset".into(),
+                    format!(
+                        "preset `{}` is a {p:?} curve, not {c:?}",
+                        self.preset.as_deref().unwrap_or_default()
+                    ),
+                ));
             }
             (Some(c), _) => c,
             (None, Some(p)) => p,
             (None, None) => CurveFamily::Hable,
         };
         match family {
-            CurveFamily::Hable => self.resolve_hable().map(|p| Tonemap::Hable(HableCurve::new(p))),
+            CurveFamily::Hable => self
+                .resolve_hable()
+                .map(|p| Tonemap::Hable(HableCurve::new(p))),
             CurveFamily::HablePiecewise => {
                 let params = self.resolve_piecewise()?;
-                PiecewiseCurve::new(params).map(Tonemap::Piecewise).map_err(|(f, m)| (f.to_string(), m))
+                PiecewiseCurve::new(params)
+                    .map(Tonemap::Piecewise)
+                    .map_err(|(f, m)| (f.to_string(), m))
             }
         }
     }
 
     fn foreign(fields: &[(&str, Option<f64>)], family: &str) -> Result<(), FieldError> {
         match fields.iter().find(|(_, v)| v.is_some()) {
-            Some((name, _)) => Err((name.to_string(), format!("is not a parameter of the {family} curve"))),
+            Some((name, _)) => Err((
+                name.to_string(),
+                format!("is not a parameter of the {family} curve"),
+            )),
             None => Ok(()),
         }
     }
@@ -115,22 +138,53 @@ impl TonemapSpec {
             ],
             "hable",
         )?;
-        let base = self
-            .preset
-            .as_ref()
-            .and_then(|name| HABLE_PRESETS.iter().find(|(n, _)| n == name).map(|(_, p)| *p));
+        let base = self.preset.as_ref().and_then(|name| {
+            HABLE_PRESETS
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, p)| *p)
+        });
         let pick = |name: &str, value: Option<f64>, from_preset: Option<f64>| {
-            value.or(from_preset).ok_or_else(|| (name.to_string(), "is required without a preset".to_string()))
+            value
+                .or(from_preset)
+                .ok_or_else(|| (name.to_string(), "is required without a preset".to_string()))
         };
         Ok(HableParams {
-            shoulder_strength: pick("shoulder_strength", self.shoulder_strength, base.map(|b| b.shoulder_strength))?,
-            linear_strength: pick("linear_strength", self.linear_strength, base.map(|b| b.linear_strength))?,
-            linear_angle: pick("linear_angle", self.linear_angle, base.map(|b| b.linear_angle))?,
-            toe_strength: pick("toe_strength", self.toe_strength, base.map(|b| b.toe_strength))?,
-            toe_numerator: pick("toe_numerator", self.toe_numerator, base.map(|b| b.toe_numerator))?,
-            toe_denominator: pick("toe_denominator", self.toe_denominator, base.map(|b| b.toe_denominator))?,
+            shoulder_strength: pick(
+                "shoulder_strength",
+                self.shoulder_strength,
+                base.map(|b| b.shoulder_strength),
+            )?,
+            linear_strength: pick(
+                "linear_strength",
+                self.linear_strength,
+                base.map(|b| b.linear_strength),
+            )?,
+            linear_angle: pick(
+                "linear_angle",
+                self.linear_angle,
+                base.map(|b| b.linear_angle),
+            )?,
+            toe_strength: pick(
+                "toe_strength",
+                self.toe_strength,
+                base.map(|b| b.toe_strength),
+            )?,
+            toe_numerator: pick(
+                "toe_numerator",
+                self.toe_numerator,
+                base.map(|b| b.toe_numerator),
+            )?,
+            toe_denominator: pick(
+                "toe_denominator",
+                self.toe_denominator,
+                base.map(|b| b.toe_denominator),
+            )?,
             white_point: pick("white_point", self.white_point, base.map(|b| b.white_point))?,
-            exposure_bias: self.exposure_bias.or(base.map(|b| b.exposure_bias)).unwrap_or(0.0),
+            exposure_bias: self
+                .exposure_bias
+                .or(base.map(|b| b.exposure_bias))
+                .unwrap_or(0.0),
         })
     }
 
@@ -148,7 +202,12 @@ impl TonemapSpec {
         let base = self
             .preset
             .as_ref()
-            .and_then(|name| PIECEWISE_PRESETS.iter().find(|(n, _)| n == name).map(|(_, p)| *p))
+            .and_then(|name| {
+                PIECEWISE_PRESETS
+                    .iter()
+                    .find(|(n, _)| n == name)
+                    .map(|(_, p)| *p)
+            })
             .unwrap_or(PIECEWISE_PRESETS[0].1);
         Ok(PiecewiseParams {
             toe_strength: self.toe_strength.unwrap_or(base.toe_strength),
@@ -184,10 +243,18 @@ impl Tonemap {
         let mut xs = vec![lo, hi];
         if let Tonemap::Hable(c) = self {
             let s = c.params().exposure_bias.exp2();
-            xs.extend(c.turning_points().into_iter().map(|x| x / s).filter(|x| *x > lo && *x < hi));
+            xs.extend(
+                c.turning_points()
+                    .into_iter()
+                    .map(|x| x / s)
+                    .filter(|x| *x > lo && *x < hi),
+            );
         }
         let ys: Vec<f64> = xs.iter().map(|x| self.eval(*x)).collect();
-        (ys.iter().copied().fold(f64::INFINITY, f64::min), ys.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+        (
+            ys.iter().copied().fold(f64::INFINITY, f64::min),
+            ys.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        )
     }
 }
 

@@ -34,7 +34,10 @@ fn parse_size(s: &str) -> Result<usize, String> {
     if (2..=lut_tools::lut::MAX_BAKE_SIZE).contains(&n) {
         Ok(n)
     } else {
-        Err(format!("{n} is outside 2..={}", lut_tools::lut::MAX_BAKE_SIZE))
+        Err(format!(
+            "{n} is outside 2..={}",
+            lut_tools::lut::MAX_BAKE_SIZE
+        ))
     }
 }
 

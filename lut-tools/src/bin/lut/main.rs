@@ -37,7 +37,10 @@ fn progress_bar(len: u64, what: &str) -> ProgressBar {
         return ProgressBar::hidden();
     }
     let bar = ProgressBar::new(len);
-    bar.set_style(ProgressStyle::with_template("{msg} {bar:40} {pos}/{len} {elapsed}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    bar.set_style(
+        ProgressStyle::with_template("{msg} {bar:40} {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
     bar.set_message(what.to_string());
     bar
 }
@@ -51,18 +54,37 @@ fn write_options(half: bool, threedl_bits: Option<u8>) -> Result<WriteOptions> {
     let threedl_depth = match threedl_bits {
         None => formats::ThreeDlDepth::Float,
         Some(bits @ (10 | 12 | 16)) => formats::ThreeDlDepth::Integer(bits),
-        Some(other) => return Err(Error::Usage(format!("--3dl-bits {other}: use 10, 12 or 16"))),
+        Some(other) => {
+            return Err(Error::Usage(format!(
+                "--3dl-bits {other}: use 10, 12 or 16"
+            )))
+        }
     };
-    Ok(WriteOptions { exr_half: half, threedl_depth })
+    Ok(WriteOptions {
+        exr_half: half,
+        threedl_depth,
+    })
 }
 
 fn run(command: Command) -> Result<Exit> {
     match command {
-        Command::Bake { preset, recipe, size, input_max, output, half, threedl_bits } => {
+        Command::Bake {
+            preset,
+            recipe,
+            size,
+            input_max,
+            output,
+            half,
+            threedl_bits,
+        } => {
             let mut recipe = match (preset, recipe) {
                 (Some(name), None) => Recipe::from_preset(&name),
                 (None, Some(path)) => load_recipe(&path)?,
-                _ => return Err(Error::Usage("give exactly one of --preset or --recipe".into())),
+                _ => {
+                    return Err(Error::Usage(
+                        "give exactly one of --preset or --recipe".into(),
+                    ))
+                }
             };
             if let Some(max) = input_max {
                 recipe.domain.max = max;
@@ -75,16 +97,34 @@ fn run(command: Command) -> Result<Exit> {
             let bytes = format.write(&baked.lut, write_options(half, threedl_bits)?)?;
             std::fs::write(&output, bytes).map_err(|e| Error::io(&output, e))?;
         }
-        Command::Apply { lut, input, output, interp, encode_input, threads } => {
+        Command::Apply {
+            lut,
+            input,
+            output,
+            interp,
+            encode_input,
+            threads,
+        } => {
             let lut = formats::read_file(&lut)?;
             let mut image = image_io::read_image(&input)?;
             let bar = progress_bar(image.height as u64, "apply");
-            let options = ApplyOptions { interpolation: interp, encode_input_srgb: encode_input.is_some(), threads };
-            apply_pixels(&lut, &mut image.pixels, image.width, options, &|rows| bar.inc(rows as u64))?;
+            let options = ApplyOptions {
+                interpolation: interp,
+                encode_input_srgb: encode_input.is_some(),
+                threads,
+            };
+            apply_pixels(&lut, &mut image.pixels, image.width, options, &|rows| {
+                bar.inc(rows as u64)
+            })?;
             bar.finish_and_clear();
             image_io::write_image(&output, &image)?;
         }
-        Command::Convert { input, output, half, threedl_bits } => {
+        Command::Convert {
+            input,
+            output,
+            half,
+            threedl_bits,
+        } => {
             let lut = formats::read_file(&input)?;
             formats::write_file(&lut, &output, write_options(half, threedl_bits)?)?;
         }
@@ -92,14 +132,25 @@ fn run(command: Command) -> Result<Exit> {
             let format = Format::from_path(&lut)?;
             let value = info(&formats::read_file(&lut)?, format);
             if json {
-                println!("{}", serde_json::to_string_pretty(&value).unwrap_or_default());
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&value).unwrap_or_default()
+                );
             } else {
                 print_info(&value);
             }
         }
-        Command::Identity { size, input_max, output, half } => {
+        Command::Identity {
+            size,
+            input_max,
+            output,
+            half,
+        } => {
             if !(2..=lut_tools::lut::MAX_BAKE_SIZE).contains(&size) {
-                return Err(Error::Usage(format!("--size {size} is outside 2..={}", lut_tools::lut::MAX_BAKE_SIZE)));
+                return Err(Error::Usage(format!(
+                    "--size {size} is outside 2..={}",
+                    lut_tools::lut::MAX_BAKE_SIZE
+                )));
             }
             let format = Format::from_path(&output)?;
             let max = input_max as f32;
@@ -112,9 +163,20 @@ fn run(command: Command) -> Result<Exit> {
             let bytes = format.write(&Lut::new(cube), write_options(half, None)?)?;
             std::fs::write(&output, bytes).map_err(|e| Error::io(&output, e))?;
         }
-        Command::Check { lut, against, samples, max_delta_e, max_abs, json, interp, dump_samples } => {
+        Command::Check {
+            lut,
+            against,
+            samples,
+            max_delta_e,
+            max_abs,
+            json,
+            interp,
+            dump_samples,
+        } => {
             let ours = formats::read_file(&lut)?;
-            let is_recipe = against.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+            let is_recipe = against
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("json"));
             let reference_lut;
             let compiled;
             let reference = if is_recipe {
@@ -128,7 +190,8 @@ fn run(command: Command) -> Result<Exit> {
             let inputs = sample_domain(lo, hi, samples, 2016);
             let (result, kept) = check(&ours, &reference, &inputs, interp, dump_samples.is_some());
             if let Some(path) = dump_samples {
-                let text = serde_json::to_string(&serde_json::json!({ "samples": kept })).unwrap_or_default();
+                let text = serde_json::to_string(&serde_json::json!({ "samples": kept }))
+                    .unwrap_or_default();
                 std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
             }
             let over_de = max_delta_e.is_some_and(|t| result.delta_e_2000.max > t);
@@ -137,12 +200,27 @@ fn run(command: Command) -> Result<Exit> {
             if json {
                 let mut value = serde_json::to_value(&result).unwrap_or_default();
                 value["pass"] = pass.into();
-                println!("{}", serde_json::to_string_pretty(&value).unwrap_or_default());
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&value).unwrap_or_default()
+                );
             } else {
-                println!("{} samples, {} interpolation", result.samples, result.interpolation);
-                println!("abs code value  max {:.3e}  mean {:.3e}  p99 {:.3e}", result.abs.max, result.abs.mean, result.abs.p99);
-                println!("ΔE2000          max {:.4}  mean {:.4}  p99 {:.4}", result.delta_e_2000.max, result.delta_e_2000.mean, result.delta_e_2000.p99);
-                println!("ΔE ITP          max {:.4}  mean {:.4}  p99 {:.4}", result.delta_e_itp.max, result.delta_e_itp.mean, result.delta_e_itp.p99);
+                println!(
+                    "{} samples, {} interpolation",
+                    result.samples, result.interpolation
+                );
+                println!(
+                    "abs code value  max {:.3e}  mean {:.3e}  p99 {:.3e}",
+                    result.abs.max, result.abs.mean, result.abs.p99
+                );
+                println!(
+                    "ΔE2000          max {:.4}  mean {:.4}  p99 {:.4}",
+                    result.delta_e_2000.max, result.delta_e_2000.mean, result.delta_e_2000.p99
+                );
+                println!(
+                    "ΔE ITP          max {:.4}  mean {:.4}  p99 {:.4}",
+                    result.delta_e_itp.max, result.delta_e_itp.mean, result.delta_e_itp.p99
+                );
                 println!("worst input     {:?}", result.worst_input);
                 println!("{}", if pass { "PASS" } else { "FAIL: over threshold" });
             }
@@ -160,12 +238,23 @@ fn run(command: Command) -> Result<Exit> {
             print!("{}", report::markdown(&result));
             eprintln!("wrote {}/report.json, report.md, report.svg", out.display());
         }
-        Command::Bench { recipe, size, interp, threads, json, runs } => {
+        Command::Bench {
+            recipe,
+            size,
+            interp,
+            threads,
+            json,
+            runs,
+        } => {
             let recipe = match recipe {
                 Some(path) => load_recipe(&path)?,
                 None => Recipe::from_preset("uncharted2-blog"),
             };
-            let options = ApplyOptions { interpolation: interp, encode_input_srgb: false, threads };
+            let options = ApplyOptions {
+                interpolation: interp,
+                encode_input_srgb: false,
+                threads,
+            };
             let result = bench::run(&recipe, size, options, runs)?;
             if json {
                 println!("{}", serde_json::to_string(&result).unwrap_or_default());
@@ -202,9 +291,15 @@ fn print_info(v: &serde_json::Value) {
         println!("title         {title}");
     }
     println!("size          {}³", v["size"]);
-    println!("input domain  {} – {}", v["domain"]["min"], v["domain"]["max"]);
+    println!(
+        "input domain  {} – {}",
+        v["domain"]["min"], v["domain"]["max"]
+    );
     if !v["shaper_size"].is_null() {
         println!("1D shaper     {} entries", v["shaper_size"]);
     }
-    println!("output range  {} – {}", v["output_range"]["min"], v["output_range"]["max"]);
+    println!(
+        "output range  {} – {}",
+        v["output_range"]["min"], v["output_range"]["max"]
+    );
 }
