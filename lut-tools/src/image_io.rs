@@ -72,7 +72,7 @@ fn read_exr(path: &Path, bytes: &[u8]) -> Result<RgbImage> {
         .first()
         .ok_or_else(|| parse_error(path, "no layers".into()))?;
     check_size(path, header.layer_size.width(), header.layer_size.height())?;
-    let has_alpha = header.channels.list.iter().any(|c| c.name == "A");
+    let has_alpha = header.channels.list.iter().any(|c| c.name.eq("A"));
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
