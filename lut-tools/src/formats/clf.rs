@@ -66,10 +66,13 @@ fn array_values(
                 .map_err(|_| ParseError::at(aline, format!("dim `{dim_text}` is not integers")))
         })
         .collect::<Result<_, _>>()?;
-    if dims.len() != expect_dims || dims.last() != Some(&3) {
+    let channels = dims.last().copied().unwrap_or(0);
+    let one_channel_ok = expect_dims == 2 && channels == 1;
+    if dims.len() != expect_dims || !(channels == 3 || one_channel_ok) {
+        let ending = if expect_dims == 2 { "1 or 3" } else { "3" };
         return Err(ParseError::at(
             aline,
-            format!("dim `{dim_text}` should have {expect_dims} values ending in 3"),
+            format!("dim `{dim_text}` should have {expect_dims} values ending in {ending}"),
         ));
     }
     let entries = dims[..dims.len() - 1]
@@ -78,7 +81,7 @@ fn array_values(
         .ok_or_else(|| ParseError::at(aline, format!("dim `{dim_text}` overflows")))?;
     let text = array.text().unwrap_or("");
     // Each number takes at least two bytes ("0 "): refuse a dim the text cannot hold.
-    if entries.saturating_mul(6) > text.len() + 1 {
+    if entries.saturating_mul(2 * channels) > text.len() + 1 {
         return Err(ParseError::at(
             aline,
             format!(
@@ -87,7 +90,7 @@ fn array_values(
             ),
         ));
     }
-    let mut values = Vec::with_capacity(entries * 3);
+    let mut values = Vec::with_capacity(entries * channels);
     for token in text.split_ascii_whitespace() {
         let v: f32 = token
             .parse()
@@ -334,7 +337,9 @@ pub fn write(lut: &Lut) -> Result<String> {
             out.push_str("    </Array>\n  </LUT1D>\n");
         }
     }
-    out.push_str(&format!("  <LUT3D interpolation=\"tetrahedral\" inBitDepth=\"32f\" outBitDepth=\"32f\">\n    <Array dim=\"{n} {n} {n} 3\">\n"));
+    out.push_str(&format!(
+        "  <LUT3D inBitDepth=\"32f\" outBitDepth=\"32f\">\n    <Array dim=\"{n} {n} {n} 3\">\n"
+    ));
     push_rows(&mut out, cube.blue_fastest().map(|(_, v)| v));
     out.push_str("    </Array>\n  </LUT3D>\n</ProcessList>\n");
     Ok(out)

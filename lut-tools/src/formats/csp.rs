@@ -1,7 +1,10 @@
 //! `.csp` (Rising Sun Research Cinespace): `CSPLUTV100`, `3D`, an optional metadata block, a
 //! pre-LUT per channel (point count, input values, output values), the size line, then
 //! red-fastest entries. A two-point pre-LUT is a linear map and carries the LUT's domain
-//! (`0 2` → `0 1` for the talk's 0–2 input); a longer uniform one is read as a 1D shaper.
+//! (`0 2` → `0 1` for the talk's 0–2 input); a longer one is read as a 1D shaper, interpolated
+//! linearly as colour-science does (OpenColorIO fits a cubic spline instead: for Kiln's dense
+//! 4096-point pre-LUTs the two agree within 1e-6, for sparse foreign ones they can differ).
+//! Non-uniform pre-LUTs are resampled onto 65536 uniform points.
 
 use super::text::{
     bytes_after, content_lines, guard_entries, parse_f32, parse_usize, push_f32, push_triple,
@@ -9,6 +12,21 @@ use super::text::{
 };
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
+
+/// Entries of the uniform table a non-uniform pre-LUT is resampled to.
+const RESAMPLED_PRELUT: usize = 65536;
+
+/// Linear interpolation through a pre-LUT's points (inputs increase; clamped at the ends).
+fn polyline(p: &PreLut, x: f64) -> f64 {
+    let i = p
+        .inputs
+        .partition_point(|v| f64::from(*v) <= x)
+        .clamp(1, p.inputs.len() - 1);
+    let (x0, x1) = (f64::from(p.inputs[i - 1]), f64::from(p.inputs[i]));
+    let (y0, y1) = (f64::from(p.outputs[i - 1]), f64::from(p.outputs[i]));
+    let t = ((x - x0) / (x1 - x0)).clamp(0.0, 1.0);
+    y0 + t * (y1 - y0)
+}
 
 struct PreLut {
     inputs: Vec<f32>,
@@ -165,23 +183,24 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             })
         }
     });
-    if !uniform {
-        return Err(ParseError::at(
-            preluts[0].line,
-            "non-uniform pre-LUTs with more than two points are not supported",
-        ));
-    }
     let lo = [0, 1, 2].map(|c| preluts[c].inputs[0]);
-    let hi = [0, 1, 2].map(|c| preluts[c].inputs[size - 1]);
-    let table = (0..size)
-        .map(|i| {
-            [
-                preluts[0].outputs[i],
-                preluts[1].outputs[i],
-                preluts[2].outputs[i],
-            ]
-        })
-        .collect();
+    let hi = [0, 1, 2].map(|c| *preluts[c].inputs.last().unwrap_or(&1.0));
+    let table = if uniform {
+        (0..size)
+            .map(|i| [0, 1, 2].map(|c| preluts[c].outputs[i]))
+            .collect()
+    } else {
+        // Non-uniform pre-LUTs: resample each channel's polyline onto a dense uniform table.
+        (0..RESAMPLED_PRELUT)
+            .map(|i| {
+                let t = i as f64 / (RESAMPLED_PRELUT - 1) as f64;
+                [0, 1, 2].map(|c| {
+                    let x = f64::from(lo[c]) + t * f64::from(hi[c] - lo[c]);
+                    polyline(&preluts[c], x) as f32
+                })
+            })
+            .collect()
+    };
     let shaper = Shaper::new(lo, hi, table).map_err(to_err(preluts[0].line))?;
     let cube = Cube::new(n, [0.0; 3], [1.0; 3], data).map_err(to_err(end))?;
     Ok(Lut {

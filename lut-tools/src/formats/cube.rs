@@ -178,7 +178,13 @@ pub fn write(lut: &Lut) -> Result<String> {
     let mut out = String::with_capacity((n * n * n + 4096) * 30);
     out.push_str("# Written by Kiln lut-tools\n");
     if let Some(title) = &lut.title {
-        out.push_str(&format!("TITLE \"{}\"\n", title.replace('"', "'")));
+        let title = title.replace(['"', '\n', '\r'], " ");
+        if lut.shaper.is_some() {
+            // Resolve-style readers (OpenColorIO's among them) refuse TITLE next to LUT_1D_SIZE.
+            out.push_str(&format!("# TITLE \"{title}\"\n"));
+        } else {
+            out.push_str(&format!("TITLE \"{title}\"\n"));
+        }
     }
     match &lut.shaper {
         None => {

@@ -1,20 +1,39 @@
 //! `.3dl` (Autodesk Lustre / Flame): an optional input mesh line (the lattice positions as
-//! integer input codes), then one `r g b` line per entry, blue fastest. Integer files scale
-//! their outputs by the bit depth the largest value implies (10, 12 or 16 bits); float files
-//! hold 0–1 values directly. The input domain is 0–1.
+//! integer input codes), then one `r g b` line per entry, blue fastest. The input domain is 0–1.
+//!
+//! Integer files carry no bit depth: readers infer it from the largest value. Kiln infers it as
+//! OpenColorIO does (largest value ≤ 511 → 8 bits, ≤ 2047 → 10, ≤ 8191 → 12, else 16) and refuses
+//! to write a file that would be read back at another depth (a dark LUT as 16-bit, say).
+//! Float files (values with a decimal point) are read too, and written on request, but
+//! OpenColorIO does not read them.
 
 use super::text::{content_lines, parse_f32};
-use crate::error::{ParseError, Result};
+use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
 
 /// How `.3dl` output values are written.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ThreeDlDepth {
-    /// Floats, exact in f32.
-    #[default]
+    /// Floats, exact in f32 (OpenColorIO cannot read these).
     Float,
     /// Integer codes of this many bits (10, 12 or 16); quantises.
     Integer(u8),
+}
+
+impl Default for ThreeDlDepth {
+    fn default() -> Self {
+        ThreeDlDepth::Integer(16)
+    }
+}
+
+/// The bit depth a reader infers from the largest integer code (OpenColorIO's rule).
+fn inferred_bits(max_code: f32) -> u32 {
+    match max_code {
+        m if m <= 511.0 => 8,
+        m if m <= 2047.0 => 10,
+        m if m <= 8191.0 => 12,
+        _ => 16,
+    }
 }
 
 pub fn read(text: &str) -> Result<Lut, ParseError> {
@@ -33,7 +52,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         return Err(ParseError::whole("no data"));
     };
     // The mesh line has one value per lattice step; entries have three.
-    let has_mesh = first.split_ascii_whitespace().count() != 3 || !is_cube(rows.len());
+    let has_mesh = first.split_ascii_whitespace().count() > 3 || !is_cube(rows.len());
     let entries = if has_mesh { &rows[1..] } else { &rows[..] };
     let n = cube_root(entries.len()).ok_or_else(|| {
         ParseError::at(
@@ -109,20 +128,46 @@ pub fn write(lut: &Lut, depth: ThreeDlDepth) -> Result<String> {
     super::require_unit_domain(lut, ".3dl")?;
     let n = lut.cube.size();
     let mut out = String::with_capacity(n * n * n * 30);
-    // Input mesh in 10-bit codes.
-    let mesh: Vec<String> = (0..n)
-        .map(|i| ((i * 1023) as f64 / (n - 1) as f64).round().to_string())
-        .collect();
-    out.push_str(&mesh.join(" "));
-    out.push('\n');
-    for (_, v) in lut.cube.blue_fastest() {
-        match depth {
-            // `{:?}` keeps a decimal point (`1.0`), which marks the file as float.
-            ThreeDlDepth::Float => out.push_str(&format!("{:?} {:?} {:?}\n", v[0], v[1], v[2])),
-            ThreeDlDepth::Integer(bits) => {
-                let max = ((1u32 << bits) - 1) as f32;
-                let q = v.map(|c| (c.clamp(0.0, 1.0) * max).round() as u32);
-                out.push_str(&format!("{} {} {}\n", q[0], q[1], q[2]));
+    // Input mesh in 10-bit codes. Readers take a line of three numbers for an entry, so lattices
+    // of 2 or 3 go without one.
+    if n > 3 {
+        let mesh: Vec<String> = (0..n)
+            .map(|i| ((i * 1023) as f64 / (n - 1) as f64).round().to_string())
+            .collect();
+        out.push_str(&mesh.join(" "));
+        out.push('\n');
+    }
+    match depth {
+        // `{:?}` keeps a decimal point (`1.0`), which marks the file as float.
+        ThreeDlDepth::Float => {
+            for (_, v) in lut.cube.blue_fastest() {
+                out.push_str(&format!("{:?} {:?} {:?}\n", v[0], v[1], v[2]));
+            }
+        }
+        ThreeDlDepth::Integer(bits) => {
+            let top = ((1u32 << bits) - 1) as f32;
+            let mut max_code = 0.0f32;
+            for (_, v) in lut.cube.blue_fastest() {
+                if let Some(c) = v.iter().find(|c| !(0.0..=1.0).contains(*c)) {
+                    return Err(Error::Unsupported(format!(
+                        "integer .3dl holds outputs in 0–1, and this LUT has {c}: write .cube or .clf instead"
+                    )));
+                }
+                let q = v.map(|c| (c * top).round());
+                max_code = max_code.max(q[0]).max(q[1]).max(q[2]);
+                out.push_str(&format!(
+                    "{} {} {}\n",
+                    q[0] as u32, q[1] as u32, q[2] as u32
+                ));
+            }
+            let read_as = inferred_bits(max_code);
+            if read_as != u32::from(bits) {
+                return Err(Error::Unsupported(format!(
+                    "a {bits}-bit .3dl of this LUT would be read back as {read_as}-bit: its largest output \
+                     {:.4} is too dark for readers to infer the depth (try --3dl-bits {}, or write .cube)",
+                    max_code / top,
+                    if bits == 16 { 12 } else { 10 }
+                )));
             }
         }
     }

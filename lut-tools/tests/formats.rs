@@ -1,0 +1,278 @@
+//! Every format: read(write(lut)) == lut, known files read to known values, and malformed input
+//! is an error that says where — never a panic or an oversized allocation.
+
+use lut_tools::formats::{Format, ThreeDlDepth, WriteOptions};
+use lut_tools::lut::{Cube, Lut, Shaper};
+use proptest::prelude::*;
+
+fn lut_strategy(domain_max: f32) -> impl Strategy<Value = Lut> {
+    (2usize..7).prop_flat_map(move |n| {
+        proptest::collection::vec(proptest::array::uniform3(-1.0f32..4.0), n * n * n).prop_map(
+            move |data| {
+                let mut lut =
+                    Lut::new(Cube::new(n, [0.0; 3], [domain_max; 3], data).expect("cube"));
+                lut.title = Some("prop".into());
+                lut
+            },
+        )
+    })
+}
+
+/// Display-referred LUTs: outputs in 0–1 with white reached, as integer formats need.
+fn display_lut_strategy() -> impl Strategy<Value = Lut> {
+    (2usize..7).prop_flat_map(|n| {
+        proptest::collection::vec(proptest::array::uniform3(0.0f32..=1.0), n * n * n).prop_map(
+            move |mut data| {
+                data[n * n * n - 1] = [1.0; 3];
+                Lut::new(Cube::new(n, [0.0; 3], [1.0; 3], data).expect("cube"))
+            },
+        )
+    })
+}
+
+fn with_shaper(mut lut: Lut) -> Lut {
+    let max = lut.cube.domain_max[0];
+    let table = (0..64)
+        .map(|i| [(i as f32 / 63.0).powf(0.7) * max; 3])
+        .collect();
+    lut.shaper = Some(Shaper::new([0.0; 3], [2.0; 3], table).expect("shaper"));
+    lut
+}
+
+fn round_trip(lut: &Lut, format: Format, options: WriteOptions) -> Lut {
+    let bytes = format.write(lut, options).expect("write");
+    format.read(&bytes, "mem").expect("read back")
+}
+
+/// Formats that keep values exactly compare cube data and domains bit for bit.
+fn assert_same_table(a: &Lut, b: &Lut, format: Format) {
+    assert_eq!(a.cube.size(), b.cube.size(), "{format:?}");
+    assert_eq!(a.cube.data(), b.cube.data(), "{format:?}");
+    assert_eq!(a.input_domain(), b.input_domain(), "{format:?}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn exact_formats_round_trip_bit_for_bit(lut in lut_strategy(2.0), unit in lut_strategy(1.0)) {
+        for format in [Format::Cube, Format::Csp, Format::Clf, Format::Exr] {
+            let back = round_trip(&lut, format, WriteOptions::default());
+            assert_same_table(&lut, &back, format);
+        }
+        let float_3dl = WriteOptions { threedl_depth: ThreeDlDepth::Float, ..Default::default() };
+        for (format, options) in [(Format::Spi3d, WriteOptions::default()), (Format::ThreeDl, float_3dl)] {
+            let back = round_trip(&unit, format, options);
+            assert_same_table(&unit, &back, format);
+        }
+        prop_assert_eq!(round_trip(&lut, Format::Cube, WriteOptions::default()).title, lut.title.clone());
+    }
+
+    #[test]
+    fn shaper_luts_round_trip_through_the_formats_that_hold_one(lut in lut_strategy(1.0)) {
+        let lut = with_shaper(lut);
+        for format in [Format::Cube, Format::Csp, Format::Clf] {
+            let back = round_trip(&lut, format, WriteOptions::default());
+            assert_same_table(&lut, &back, format);
+            prop_assert_eq!(back.shaper.as_ref().map(|s| s.data().to_vec()), lut.shaper.as_ref().map(|s| s.data().to_vec()));
+        }
+    }
+
+    #[test]
+    fn quantising_formats_are_stable_after_one_trip(lut in display_lut_strategy()) {
+        let cases = [
+            (Format::Png, WriteOptions::default()),
+            (Format::Exr, WriteOptions { exr_half: true, ..Default::default() }),
+            (Format::ThreeDl, WriteOptions { threedl_depth: ThreeDlDepth::Integer(12), ..Default::default() }),
+        ];
+        for (format, options) in cases {
+            let once = round_trip(&lut, format, options);
+            let twice = round_trip(&once, format, options);
+            assert_same_table(&once, &twice, format);
+        }
+    }
+
+    #[test]
+    fn damaged_files_error_and_never_panic(lut in lut_strategy(1.0), cut in 0.0f64..1.0, flip in any::<(usize, u8)>()) {
+        for format in Format::ALL {
+            let Ok(bytes) = format.write(&lut, WriteOptions::default()) else { continue };
+            let truncated = &bytes[..(bytes.len() as f64 * cut) as usize];
+            let _ = format.read(truncated, "cut");
+            let mut flipped = bytes.clone();
+            let at = flip.0 % flipped.len();
+            flipped[at] ^= flip.1 | 1;
+            let _ = format.read(&flipped, "flipped");
+        }
+    }
+
+    #[test]
+    fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..512)) {
+        for format in Format::ALL {
+            let _ = format.read(&bytes, "noise");
+        }
+    }
+}
+
+fn read_text(format: Format, text: &str) -> Result<Lut, String> {
+    format
+        .read(text.as_bytes(), "test.lut")
+        .map_err(|e| e.to_string())
+}
+
+#[test]
+fn a_lying_size_header_is_refused_before_allocating() {
+    let err = read_text(Format::Cube, "# huge\nLUT_3D_SIZE 100000\n0 0 0\n").expect_err("too big");
+    assert!(
+        err.contains("test.lut:2") && err.contains("100000"),
+        "{err}"
+    );
+    // Within the limit but far more entries than the file holds.
+    let err = read_text(Format::Cube, "LUT_3D_SIZE 256\n0 0 0\n").expect_err("too short");
+    assert!(err.contains("entries") && err.contains("bytes"), "{err}");
+    let err = read_text(Format::Clf, r#"<ProcessList id="x" compCLFversion="3"><LUT3D><Array dim="4000000000 4000000000 4000000000 3">0 0 0</Array></LUT3D></ProcessList>"#).expect_err("dims");
+    assert!(err.contains("dim"), "{err}");
+    let err =
+        read_text(Format::Spi3d, "SPILUT 1.0\n3 3\n200 200 200\n0 0 0 0 0 0\n").expect_err("spi3d");
+    assert!(err.contains("test.lut:3"), "{err}");
+}
+
+#[test]
+fn errors_name_the_line_and_the_problem() {
+    let cases: [(Format, &str, &str, &str); 8] = [
+        (Format::Cube, "LUT_3D_SIZE 2\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n0 0 1\n1 0 nan\n0 1 1\n1 1 1\n", "test.lut:7", "not finite"),
+        (Format::Cube, "LUT_3D_SIZE 2\n0.00000 0 0\n1.00000 0 0\n0.00000 1 0\n1.00000 1 0\n0.00000 0 1\n1.00000 0 1\n0.00000 1 1\n", "test.lut:8", "expected 8 entries"),
+        (Format::Cube, "LUT_3D_SIZE 2\nDOMAIN_MAX 1 1\n", "test.lut:2", "DOMAIN_MAX"),
+        (Format::Cube, "LUT_3D_SIZE 2\nGAMMA 2.2\n", "test.lut:2", "unknown keyword `GAMMA`"),
+        (Format::Cube, "LUT_3D_SIZE 2\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n0 0 1\n1 0 1\n0 1 x\n1 1 1\n", "test.lut:8", "`x` is not a number"),
+        (Format::Spi3d, "SPILUT 1.0\n3 3\n2 2 2\n0 0 0 0 0 0\n0 0 0 1 1 1\n0 0 1 0 0 0\n0 1 0 0 0 0\n0 1 1 0 0 0\n1 0 0 0 0 0\n1 0 1 0 0 0\n1 1 0 0 0 0\n", "test.lut:5", "twice"),
+        (Format::Csp, "CSPLUTV100\n3D\n\n2\n0 1\n0 1\n2\n0 1\n0\n", "test.lut:9", "expected 2 values"),
+        (Format::Clf, "<ProcessList id=\"a\" compCLFversion=\"3\">\n<Log style=\"log2\"/>\n</ProcessList>", "test.lut:2", "<Log>"),
+    ];
+    for (format, text, location, message) in cases {
+        let err = read_text(format, text).expect_err(text);
+        assert!(
+            err.contains(location) && err.contains(message),
+            "{format:?}: `{err}` lacks `{location}` / `{message}`"
+        );
+    }
+}
+
+#[test]
+fn resolve_cube_with_a_shaper_reads_both_tables() {
+    let text = "TITLE \"resolve\"\nLUT_1D_SIZE 3\nLUT_1D_INPUT_RANGE 0 2\nLUT_3D_SIZE 2\nLUT_3D_INPUT_RANGE 0 1\n\
+                0 0 0\n0.25 0.25 0.25\n1 1 1\n\
+                0 0 0\n1 0 0\n0 1 0\n1 1 0\n0 0 1\n1 0 1\n0 1 1\n1 1 1\n";
+    let lut = read_text(Format::Cube, text).expect("resolve");
+    let shaper = lut.shaper.as_ref().expect("shaper");
+    assert_eq!(
+        (shaper.size(), shaper.domain_max, lut.cube.domain_max),
+        (3, [2.0; 3], [1.0; 3])
+    );
+    assert_eq!(lut.title.as_deref(), Some("resolve"));
+    let sampler = lut_tools::Sampler::new(&lut, lut_tools::Interpolation::Trilinear);
+    // 1.0 → shaper 0.25 → identity cube → 0.25.
+    assert_eq!(sampler.sample([1.0, 2.0, 0.0]), [0.25, 1.0, 0.0]);
+}
+
+#[test]
+fn one_dimensional_cube_becomes_a_shaper_with_an_exact_identity_cube() {
+    let text = "LUT_1D_SIZE 2\nDOMAIN_MIN 0 0 0\nDOMAIN_MAX 2 2 2\n0 0 0\n0.5 1 2\n";
+    let lut = read_text(Format::Cube, text).expect("1D");
+    let out = lut_tools::Sampler::new(&lut, lut_tools::Interpolation::Tetrahedral)
+        .sample([1.0, 1.0, 1.0]);
+    assert_eq!(out, [0.25, 0.5, 1.0]);
+}
+
+#[test]
+fn integer_3dl_scales_by_its_bit_depth_and_blue_is_fastest() {
+    let mut text = String::from("0 1023\n");
+    for r in 0..2 {
+        for g in 0..2 {
+            for b in 0..2 {
+                text.push_str(&format!("{} {} {}\n", r * 4095, g * 4095, b * 2048));
+            }
+        }
+    }
+    let lut = read_text(Format::ThreeDl, &text).expect("3dl");
+    assert_eq!(lut.cube.at(1, 0, 1), [1.0, 0.0, 2048.0 / 4095.0]);
+}
+
+#[test]
+fn clf_at_ten_bits_and_with_a_range_reads_to_floats() {
+    let text = r#"<?xml version="1.0"?>
+<ProcessList id="t" compCLFversion="3.0">
+  <Range inBitDepth="32f" outBitDepth="32f"><minInValue>0</minInValue><maxInValue>2</maxInValue><minOutValue>0</minOutValue><maxOutValue>1</maxOutValue></Range>
+  <LUT3D interpolation="tetrahedral" inBitDepth="32f" outBitDepth="10i">
+    <Array dim="2 2 2 3">
+      0 0 0  0 0 1023  0 1023 0  0 1023 1023  1023 0 0  1023 0 1023  1023 1023 0  1023 1023 1023
+    </Array>
+  </LUT3D>
+</ProcessList>"#;
+    let lut = read_text(Format::Clf, text).expect("clf");
+    assert_eq!(lut.cube.domain_max, [2.0; 3]);
+    assert_eq!(lut.cube.at(1, 0, 1), [1.0, 0.0, 1.0]);
+}
+
+#[test]
+fn zero_to_one_formats_refuse_the_talks_domain_and_say_which_can() {
+    let lut = Lut::new(Cube::identity(3, [0.0; 3], [2.0; 3]).expect("identity"));
+    for format in [Format::Spi3d, Format::ThreeDl] {
+        let err = format
+            .write(&lut, WriteOptions::default())
+            .expect_err("0–2 domain")
+            .to_string();
+        assert!(err.contains("0–1") && err.contains(".cube"), "{err}");
+    }
+}
+
+#[test]
+fn integer_3dl_refuses_what_it_cannot_hold_unambiguously() {
+    let dark = Lut::new(Cube::new(2, [0.0; 3], [1.0; 3], vec![[0.05; 3]; 8]).expect("cube"));
+    let err = Format::ThreeDl
+        .write(&dark, WriteOptions::default())
+        .expect_err("dark")
+        .to_string();
+    assert!(err.contains("read back as 12-bit"), "{err}");
+    let hot = Lut::new(Cube::new(2, [0.0; 3], [1.0; 3], vec![[1.5; 3]; 8]).expect("cube"));
+    let err = Format::ThreeDl
+        .write(&hot, WriteOptions::default())
+        .expect_err("above 1")
+        .to_string();
+    assert!(err.contains("0–1"), "{err}");
+}
+
+#[test]
+fn non_uniform_csp_prelut_is_resampled_linearly() {
+    let text = "CSPLUTV100\n3D\n\n3\n0 0.25 1\n0 0.5 1\n3\n0 0.25 1\n0 0.5 1\n3\n0 0.25 1\n0 0.5 1\n\n2 2 2\n\
+                0 0 0\n1 0 0\n0 1 0\n1 1 0\n0 0 1\n1 0 1\n0 1 1\n1 1 1\n";
+    let lut = read_text(Format::Csp, text).expect("csp");
+    let out = lut_tools::Sampler::new(&lut, lut_tools::Interpolation::Trilinear)
+        .sample([0.125, 0.25, 0.625]);
+    for (got, want) in out.iter().zip([0.25, 0.5, 0.75]) {
+        assert!((got - want).abs() < 1e-4, "{out:?}");
+    }
+}
+
+#[test]
+fn strips_lay_out_blue_tiles_with_red_across_and_green_down() {
+    let n = 3;
+    let data = (0..n * n * n)
+        .map(|i| [(i % n) as f32, (i / n % n) as f32, (i / (n * n)) as f32])
+        .collect();
+    let lut = Lut::new(Cube::new(n, [0.0; 3], [2.0; 3], data).expect("cube"));
+    let bytes = Format::Exr
+        .write(&lut, WriteOptions::default())
+        .expect("exr");
+    let back = Format::Exr.read(&bytes, "strip.exr").expect("read");
+    assert_eq!(back.cube.data(), lut.cube.data());
+    assert_eq!(back.cube.domain_max, [2.0; 3]);
+}
+
+#[test]
+fn sniffing_finds_every_format() {
+    let lut = Lut::new(Cube::identity(2, [0.0; 3], [1.0; 3]).expect("identity"));
+    for format in Format::ALL {
+        let bytes = format.write(&lut, WriteOptions::default()).expect("write");
+        assert_eq!(Format::sniff(&bytes), Some(format), "{format:?}");
+    }
+}
