@@ -103,15 +103,18 @@ fn array_values(
         }
         values.push(v);
     }
-    if values.len() != entries * 3 {
+    if values.len() != entries * channels {
         return Err(ParseError::at(
             aline,
             format!(
                 "<Array dim=\"{dim_text}\"> needs {} values, found {}",
-                entries * 3,
+                entries * channels,
                 values.len()
             ),
         ));
+    }
+    if channels == 1 {
+        values = values.iter().flat_map(|v| [*v; 3]).collect();
     }
     Ok((dims, values))
 }

@@ -214,13 +214,13 @@ pub fn write(lut: &Lut) -> Result<String> {
     let cube = &lut.cube;
     let n = cube.size();
     let mut out = String::with_capacity(n * n * n * 30 + 65536);
-    out.push_str("CSPLUTV100\n3D\n\n");
+    // Always a metadata block, even an empty one: colour-science cannot read a file without it.
+    out.push_str("CSPLUTV100\n3D\n\nBEGIN METADATA\n");
     if let Some(title) = &lut.title {
-        out.push_str(&format!(
-            "BEGIN METADATA\n{}\nEND METADATA\n\n",
-            title.replace('\n', " ")
-        ));
+        out.push_str(&title.replace('\n', " "));
+        out.push('\n');
     }
+    out.push_str("END METADATA\n\n");
     let push_row = |out: &mut String, values: &mut dyn Iterator<Item = f32>| {
         let mut first = true;
         for v in values {

@@ -71,7 +71,7 @@ pub enum Command {
         /// Write EXR strips as half floats.
         #[arg(long)]
         half: bool,
-        /// Write .3dl as integer codes of this many bits (10, 12, 16) instead of floats.
+        /// .3dl integer bits: 10, 12 or 16 (default), or 32 for floats (which OpenColorIO cannot read).
         #[arg(long = "3dl-bits")]
         threedl_bits: Option<u8>,
     },

@@ -52,11 +52,12 @@ fn load_recipe(path: &Path) -> Result<Recipe> {
 
 fn write_options(half: bool, threedl_bits: Option<u8>) -> Result<WriteOptions> {
     let threedl_depth = match threedl_bits {
-        None => formats::ThreeDlDepth::Float,
+        None => formats::ThreeDlDepth::default(),
+        Some(32) => formats::ThreeDlDepth::Float,
         Some(bits @ (10 | 12 | 16)) => formats::ThreeDlDepth::Integer(bits),
         Some(other) => {
             return Err(Error::Usage(format!(
-                "--3dl-bits {other}: use 10, 12 or 16"
+                "--3dl-bits {other}: use 10, 12 or 16 (integer) or 32 (float)"
             )))
         }
     };
