@@ -318,10 +318,11 @@ pub fn write(lut: &Lut) -> Result<String> {
     let (c_lo, c_hi) = uniform(cube.uniform_domain(), "3D")?;
     let mut out = String::with_capacity(n * n * n * 36 + 4096);
     out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<ProcessList id=\"kiln-lut\" compCLFversion=\"3.0\">\n");
-    out.push_str(&format!(
-        "  <Description>{}</Description>\n",
-        escape(lut.title.as_deref().unwrap_or("Written by Kiln lut-tools"))
-    ));
+    // The title, when there is one, is the Description (which the reader takes as the title).
+    if let Some(title) = &lut.title {
+        out.push_str(&format!("  <Description>{}</Description>\n", escape(title)));
+    }
+    out.push_str("  <!-- Written by Kiln lut-tools -->\n");
     match &lut.shaper {
         None => push_range(&mut out, c_lo, c_hi),
         Some(shaper) => {

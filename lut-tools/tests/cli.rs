@@ -1,0 +1,310 @@
+//! The `lut` binary end to end: exit codes, error messages and the round trips a user relies on.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn lut(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lut"))
+        .args(args)
+        .output()
+        .expect("run lut")
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn path(dir: &Path, name: &str) -> String {
+    dir.join(name).display().to_string()
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p: PathBuf = dir.join(name);
+    std::fs::write(&p, text).expect("write");
+    p.display().to_string()
+}
+
+#[test]
+fn bake_info_convert_round_trip() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cube = path(dir.path(), "a.cube");
+    assert!(lut(&["bake", "--preset", "uncharted2-blog", "-o", &cube])
+        .status
+        .success());
+    let info = lut(&["info", &cube, "--json"]);
+    assert!(info.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&info.stdout).expect("json");
+    assert_eq!(v["size"], 33);
+    assert_eq!(v["domain"]["max"][0], 2.0);
+    let clf = path(dir.path(), "a.clf");
+    let back = path(dir.path(), "b.cube");
+    assert!(lut(&["convert", &cube, &clf]).status.success());
+    assert!(lut(&["convert", &clf, &back]).status.success());
+    let a = std::fs::read_to_string(&cube).expect("a");
+    let b = std::fs::read_to_string(&back).expect("b");
+    assert!(a == b, "cube → clf → cube must be exact");
+}
+
+#[test]
+fn usage_and_input_errors_exit_2_and_say_where() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = path(dir.path(), "x.cube");
+    assert_eq!(
+        lut(&[
+            "bake",
+            "--preset",
+            "uncharted2-blog",
+            "--size",
+            "200",
+            "-o",
+            &out
+        ])
+        .status
+        .code(),
+        Some(2)
+    );
+    let unknown = lut(&["bake", "--preset", "nope", "-o", &out]);
+    assert_eq!(unknown.status.code(), Some(2));
+    assert!(
+        stderr(&unknown).contains("unknown preset `nope`"),
+        "{}",
+        stderr(&unknown)
+    );
+
+    let recipe = write(
+        dir.path(),
+        "r.json",
+        "{\n  \"ops\": [\n    {\"op\": \"blur\"}\n  ]\n}\n",
+    );
+    let bad_op = lut(&["bake", "--recipe", &recipe, "-o", &out]);
+    assert_eq!(bad_op.status.code(), Some(2));
+    assert!(
+        stderr(&bad_op).contains("r.json:3") && stderr(&bad_op).contains("blur"),
+        "{}",
+        stderr(&bad_op)
+    );
+
+    let recipe = write(
+        dir.path(),
+        "w.json",
+        r#"{"ops": [{"op": "tonemap", "preset": "uncharted2-gdc", "white_point": -1}]}"#,
+    );
+    let negative = lut(&["bake", "--recipe", &recipe, "-o", &out]);
+    assert_eq!(negative.status.code(), Some(2));
+    assert!(
+        stderr(&negative).contains("ops[0].white_point"),
+        "{}",
+        stderr(&negative)
+    );
+
+    let huge = write(
+        dir.path(),
+        "huge.cube",
+        "TITLE \"x\"\nLUT_3D_SIZE 100000\n0 0 0\n",
+    );
+    let refused = lut(&["info", &huge]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(
+        stderr(&refused).contains("huge.cube:2"),
+        "{}",
+        stderr(&refused)
+    );
+
+    let missing = lut(&["info", &path(dir.path(), "missing.cube")]);
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(stderr(&missing).contains("missing.cube"));
+    assert!(!Path::new(&out).exists(), "nothing is written on failure");
+}
+
+#[test]
+fn the_talks_preset_bakes_with_a_warning() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = lut(&[
+        "bake",
+        "--preset",
+        "uncharted4-talk",
+        "-o",
+        &path(dir.path(), "t.cube"),
+    ]);
+    assert!(out.status.success());
+    assert!(
+        stderr(&out).contains("warning") && stderr(&out).contains("not monotonic"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn check_exits_1_over_its_threshold_and_0_under() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let recipe = write(dir.path(), "r.json", lut_tools::report::EXAMPLE_RECIPE);
+    let small = path(dir.path(), "small.cube");
+    let large = path(dir.path(), "large.cube");
+    assert!(
+        lut(&["bake", "--recipe", &recipe, "--size", "5", "-o", &small])
+            .status
+            .success()
+    );
+    assert!(
+        lut(&["bake", "--recipe", &recipe, "--size", "65", "-o", &large])
+            .status
+            .success()
+    );
+    // Max ΔE2000 of the example recipe is set by the output clamp's kinks: about 1 at 65³.
+    let fail = lut(&[
+        "check",
+        &small,
+        "--against",
+        &recipe,
+        "--samples",
+        "20000",
+        "--max-delta-e",
+        "2",
+    ]);
+    assert_eq!(
+        fail.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&fail.stdout)
+    );
+    let pass = lut(&[
+        "check",
+        &large,
+        "--against",
+        &recipe,
+        "--samples",
+        "20000",
+        "--max-delta-e",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(pass.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&pass.stdout).expect("json");
+    assert_eq!(v["pass"], true);
+    assert!(v["delta_e_2000"]["max"].as_f64().expect("max") < 2.0);
+    assert!(v["delta_e_2000"]["p99"].as_f64().expect("p99") < 0.2);
+    // The same LUT against itself is exact.
+    let same = lut(&[
+        "check",
+        &large,
+        "--against",
+        &large,
+        "--max-abs",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(same.status.code(), Some(0));
+}
+
+#[test]
+fn identity_strip_applied_to_an_image_changes_nothing_inside_the_domain() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let identity = path(dir.path(), "id.exr");
+    assert!(lut(&["identity", "--size", "17", "-o", &identity])
+        .status
+        .success());
+    let pixels: Vec<[f32; 3]> = (0..64)
+        .map(|i| [i as f32 / 32.0, 2.0 - i as f32 / 32.0, (i % 7) as f32 / 3.5])
+        .collect();
+    let image = lut_tools::image_io::RgbImage {
+        width: 8,
+        height: 8,
+        pixels: pixels.clone(),
+        alpha: None,
+    };
+    let input = dir.path().join("in.exr");
+    lut_tools::image_io::write_image(&input, &image).expect("write");
+    let output = path(dir.path(), "out.exr");
+    let run = lut(&["apply", &identity, &input.display().to_string(), &output]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let back = lut_tools::image_io::read_image(Path::new(&output)).expect("read");
+    for (a, b) in back.pixels.iter().zip(&pixels) {
+        for c in 0..3 {
+            assert!((a[c] - b[c]).abs() < 1e-6, "{a:?} vs {b:?}");
+        }
+    }
+}
+
+#[test]
+fn apply_turns_non_finite_pixels_into_finite_ones() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cube = path(dir.path(), "a.cube");
+    assert!(lut(&[
+        "bake",
+        "--preset",
+        "uncharted2-gdc",
+        "--size",
+        "17",
+        "-o",
+        &cube
+    ])
+    .status
+    .success());
+    let pixels = vec![
+        [f32::NAN, f32::INFINITY, f32::NEG_INFINITY],
+        [-5.0, 1e30, f32::MIN_POSITIVE / 4.0],
+        [0.5, 1.0, 2.0],
+        [0.0, 0.0, 0.0],
+    ];
+    let image = lut_tools::image_io::RgbImage {
+        width: 2,
+        height: 2,
+        pixels,
+        alpha: Some(vec![0.25; 4]),
+    };
+    let input = dir.path().join("in.exr");
+    lut_tools::image_io::write_image(&input, &image).expect("write");
+    let output = path(dir.path(), "out.exr");
+    assert!(lut(&[
+        "apply",
+        &cube,
+        &input.display().to_string(),
+        &output,
+        "--threads",
+        "1"
+    ])
+    .status
+    .success());
+    let back = lut_tools::image_io::read_image(Path::new(&output)).expect("read");
+    assert!(
+        back.pixels
+            .iter()
+            .flatten()
+            .all(|v| v.is_finite() && (0.0..=1.0).contains(v)),
+        "{:?}",
+        back.pixels
+    );
+    assert_eq!(
+        back.pixels[0][0], 0.0,
+        "NaN maps to the domain minimum, which maps to black"
+    );
+    assert_eq!(
+        back.pixels[0][1], back.pixels[1][1],
+        "+Inf and 1e30 both clamp to the domain maximum"
+    );
+    assert_eq!(back.alpha, Some(vec![0.25; 4]), "alpha passes through");
+}
+
+#[test]
+fn formats_that_cannot_hold_the_domain_say_which_can() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = lut(&[
+        "bake",
+        "--preset",
+        "uncharted2-blog",
+        "-o",
+        &path(dir.path(), "x.spi3d"),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains(".cube"), "{}", stderr(&out));
+    let unit = lut(&[
+        "bake",
+        "--preset",
+        "uncharted2-blog",
+        "--input-max",
+        "1",
+        "-o",
+        &path(dir.path(), "x.spi3d"),
+    ]);
+    assert!(unit.status.success());
+}
