@@ -14,14 +14,7 @@ use crate::error::{Error, Result};
 use crate::recipe::{LatticeSpacing, Recipe};
 
 /// The recipe of the README and the issue: every grade op and the blog tonemap.
-pub const EXAMPLE_RECIPE: &str = r#"{"domain": {"shaper": "srgb", "max": 2.0},
- "ops": [{"op": "exposure", "stops": 0.5},
-         {"op": "cdl", "slope": [1.1,1,0.9], "offset": [0.01,0,-0.01], "power": [1,1.1,0.95], "saturation": 0.9},
-         {"op": "multiply", "rgb": [0.6, 1.0, 1.0]},
-         {"op": "saturation", "amount": 1.2},
-         {"op": "contrast", "amount": 1.1, "pivot": 0.18},
-         {"op": "tonemap", "preset": "uncharted2-blog", "white_point": 9.0}],
- "output": "srgb"}"#;
+pub const EXAMPLE_RECIPE: &str = include_str!("../recipes/example-grade.json");
 
 pub const REPORT_SIZES: [usize; 5] = [9, 17, 33, 65, 129];
 /// Samples of the fixed error set: corners, grey axis and edges to the domain edge, then random.
@@ -48,9 +41,8 @@ pub struct Report {
     pub rows: Vec<Row>,
 }
 
-pub fn example_recipe() -> Recipe {
-    Recipe::from_json(EXAMPLE_RECIPE, "<example>")
-        .unwrap_or_else(|_| Recipe::from_preset("uncharted2-blog"))
+pub fn example_recipe() -> Result<Recipe> {
+    Recipe::from_json(EXAMPLE_RECIPE, "recipes/example-grade.json")
 }
 
 /// Runs the sweep; `progress(done, total)` after each configuration.

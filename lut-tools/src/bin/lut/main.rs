@@ -230,7 +230,7 @@ fn run(command: Command) -> Result<Exit> {
             }
         }
         Command::Report { sizes, out } => {
-            let recipe = report::example_recipe();
+            let recipe = report::example_recipe()?;
             let total = (sizes.len() * 4) as u64;
             let bar = progress_bar(total, "report");
             let result = report::run(&recipe, &sizes, &|done, _| bar.set_position(done as u64))?;

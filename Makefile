@@ -1,0 +1,46 @@
+# Kiln: `make run` and `make test` do all their own set-up and can be run again at will.
+
+CARGO ?= cargo
+LUT := target/release/lut
+OUT := out
+
+.PHONY: all build run test lint rust-test reference bench report clean
+
+all: build
+
+build:
+	$(CARGO) build --release --workspace
+
+# Until the server exists: bake the default LUT (the uncharted2-blog preset, 0–2 sRGB input),
+# check it against its unbaked recipe, and describe it.
+run: build
+	@mkdir -p $(OUT)
+	$(LUT) bake --preset uncharted2-blog -o $(OUT)/default.cube
+	$(LUT) check $(OUT)/default.cube --against lut-tools/recipes/uncharted2-blog.json --max-delta-e 0.5
+	$(LUT) info $(OUT)/default.cube
+
+# Every test: formatting, lints, the Rust tests (release build, shared with the reference
+# checks), then the reference checks against OpenColorIO and colour-science in a pinned venv.
+test: lint rust-test reference
+
+lint:
+	$(CARGO) fmt --all -- --check
+	$(CARGO) clippy --workspace --all-targets -- -D warnings
+
+rust-test:
+	$(CARGO) test --release --workspace
+
+reference: build
+	tests/reference/run.sh
+
+# Benchmarks (not tests): Kiln beside OpenColorIO in one run, and the error/run-time report.
+bench: build
+	tests/reference/setup.sh
+	tests/reference/.venv/bin/python tests/reference/bench_vs_ocio.py
+
+report: build
+	$(LUT) report --out $(OUT)/report
+
+clean:
+	$(CARGO) clean
+	rm -rf $(OUT) tests/reference/.venv
