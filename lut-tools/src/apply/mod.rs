@@ -3,6 +3,8 @@
 //! Out-of-domain inputs clamp to the domain and NaN maps to the domain minimum (as OpenColorIO
 //! does), so every finite LUT gives a finite output for every input, including ±Inf.
 
+mod block;
+
 use rayon::prelude::*;
 
 use crate::color::srgb;
@@ -66,6 +68,7 @@ pub struct Sampler<'a> {
     size: usize,
     table: &'a [Rgb],
     interpolation: Interpolation,
+    block: Option<block::BlockKernel>,
 }
 
 impl<'a> Sampler<'a> {
@@ -80,12 +83,15 @@ impl<'a> Sampler<'a> {
             )
         });
         let table = cube.data();
+        let block = (shaper.is_none() && interpolation == Interpolation::Tetrahedral)
+            .then(|| block::BlockKernel::new(cube));
         Self {
             shaper,
             axes,
             size: n,
             table,
             interpolation,
+            block,
         }
     }
 
@@ -106,60 +112,14 @@ impl<'a> Sampler<'a> {
         }
     }
 
-    /// Samples every pixel in place. Tetrahedral lookups without a shaper go in two passes per
-    /// block: first the cell and weights of each pixel (arithmetic only), then the four loads and
-    /// the blend. The second loop is short enough that the CPU keeps many cache misses in flight
-    /// on large cubes, which a one-pass loop cannot.
+    /// Samples every pixel in place; tetrahedral lookups without a shaper take the block kernel.
     pub fn sample_slice(&self, pixels: &mut [Rgb]) {
-        if self.shaper.is_some() || self.interpolation != Interpolation::Tetrahedral {
-            for px in pixels.iter_mut() {
-                *px = self.sample(*px);
-            }
-            return;
-        }
-        const BLOCK: usize = 256;
-        let mut corners = [[0usize; 3]; BLOCK];
-        let mut weights = [[0.0f32; 4]; BLOCK];
-        let mut cell = [[0i32; 3]; BLOCK];
-        let mut frac = [[0.0f32; 3]; BLOCK];
-        let diagonal = 1 + self.size + self.size * self.size;
-        let strides = [1, self.size, self.size * self.size];
-        let top = (self.size - 2) as i32;
-        for block in pixels.chunks_mut(BLOCK) {
-            // Pass 1a: cell and fractions, branch-free so that it vectorises.
-            for (i, px) in block.iter().enumerate() {
-                for c in 0..3 {
-                    let idx = self.axes[c].index(px[c]);
-                    let whole = (idx as i32).min(top);
-                    cell[i][c] = whole;
-                    frac[i][c] = idx - whole as f32;
+        match &self.block {
+            Some(kernel) => kernel.run(pixels),
+            None => {
+                for px in pixels.iter_mut() {
+                    *px = self.sample(*px);
                 }
-            }
-            // Pass 1b: which tetrahedron, its corners and weights.
-            for i in 0..block.len() {
-                let [fr, fg, fb] = frac[i];
-                let [ir, ig, ib] = cell[i].map(|v| v as usize);
-                let base = ir + self.size * (ig + self.size * ib);
-                let case =
-                    usize::from(fr > fg) | usize::from(fg > fb) << 1 | usize::from(fr > fb) << 2;
-                let (first, second) = TETRAHEDRA[case];
-                let c1 = base + strides[first as usize];
-                corners[i] = [base, c1, c1 + strides[second as usize]];
-                let hi = fr.max(fg).max(fb);
-                let lo = fr.min(fg).min(fb);
-                let mid = fr.min(fg).max(fr.max(fg).min(fb));
-                weights[i] = [1.0 - hi, hi - mid, mid - lo, lo];
-            }
-            let t = self.table;
-            for (i, px) in block.iter_mut().enumerate() {
-                let [c0, c1, c2] = corners[i];
-                let w = weights[i];
-                let (v0, v1, v2, v3) = (t[c0], t[c1], t[c2], t[c0 + diagonal]);
-                let mut out = [0.0f32; 3];
-                for c in 0..3 {
-                    out[c] = w[0] * v0[c] + w[1] * v1[c] + w[2] * v2[c] + w[3] * v3[c];
-                }
-                *px = [out[0], out[1], out[2]];
             }
         }
     }

@@ -1,0 +1,168 @@
+//! The fast path of `lut apply`: tetrahedral lookups without a shaper, a block of pixels at a
+//! time, in two passes.
+//!
+//! - Pass 1 works on structure-of-arrays copies of the block: lattice cell, fractions, the
+//!   tetrahedron and its four weights, all branch-free so that the compiler turns each loop into
+//!   SIMD over pixels.
+//! - Pass 2 fetches four padded table entries per pixel and blends them, one 4-lane vector op per
+//!   term. It is short, so the CPU keeps many cache misses in flight on large cubes.
+//!
+//! The same code is compiled twice: for the baseline target, and with AVX2 enabled, chosen at run
+//! time. Both give bit-identical results (no fused multiply-adds).
+
+use crate::lut::{Cube, Rgb};
+
+const BLOCK: usize = 256;
+
+/// A table entry padded to four lanes and aligned to 16 bytes, so that a lookup is one aligned
+/// load that never straddles two cache lines.
+#[derive(Clone, Copy)]
+#[repr(C, align(16))]
+struct Entry([f32; 4]);
+
+pub struct BlockKernel {
+    table: Vec<Entry>,
+    size: usize,
+    min: [f32; 3],
+    scale: [f32; 3],
+}
+
+impl BlockKernel {
+    pub fn new(cube: &Cube) -> Self {
+        let size = cube.size();
+        let last = (size - 1) as f32;
+        Self {
+            table: cube
+                .data()
+                .iter()
+                .map(|v| Entry([v[0], v[1], v[2], 0.0]))
+                .collect(),
+            size,
+            min: cube.domain_min,
+            scale: [0, 1, 2].map(|c| last / (cube.domain_max[c] - cube.domain_min[c])),
+        }
+    }
+
+    pub fn run(&self, pixels: &mut [Rgb]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: `run_avx2` only needs AVX2, which the CPU has (checked just above).
+            #[allow(unsafe_code)]
+            unsafe {
+                self.run_avx2(pixels)
+            };
+            return;
+        }
+        self.run_generic(pixels);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn run_avx2(&self, pixels: &mut [Rgb]) {
+        self.run_generic(pixels);
+    }
+
+    #[inline(always)]
+    fn run_generic(&self, pixels: &mut [Rgb]) {
+        let n = self.size as i32;
+        let top = n - 2;
+        let last = (self.size - 1) as f32;
+        let strides = [1, n, n * n];
+        let diagonal = (1 + n + n * n) as usize;
+        let mut channel = [[0.0f32; BLOCK]; 3];
+        let mut cell = [[0i32; BLOCK]; 3];
+        let mut frac = [[0.0f32; BLOCK]; 3];
+        let mut corner = [[0u32; BLOCK]; 3];
+        let mut weight = [[0.0f32; BLOCK]; 4];
+        let mut blended = [[0.0f32; 4]; BLOCK];
+        for block in pixels.chunks_mut(BLOCK) {
+            let len = block.len();
+            for (i, px) in block.iter().enumerate() {
+                for c in 0..3 {
+                    channel[c][i] = px[c];
+                }
+            }
+            // Cell and fraction per channel. `>`/`<` selects map to SIMD max/min, and send NaN
+            // (for which both comparisons are false) to 0.
+            for c in 0..3 {
+                let (min, scale) = (self.min[c], self.scale[c]);
+                for i in 0..len {
+                    let v = (channel[c][i] - min) * scale;
+                    let v = if v > 0.0 { v } else { 0.0 };
+                    let v = if v < last { v } else { last };
+                    let whole = v as i32;
+                    let whole = if whole < top { whole } else { top };
+                    cell[c][i] = whole;
+                    frac[c][i] = v - whole as f32;
+                }
+            }
+            // The tetrahedron: the axis with the largest fraction is stepped first, the median
+            // second (Kasson, Nin & Plouffe 1995); weights from the sorted fractions.
+            for i in 0..len {
+                let (fr, fg, fb) = (frac[0][i], frac[1][i], frac[2][i]);
+                let (rg, gb, rb) = (fr > fg, fg > fb, fr > fb);
+                let first = if rg && rb {
+                    strides[0]
+                } else if !rg && gb {
+                    strides[1]
+                } else {
+                    strides[2]
+                };
+                let second = if rg != rb {
+                    strides[0]
+                } else if rg == gb {
+                    strides[1]
+                } else {
+                    strides[2]
+                };
+                let hi = max(max(fr, fg), fb);
+                let lo = min(min(fr, fg), fb);
+                let mid = max(min(fr, fg), min(max(fr, fg), fb));
+                let base = cell[0][i] + n * (cell[1][i] + n * cell[2][i]);
+                corner[0][i] = base as u32;
+                corner[1][i] = (base + first) as u32;
+                corner[2][i] = (base + first + second) as u32;
+                weight[0][i] = 1.0 - hi;
+                weight[1][i] = hi - mid;
+                weight[2][i] = mid - lo;
+                weight[3][i] = lo;
+            }
+            let t = &self.table;
+            for i in 0..len {
+                let c0 = corner[0][i] as usize;
+                let (v0, v1, v2, v3) = (
+                    t[c0].0,
+                    t[corner[1][i] as usize].0,
+                    t[corner[2][i] as usize].0,
+                    t[c0 + diagonal].0,
+                );
+                let (w0, w1, w2, w3) = (weight[0][i], weight[1][i], weight[2][i], weight[3][i]);
+                // All four lanes, so that each term is one vector op.
+                for c in 0..4 {
+                    blended[i][c] = w0 * v0[c] + w1 * v1[c] + w2 * v2[c] + w3 * v3[c];
+                }
+            }
+            for (px, v) in block.iter_mut().zip(&blended) {
+                *px = [v[0], v[1], v[2]];
+            }
+        }
+    }
+}
+
+#[inline(always)]
+fn max(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+#[inline(always)]
+fn min(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
