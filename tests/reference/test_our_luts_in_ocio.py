@@ -3,10 +3,14 @@
 same EXR image, within 1e-6; where colour-science reads the format too, colour's reading of our
 file (LUT3D.apply, trilinear) equals our trilinear apply within 1e-6 on in-domain pixels.
 
-One test method per (source, size, format): e.g. test_recipe_33_cube.
+One test method per (source, size, format): e.g. test_recipe_33_cube. Integer .3dl has its own
+checks: 12/16-bit round trips within half a code (ours and OCIO's reading), the refusal of a LUT
+too dark for its depth to be inferred, and the float .3dl (--3dl-bits 32, which OCIO cannot read)
+read back bit for bit by our reader.
 """
 
 import copy
+import json
 import re
 import unittest
 
@@ -28,7 +32,7 @@ SOURCES = {
 FORMATS = {
     "cube": ("cube", None, ()),
     "spi3d": ("spi3d", 1.0, ()),
-    "3dl": ("3dl", 1.0, ()),           # the CLI's default .3dl encoding (floats)
+    "3dl": ("3dl", 1.0, ()),           # the CLI's default .3dl encoding (16-bit integers)
     "3dl12": ("3dl", 1.0, ("--3dl-bits", "12")),
     "3dl16": ("3dl", 1.0, ("--3dl-bits", "16")),
     "csp": ("csp", None, ()),
@@ -132,17 +136,19 @@ for _fmt in ("cube", "csp", "clf"):
 
 
 
-DARK_RECIPE = {"ops": [{"op": "exposure", "stops": -4}], "output": "linear"}  # max output 1/16
+# Largest outputs: 1/16 (too dark for a 12- or 16-bit .3dl to be read back at its depth) and
+# 2^-0.9 = 0.536 (just above half of full scale: unambiguous at 12 and 16 bits).
+DARK_RECIPE = {"ops": [{"op": "exposure", "stops": -4}], "output": "linear"}
+HALF_RECIPE = {"ops": [{"op": "exposure", "stops": -0.9}], "output": "linear"}
 
 
 def _make_3dl_roundtrip(name, recipe, bits):
     def test(self):
-        """An integer .3dl quantises to 1/(2^bits - 1): `lut apply` on it must stay within half
-        a code of `lut apply` on the .cube of the same recipe, and OCIO must agree with ours
-        within 1e-6. OCIO infers the code range from the file's largest value (8-bit if it is
-        <= 511, 10-bit <= 2047, 12-bit <= 8191, else 16-bit) and ignores the mesh line's
-        range, so a LUT whose outputs stay below half of full scale cannot be told apart from
-        one of a lower bit depth."""
+        """An integer .3dl quantises to 1/(2^bits - 1): `lut apply` and OCIO on it must each stay
+        within half a code of `lut apply` on the .cube of the same recipe, and agree with each
+        other within 1e-6. The file has no bit-depth field: readers infer it from the largest
+        value (OCIO: <= 511 8-bit, <= 2047 10-bit, <= 8191 12-bit, else 16-bit), so these
+        recipes reach above half of full scale."""
         cube = lut_bake(self.tmp / f"{name}.cube", recipe=recipe, size=17, input_max=1.0,
                         tmp=self.tmp)
         tdl = lut_bake(self.tmp / f"{name}.3dl", recipe=recipe, size=17, input_max=1.0,
@@ -150,21 +156,78 @@ def _make_3dl_roundtrip(name, recipe, bits):
         img = make_image(seed=3, width=64, height=64, lo=0.0, hi=1.0, lattice=(17, 0.0, 1.0))
         ref = lut_apply(cube, img, self.tmp, name="cube")
         got = lut_apply(tdl, img, self.tmp, name="3dl")
+        theirs = common.ocio_apply_file(tdl, img)
         half_code = 0.5 / (2 ** bits - 1)
         with self.subTest(check="lut apply .3dl vs lut apply .cube"):
             self.assertClose(got, ref, half_code + 1e-6, inputs=img,
                              what=f"{name}: --3dl-bits {bits} read back by lut apply vs the .cube "
                                   f"(tolerance half a code)")
+        with self.subTest(check="OCIO on the .3dl vs lut apply .cube"):
+            self.assertClose(theirs, ref, half_code + 1e-6, inputs=img,
+                             what=f"{name}: --3dl-bits {bits} read back by OCIO vs the .cube "
+                                  f"(tolerance half a code)")
         with self.subTest(check="OCIO vs lut apply on the .3dl"):
-            self.assertClose(got, common.ocio_apply_file(tdl, img), TOL, inputs=img,
+            self.assertClose(got, theirs, TOL, inputs=img,
                              what=f"{name}: lut apply vs OCIO on the --3dl-bits {bits} file")
 
     return test
 
 
-OurLutsInOcio.test_3dl12_roundtrip_recipe = _make_3dl_roundtrip("recipe", EXAMPLE_RECIPE, 12)
-OurLutsInOcio.test_3dl12_roundtrip_dark = _make_3dl_roundtrip("dark", DARK_RECIPE, 12)
-OurLutsInOcio.test_3dl16_roundtrip_dark = _make_3dl_roundtrip("dark", DARK_RECIPE, 16)
+def _make_3dl_refusal(name, recipe, bits):
+    def test(self):
+        """A LUT whose largest output is below half of full scale cannot be written as an
+        integer .3dl of this depth: readers would infer a lower one from the largest value.
+        `lut bake` refuses (exit 2), says so, and leaves no file."""
+        rpath = self.tmp / f"{name}.recipe.json"
+        rpath.write_text(json.dumps(recipe))
+        out = self.tmp / f"{name}.3dl"
+        extra = () if bits is None else ("--3dl-bits", str(bits))
+        proc = common.run_lut("bake", "--recipe", rpath, "--size", 17, "--input-max", 1.0,
+                              *extra, "-o", out, check=False)
+        what = f"`lut bake {' '.join(extra) or '(default .3dl)'}` of a LUT whose max output is 1/16"
+        self.assertEqual(proc.returncode, 2,
+                         f"{what}: exit {proc.returncode}, stderr: {proc.stderr.strip()[:500]}")
+        self.assertIn("would be read back as", proc.stderr, f"{what}: stderr {proc.stderr!r}")
+        self.assertFalse(out.exists(), f"{what}: refused but left {out}")
+
+    return test
+
+
+def _make_3dl_float_roundtrip(name, recipe):
+    def test(self):
+        """--3dl-bits 32 writes floats (OpenColorIO reads no float .3dl, so it is not asked):
+        our reader gets the .cube's table back bit for bit, and `lut apply` gives identical
+        pixels."""
+        cube = lut_bake(self.tmp / f"{name}.cube", recipe=recipe, size=17, input_max=1.0,
+                        tmp=self.tmp)
+        tdl = lut_bake(self.tmp / f"{name}.3dl", recipe=recipe, size=17, input_max=1.0,
+                       tmp=self.tmp, extra=("--3dl-bits", "32"))
+        back = self.tmp / f"{name}.back.cube"
+        common.run_lut("convert", tdl, back)
+        common.expect_output(back, ["convert", tdl, back])
+        n0, lo0, hi0, _, want = common.read_cube_table(cube)
+        n1, lo1, hi1, _, table = common.read_cube_table(back)
+        self.assertEqual((n1, lo1.tolist(), hi1.tolist()), (n0, lo0.tolist(), hi0.tolist()))
+        self.assertClose(table.astype(np.float32), want.astype(np.float32), 0.0,
+                         what=f"{name}: float .3dl converted back to .cube vs the .cube")
+        img = make_image(seed=5, width=64, height=64, lo=-0.1, hi=1.1, n_special=200,
+                         lattice=(17, 0.0, 1.0))
+        self.assertClose(lut_apply(tdl, img, self.tmp, name="3dl"),
+                         lut_apply(cube, img, self.tmp, name="cube"), 0.0, inputs=img,
+                         what=f"{name}: lut apply on the float .3dl vs on the .cube")
+
+    return test
+
+
+for _bits in (12, 16):
+    setattr(OurLutsInOcio, f"test_3dl{_bits}_roundtrip_recipe",
+            _make_3dl_roundtrip("recipe", EXAMPLE_RECIPE, _bits))
+    setattr(OurLutsInOcio, f"test_3dl{_bits}_roundtrip_half",
+            _make_3dl_roundtrip("half", HALF_RECIPE, _bits))
+    setattr(OurLutsInOcio, f"test_3dl{_bits}_dark_refused", _make_3dl_refusal("dark", DARK_RECIPE, _bits))
+OurLutsInOcio.test_3dl_default_dark_refused = _make_3dl_refusal("dark", DARK_RECIPE, None)
+OurLutsInOcio.test_3dl32_roundtrip_recipe = _make_3dl_float_roundtrip("recipe", EXAMPLE_RECIPE)
+OurLutsInOcio.test_3dl32_roundtrip_dark = _make_3dl_float_roundtrip("dark", DARK_RECIPE)
 
 
 def _colour_sources(tmp):
