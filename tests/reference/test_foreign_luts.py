@@ -6,7 +6,9 @@ with the same file, within 1e-6, for tetrahedral and trilinear interpolation:
   grade and the FileTransform of one of our own .cube files;
 - OCIO's GroupTransform.write (CLF: Range + LUT1D + LUT3D);
 - colour-science's write_LUT (Iridas .cube with DOMAIN, Resolve .cube with and without a 1D
-  shaper, Cinespace .csp, Sony .spi3d).
+  shaper, Cinespace .csp with and without a shaper, Sony .spi3d);
+- hand-written .csp files whose pre-LUTs exercise Cinespace's spline (sparse, non-uniform,
+  overshooting, falling, identity and two-point pre-LUTs).
 
 Tolerance: 1e-6 for every format, integer .3dl included. Both readers start from the same
 integers: OCIO infers the code range from the largest value in the file (12-bit codes for the
@@ -218,6 +220,59 @@ class ForeignLuts(RefCase):
         path = self.tmp / "c_shaper.csp"
         colour.write_LUT(self.colour_sequence(), str(path), method="Cinespace")
         self.compare(path, lo=-0.2, hi=2.2)
+
+    # --- Hand-written .csp pre-LUTs ----------------------------------------------------------
+
+    def handwritten_csp(self, name, preluts, n=5):
+        """A .csp with the given pre-LUTs ((inputs, outputs) per channel) and smooth_table(n)."""
+        lines = ["CSPLUTV100", "3D", "", "BEGIN METADATA", name, "END METADATA", ""]
+        for inputs, outputs in preluts:
+            lines += [str(len(inputs)), " ".join(map(repr, inputs)),
+                      " ".join(map(repr, outputs))]
+        lines += ["", f"{n} {n} {n}"]
+        tbl = smooth_table(n)
+        for b in range(n):
+            for g in range(n):
+                for r in range(n):
+                    lines.append(" ".join(f"{v:.9g}" for v in tbl[r, g, b]))
+        path = self.tmp / f"h_{name}.csp"
+        path.write_text("\n".join(lines) + "\n")
+        return path
+
+    def test_handwritten_cinespace_sparse_splines(self):
+        """Sparse and non-uniform pre-LUTs (3, 5 and 2 points), where Cinespace's spline is far
+        from the points' polyline; the 2-point one stays inside 0..1, so OCIO clamps it."""
+        self.compare(self.handwritten_csp("sparse", [
+            ([0.0, 0.25, 1.0], [0.0, 0.5, 1.0]),
+            ([-0.5, 0.0, 0.2, 1.0, 2.0], [0.0, 0.1, 0.45, 0.7, 1.0]),
+            ([0.0, 1.0], [0.2, 0.8]),
+        ]), lo=-0.8, hi=2.3)
+
+    def test_handwritten_cinespace_overshoot_and_falling(self):
+        """A step whose spline dips below 0 and rises above 1 between the points, falling
+        outputs, and an identity channel over 0.2..0.8 that OCIO still resamples (and so clamps)
+        because the other channels are not identity."""
+        self.compare(self.handwritten_csp("overshoot", [
+            ([0.0, 0.3, 0.6, 1.0], [0.0, 0.0, 1.0, 1.0]),
+            ([0.0, 0.5, 0.75, 1.0], [1.0, 0.6, 0.5, 0.0]),
+            ([0.2, 0.4, 0.5, 0.8], [0.2, 0.4, 0.5, 0.8]),
+        ]), lo=-0.2, hi=1.2)
+
+    def test_handwritten_cinespace_identity_is_dropped(self):
+        """Identity pre-LUTs on every channel (over 0.2..0.8): OCIO drops them, so inputs
+        outside 0.2..0.8 reach the cube unclamped."""
+        ident = ([0.2, 0.3, 0.5, 0.8], [0.2, 0.3, 0.5, 0.8])
+        self.compare(self.handwritten_csp("identity", [ident] * 3), lo=-0.2, hi=1.2)
+
+    def test_handwritten_cinespace_two_points(self):
+        """Two-point pre-LUTs on every channel: spanning beyond 0..1 (a domain of the cube)
+        and, in a second file, one whose outputs fall."""
+        self.compare(self.handwritten_csp("two_fold", [
+            ([0.0, 2.0], [-0.25, 1.25]), ([-1.0, 1.0], [0.0, 1.0]), ([0.5, 1.5], [0.0, 1.0]),
+        ]), lo=-1.2, hi=2.2)
+        self.compare(self.handwritten_csp("two_falling", [
+            ([0.0, 2.0], [0.0, 1.0]), ([0.0, 1.0], [1.0, 0.0]), ([0.0, 1.0], [0.0, 1.0]),
+        ]), lo=-0.2, hi=2.2)
 
     def test_colour_spi3d(self):
         import colour
