@@ -71,11 +71,18 @@ proptest! {
     #[test]
     fn shaper_luts_round_trip_through_the_formats_that_hold_one(lut in lut_strategy(1.0)) {
         let lut = with_shaper(lut);
-        for format in [Format::Cube, Format::Csp, Format::Clf] {
+        let written = lut.shaper.as_ref().map(|s| s.data().to_vec()).unwrap_or_default();
+        for format in [Format::Cube, Format::Clf] {
             let back = round_trip(&lut, format, WriteOptions::default());
             assert_same_table(&lut, &back, format);
-            prop_assert_eq!(back.shaper.as_ref().map(|s| s.data().to_vec()), lut.shaper.as_ref().map(|s| s.data().to_vec()));
+            prop_assert_eq!(back.shaper.as_ref().map(|s| s.data().to_vec()), Some(written.clone()));
         }
+        // .csp pre-LUTs are splines, resampled to 65536 points on reading; the ends are exact.
+        let back = round_trip(&lut, Format::Csp, WriteOptions::default());
+        assert_same_table(&lut, &back, Format::Csp);
+        let shaper = back.shaper.as_ref().map(|s| s.data().to_vec()).unwrap_or_default();
+        prop_assert_eq!(shaper.len(), 65536);
+        prop_assert_eq!((shaper[0], shaper[65535]), (written[0], written[written.len() - 1]));
     }
 
     #[test]
@@ -232,7 +239,10 @@ fn integer_3dl_refuses_what_it_cannot_hold_unambiguously() {
         .write(&dark, WriteOptions::default())
         .expect_err("dark")
         .to_string();
-    assert!(err.contains("read back as 12-bit"), "{err}");
+    assert!(
+        err.contains("read back as 12-bit") && err.contains("no integer depth"),
+        "{err}"
+    );
     let hot = Lut::new(Cube::new(2, [0.0; 3], [1.0; 3], vec![[1.5; 3]; 8]).expect("cube"));
     let err = Format::ThreeDl
         .write(&hot, WriteOptions::default())
@@ -242,13 +252,14 @@ fn integer_3dl_refuses_what_it_cannot_hold_unambiguously() {
 }
 
 #[test]
-fn non_uniform_csp_prelut_is_resampled_linearly() {
+fn non_uniform_csp_prelut_follows_the_cinespace_spline() {
     let text = "CSPLUTV100\n3D\n\n3\n0 0.25 1\n0 0.5 1\n3\n0 0.25 1\n0 0.5 1\n3\n0 0.25 1\n0 0.5 1\n\n2 2 2\n\
                 0 0 0\n1 0 0\n0 1 0\n1 1 0\n0 0 1\n1 0 1\n0 1 1\n1 1 1\n";
     let lut = read_text(Format::Csp, text).expect("csp");
     let out = lut_tools::Sampler::new(&lut, lut_tools::Interpolation::Trilinear)
         .sample([0.125, 0.25, 0.625]);
-    for (got, want) in out.iter().zip([0.25, 0.5, 0.75]) {
+    // The spline through (0, 0), (0.25, 0.5), (1, 1), as OpenColorIO evaluates it.
+    for (got, want) in out.iter().zip([0.3125, 0.5, 0.8125]) {
         assert!((got - want).abs() < 1e-4, "{out:?}");
     }
 }

@@ -162,11 +162,24 @@ pub fn write(lut: &Lut, depth: ThreeDlDepth) -> Result<String> {
             }
             let read_as = inferred_bits(max_code);
             if read_as != u32::from(bits) {
+                let largest = max_code / top;
+                let workable: Vec<String> = [10u8, 12, 16]
+                    .into_iter()
+                    .filter(|&b| {
+                        inferred_bits((largest * ((1u32 << b) - 1) as f32).round()) == u32::from(b)
+                    })
+                    .map(|b| format!("--3dl-bits {b}"))
+                    .collect();
+                let hint = if workable.is_empty() {
+                    "no integer depth can hold it: write .cube, or --3dl-bits 32 for a float .3dl \
+                     (which OpenColorIO cannot read)"
+                        .to_string()
+                } else {
+                    format!("{} can hold it, or write .cube", workable.join(" or "))
+                };
                 return Err(Error::Unsupported(format!(
-                    "a {bits}-bit .3dl of this LUT would be read back as {read_as}-bit: its largest output \
-                     {:.4} is too dark for readers to infer the depth (try --3dl-bits {}, or write .cube)",
-                    max_code / top,
-                    if bits == 16 { 12 } else { 10 }
+                    "a {bits}-bit .3dl of this LUT would be read back as {read_as}-bit: its largest \
+                     output {largest:.4} is too dark for readers to infer the depth; {hint}"
                 )));
             }
         }
