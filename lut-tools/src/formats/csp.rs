@@ -12,11 +12,11 @@
 //! OCIO's (and ours).
 
 use super::text::{
-    bytes_after, content_lines, guard_entries, parse_f32, parse_usize, push_f32, push_triple,
-    read_triples,
+    bytes_after, content_lines, guard_entries, parse_cube_size, parse_f32, parse_usize, push_f32,
+    push_triple, read_triples,
 };
 use crate::error::{Error, ParseError, Result};
-use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
+use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_SHAPER_SIZE};
 
 /// Entries of the uniform table a pre-LUT of more than two points is resampled to (OCIO's).
 const RESAMPLED_PRELUT: usize = 65536;
@@ -205,25 +205,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         });
     }
     let (l, size_line) = next("the size line")?;
-    let sizes: Vec<usize> = size_line
-        .split_ascii_whitespace()
-        .map(|t| parse_usize(t, l, "size"))
-        .collect::<Result<_, _>>()?;
-    let n = match sizes[..] {
-        [a, b, c] if a == b && b == c => a,
-        _ => {
-            return Err(ParseError::at(
-                l,
-                format!("expected three equal sizes, found `{size_line}`"),
-            ))
-        }
-    };
-    if !(2..=MAX_CUBE_SIZE).contains(&n) {
-        return Err(ParseError::at(
-            l,
-            format!("size {n} is outside 2..={MAX_CUBE_SIZE}"),
-        ));
-    }
+    let n = parse_cube_size(size_line, l)?;
     guard_entries(
         n * n * n,
         6,

@@ -3,10 +3,10 @@
 //! The domain is fixed at 0–1 and there is no shaper.
 
 use super::text::{
-    bytes_after, content_lines, guard_entries, parse_floats, parse_usize, push_triple,
+    bytes_after, content_lines, guard_entries, parse_cube_size, parse_floats, push_triple,
 };
 use crate::error::{Error, ParseError, Result};
-use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
+use crate::lut::{Cube, Lut};
 
 pub fn read(text: &str) -> Result<Lut, ParseError> {
     let mut lines = content_lines(text);
@@ -30,25 +30,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         ));
     }
     let (l3, size_line) = next("the size line", l2)?;
-    let sizes: Vec<usize> = size_line
-        .split_ascii_whitespace()
-        .map(|t| parse_usize(t, l3, "size"))
-        .collect::<Result<_, _>>()?;
-    let n = match sizes[..] {
-        [a, b, c] if a == b && b == c => a,
-        _ => {
-            return Err(ParseError::at(
-                l3,
-                format!("expected three equal sizes, found `{size_line}`"),
-            ))
-        }
-    };
-    if !(2..=MAX_CUBE_SIZE).contains(&n) {
-        return Err(ParseError::at(
-            l3,
-            format!("size {n} is outside 2..={MAX_CUBE_SIZE}"),
-        ));
-    }
+    let n = parse_cube_size(size_line, l3)?;
     let count = n * n * n;
     // Shortest entry line: `0 0 0 0 0 0\n`.
     guard_entries(count, 12, bytes_after(text, size_line), l3, "the size line")?;

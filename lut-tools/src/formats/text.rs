@@ -35,6 +35,30 @@ pub fn parse_usize(token: &str, line: usize, what: &str) -> Result<usize, ParseE
     })
 }
 
+/// A size line of three equal lattice sizes (`.spi3d`, `.csp`), checked against the limit.
+pub fn parse_cube_size(line_text: &str, line: usize) -> Result<usize, ParseError> {
+    let sizes: Vec<usize> = line_text
+        .split_ascii_whitespace()
+        .map(|t| parse_usize(t, line, "size"))
+        .collect::<Result<_, _>>()?;
+    let n = match sizes[..] {
+        [a, b, c] if a == b && b == c => a,
+        _ => {
+            return Err(ParseError::at(
+                line,
+                format!("expected three equal sizes, found `{line_text}`"),
+            ))
+        }
+    };
+    if !(2..=crate::lut::MAX_CUBE_SIZE).contains(&n) {
+        return Err(ParseError::at(
+            line,
+            format!("size {n} is outside 2..={}", crate::lut::MAX_CUBE_SIZE),
+        ));
+    }
+    Ok(n)
+}
+
 /// Exactly `N` numbers on a line.
 pub fn parse_floats<const N: usize>(
     line_text: &str,
