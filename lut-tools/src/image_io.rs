@@ -71,7 +71,10 @@ fn read_exr(path: &Path, bytes: &[u8]) -> Result<RgbImage> {
         .headers
         .first()
         .ok_or_else(|| parse_error(path, "no layers".into()))?;
-    check_size(path, header.layer_size.width(), header.layer_size.height())?;
+    // The reader may take any part, so every part's size is checked before pixels are read.
+    for part in &meta.headers {
+        check_size(path, part.layer_size.width(), part.layer_size.height())?;
+    }
     let has_alpha = header.channels.list.iter().any(|c| c.name.eq("A"));
     let image = read()
         .no_deep_data()

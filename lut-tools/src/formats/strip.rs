@@ -60,6 +60,13 @@ pub fn read_exr(bytes: &[u8]) -> Result<Lut, ParseError> {
         .headers
         .first()
         .ok_or_else(|| ParseError::whole("the EXR has no layers"))?;
+    // Every part is checked, since the reader takes the first part with RGB channels.
+    if meta.headers.len() != 1 {
+        return Err(ParseError::whole(format!(
+            "a LUT strip is a single-part EXR; this one has {} parts",
+            meta.headers.len()
+        )));
+    }
     let n = strip_size(header.layer_size.width(), header.layer_size.height())?;
     let image = read()
         .no_deep_data()
