@@ -165,6 +165,16 @@ fn errors_name_the_line_and_the_problem() {
 }
 
 #[test]
+fn windows_line_ends_and_a_byte_order_mark_are_accepted() {
+    let text = "\u{feff}TITLE \"bom\"\r\nLUT_3D_SIZE 2\r\n0 0 0\r\n1 0 0\r\n0 1 0\r\n1 1 0\r\n0 0 1\r\n1 0 1\r\n0 1 1\r\n1 1 1\r\n";
+    let lut = read_text(Format::Cube, text).expect("cube with BOM and CRLF");
+    assert_eq!(
+        (lut.title.as_deref(), lut.cube.at(1, 1, 0)),
+        (Some("bom"), [1.0, 1.0, 0.0])
+    );
+}
+
+#[test]
 fn resolve_cube_with_a_shaper_reads_both_tables() {
     let text = "TITLE \"resolve\"\nLUT_1D_SIZE 3\nLUT_1D_INPUT_RANGE 0 2\nLUT_3D_SIZE 2\nLUT_3D_INPUT_RANGE 0 1\n\
                 0 0 0\n0.25 0.25 0.25\n1 1 1\n\

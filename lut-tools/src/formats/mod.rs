@@ -128,7 +128,9 @@ impl Format {
 
     /// Parses `bytes`; errors name `source` and, for text formats, the line.
     pub fn read(self, bytes: &[u8], source: &str) -> Result<Lut> {
+        // Text formats: UTF-8, with the byte-order mark some Windows tools write removed.
         let text = || {
+            let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
             std::str::from_utf8(bytes).map_err(|e| Error::Parse {
                 location: crate::error::Location {
                     source: source.to_string(),
