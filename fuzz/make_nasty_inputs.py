@@ -1,0 +1,193 @@
+#!/usr/bin/env python3
+"""Writes the hand-made nasty inputs of lut-tools/tests/fuzz-regressions/ (the `*-nasty-*` files).
+
+Each is small on disk but declares something huge, nests deeply or holds a megabyte line; every
+parser must refuse it quickly (or read it) without panicking or allocating for what it declares.
+Run from anywhere: python3 fuzz/make_nasty_inputs.py
+"""
+
+import os
+import struct
+import zlib
+
+OUT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "lut-tools", "tests", "fuzz-regressions")
+MEGA_DIGITS = "1" * (1 << 20)
+
+
+def write(name, data):
+    if isinstance(data, str):
+        data = data.encode()
+    with open(os.path.join(OUT, name), "wb") as f:
+        f.write(data)
+
+
+def identity_lines(n, fmt="{} {} {}"):
+    return "".join(fmt.format(r, g, b) + "\n" for b in range(n) for g in range(n) for r in range(n))
+
+
+def text_inputs():
+    # .cube: the largest sizes with a one-entry body; sizes that overflow; a megabyte data line.
+    write("cube-nasty-size-256-tiny-body", "LUT_3D_SIZE 256\n0 0 0\n")
+    write("cube-nasty-1d-131072-and-3d-256-tiny-body", "LUT_1D_SIZE 131072\nLUT_3D_SIZE 256\n0 0 0\n1 1 1\n")
+    write("cube-nasty-size-overflows-usize", "LUT_3D_SIZE 18446744073709551616\n0 0 0\n")
+    write("cube-nasty-size-1mb-digits", "LUT_3D_SIZE " + MEGA_DIGITS + "\n0 0 0\n")
+    write("cube-nasty-1mb-digit-data-line", "LUT_3D_SIZE 2\n" + MEGA_DIGITS + "\n" + identity_lines(2)[6:])
+    # .spi3d
+    write("spi3d-nasty-size-256-tiny-body", "SPILUT 1.0\n3 3\n256 256 256\n0 0 0 0 0 0\n")
+    write("spi3d-nasty-sizes-overflow", "SPILUT 1.0\n3 3\n4294967296 4294967296 4294967296\n0 0 0 0 0 0\n")
+    write("spi3d-nasty-index-1mb-digits", "SPILUT 1.0\n3 3\n2 2 2\n" + MEGA_DIGITS + " 0 0 0 0 0\n")
+    write("spi3d-nasty-huge-float-index", "SPILUT 1.0\n3 3\n2 2 2\n" + "1e30 0 0 0 0 0\n" * 8)
+    # .3dl
+    write("threedl-nasty-1mb-digit-line", MEGA_DIGITS + "\n")
+    write("threedl-nasty-mesh-256-tiny-body", " ".join(str(i * 4) for i in range(256)) + "\n0 0 0\n")
+    write("threedl-nasty-beyond-16-bit", "0 1023\n" + identity_lines(2, "{} {} 99999999"))
+    # .csp
+    csp_head = "CSPLUTV100\n3D\n\n"
+    identity_prelut = "2\n0 1\n0 1\n" * 3
+    write("csp-nasty-prelut-131072-points-tiny-rows", csp_head + "131072\n0 1\n0 1\n" + identity_prelut + "\n2 2 2\n")
+    write("csp-nasty-size-256-tiny-body", csp_head + identity_prelut + "\n256 256 256\n0 0 0\n")
+    write("csp-nasty-prelut-count-1mb-digits", csp_head + MEGA_DIGITS + "\n0 1\n0 1\n")
+    write("csp-nasty-metadata-never-ends", csp_head + "BEGIN METADATA\n" + "x\n" * 10000)
+    # A pre-LUT whose spline overshoots past f32: inputs a subnormal apart, outputs at f32 max.
+    write(
+        "csp-nasty-spline-overflows-f32",
+        csp_head
+        + "3\n0 1e-45 1\n-3.4e38 3.4e38 -3.4e38\n"
+        + identity_prelut[: len("2\n0 1\n0 1\n") * 2]
+        + "\n2 2 2\n"
+        + identity_lines(2),
+    )
+    # CLF
+    clf = '<?xml version="1.0"?>\n<ProcessList id="x" compCLFversion="3.0">\n{}\n</ProcessList>\n'
+    write("clf-nasty-dim-65536-cubed", clf.format('<LUT3D><Array dim="65536 65536 65536 3">0 0 0</Array></LUT3D>'))
+    write(
+        "clf-nasty-dim-overflows-usize",
+        clf.format('<LUT3D><Array dim="4294967296 4294967296 4294967296 3">0 0 0</Array></LUT3D>'),
+    )
+    write("clf-nasty-lut1d-dim-huge", clf.format('<LUT1D><Array dim="18446744073709551615 3">0 0 0</Array></LUT1D>'))
+    write("clf-nasty-dim-1mb-digits", clf.format('<LUT3D><Array dim="' + MEGA_DIGITS + ' 2 2 3">0</Array></LUT3D>'))
+    depth = 100_000
+    write("clf-nasty-nested-100000-deep", clf.format("<Info>" * depth + "</Info>" * depth))
+    write(
+        "clf-nasty-billion-laughs",
+        '<?xml version="1.0"?>\n<!DOCTYPE lolz [\n<!ENTITY lol "lol">\n'
+        + "".join(
+            '<!ENTITY lol{} "{}">\n'.format(i, ("&lol{};".format(i - 1) if i > 1 else "&lol;") * 10)
+            for i in range(1, 10)
+        )
+        + "]>\n<ProcessList><Description>&lol9;</Description></ProcessList>\n",
+    )
+    write(
+        "clf-nasty-range-extremes",
+        clf.format(
+            "<Range><minInValue>-1.7e308</minInValue><maxInValue>1.7e308</maxInValue>"
+            "<minOutValue>0</minOutValue><maxOutValue>1e-308</maxOutValue></Range>"
+            '<LUT3D><Array dim="2 2 2 3">' + "0 0 0 " * 8 + "</Array></LUT3D>"
+        ),
+    )
+    # Recipes
+    write("recipe-nasty-nested-arrays", "[" * 100_000 + "]" * 100_000)
+    write("recipe-nasty-1mb-number", '{"ops":[{"op":"exposure","stops":' + MEGA_DIGITS + "}]}")
+    write("recipe-nasty-10000-ops", '{"ops":[' + ",".join(['{"op":"exposure","stops":0.001}'] * 10000) + "]}")
+    write(
+        "recipe-nasty-extreme-params",
+        '{"domain":{"max":16,"shaper":"log2","log2_offset":1e-300},"ops":['
+        '{"op":"exposure","stops":1000},{"op":"contrast","amount":1e300,"pivot":1e-300},'
+        '{"op":"tonemap","preset":"uncharted2-blog","white_point":1e-300}]}',
+    )
+
+
+def exr_attribute(name, kind, value):
+    return name.encode() + b"\0" + kind.encode() + b"\0" + struct.pack("<i", len(value)) + value
+
+
+def exr_attributes(width, height, names=(b"B", b"G", b"R"), compression=0):
+    channels = b"".join(c + b"\0" + struct.pack("<iB3xii", 1, 0, 1, 1) for c in names) + b"\0"
+    window = struct.pack("<iiii", 0, 0, width - 1, height - 1)
+    return (
+        exr_attribute("channels", "chlist", channels)
+        + exr_attribute("compression", "compression", bytes([compression]))
+        + exr_attribute("dataWindow", "box2i", window)
+        + exr_attribute("displayWindow", "box2i", window)
+        + exr_attribute("lineOrder", "lineOrder", b"\0")
+        + exr_attribute("pixelAspectRatio", "float", struct.pack("<f", 1.0))
+        + exr_attribute("screenWindowCenter", "v2f", struct.pack("<ff", 0.0, 0.0))
+        + exr_attribute("screenWindowWidth", "float", struct.pack("<f", 1.0))
+    )
+
+
+def exr_header(width, height, compression=0):
+    return b"\x76\x2f\x31\x01" + struct.pack("<i", 2) + exr_attributes(width, height, compression=compression) + b"\0"
+
+
+def exr_multipart(parts):
+    """A multi-part scanline EXR, uncompressed half channels; `parts` is a list of
+    (width, height, channel names, with_pixels)."""
+    headers = b""
+    for i, (width, height, names, _) in enumerate(parts):
+        headers += (
+            exr_attributes(width, height, names)
+            + exr_attribute("name", "string", b"part%d" % i)
+            + exr_attribute("type", "string", b"scanlineimage")
+            + exr_attribute("chunkCount", "int", struct.pack("<i", height))
+            + b"\0"
+        )
+    head = b"\x76\x2f\x31\x01" + struct.pack("<i", 2 | 0x1000) + headers + b"\0"
+    position = len(head) + 8 * sum(h for _, h, _, _ in parts)
+    tables, chunks = b"", b""
+    for i, (width, height, names, with_pixels) in enumerate(parts):
+        for y in range(height if with_pixels else 0):
+            pixels = struct.pack("<e", 0.5) * (width * len(names))
+            chunk = struct.pack("<iii", i, y, len(pixels)) + pixels
+            tables += struct.pack("<Q", position + len(chunks))
+            chunks += chunk
+        if not with_pixels:
+            tables += struct.pack("<Q", 1 << 40) * height
+    return head + tables + chunks
+
+
+def image_inputs():
+    # EXR: a 256³ strip (65536×256 half RGB, uncompressed: one chunk per scanline) cut short.
+    header = exr_header(65536, 256)
+    write("exr-nasty-65536x256-header-only", header)
+    table_end = len(header) + 8 * 256
+    chunk = struct.pack("<ii", 0, 65536 * 3 * 2) + b"\0" * 64
+    write("exr-nasty-65536x256-one-short-chunk", header + struct.pack("<Q", table_end) * 256 + chunk)
+    # The same with the offset table pointing far past the end of the file.
+    write("exr-nasty-65536x256-offsets-past-end", header + struct.pack("<Q", 1 << 62) * 256)
+    # Not a strip: 2^31−1 × 1 pixels; must be refused from the header alone.
+    # Two parts: the first a valid 2³ strip size (4×2) without RGB channels, the second, the one
+    # with RGB that the pixel reader picks, of another size.
+    write("exr-multipart-rgb-part-larger-than-first", exr_multipart([(4, 2, (b"Y",), True), (16, 4, (b"B", b"G", b"R"), True)]))
+    write("exr-multipart-rgb-part-huge", exr_multipart([(4, 2, (b"Y",), True), (65536, 4096, (b"B", b"G", b"R"), False)]))
+    write("exr-nasty-huge-not-a-strip", exr_header(0x7FFFFFFF, 1) + struct.pack("<Q", 0) * 1)
+
+    # PNG: a 256³ strip (65536×256, 16-bit RGB) with almost no image data.
+    def chunk_bytes(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    def png(width, height, depth, colour, interlace, idat, extra=b""):
+        ihdr = struct.pack(">IIBBBBB", width, height, depth, colour, 0, 0, interlace)
+        return (
+            b"\x89PNG\r\n\x1a\n"
+            + chunk_bytes(b"IHDR", ihdr)
+            + extra
+            + (chunk_bytes(b"IDAT", idat) if idat is not None else b"")
+            + chunk_bytes(b"IEND", b"")
+        )
+
+    tiny = zlib.compress(b"\0" * 32)
+    write("png-nasty-65536x256-truncated-idat", png(65536, 256, 16, 2, 0, tiny))
+    write("png-nasty-65536x256-interlaced-truncated", png(65536, 256, 16, 6, 1, tiny))
+    write("png-nasty-65536x256-no-idat", png(65536, 256, 16, 2, 0, None))
+    write("png-nasty-huge-not-a-strip", png(0x7FFFFFFF, 0x7FFFFFFF, 16, 6, 0, tiny))
+    domain = chunk_bytes(b"tEXt", b"kiln:domain\0nan inf")
+    rows = b"".join(b"\0" + b"\0" * (4 * 6) for _ in range(2))
+    write("png-nasty-domain-not-finite", png(4, 2, 16, 2, 0, zlib.compress(rows), domain))
+
+
+if __name__ == "__main__":
+    os.makedirs(OUT, exist_ok=True)
+    text_inputs()
+    image_inputs()
+    print("\n".join(sorted(n for n in os.listdir(OUT) if "-nasty-" in n)))
