@@ -1,4 +1,5 @@
 //! Colour maths shared by baking, applying and checking.
 
 pub mod delta_e;
+pub mod fastmath;
 pub mod srgb;

@@ -1,5 +1,7 @@
 //! The IEC 61966-2-1 sRGB transfer curve, extended past 1 so that the 0–2 LUT domain of the talk is
-//! well defined. Negative values use the linear segment, so both directions are odd-free and finite.
+//! well defined. Negative values use the linear segment, so both directions are finite.
+
+use super::fastmath::pow_positive;
 
 const LINEAR_CUTOFF_ENCODED: f64 = 0.04045;
 const LINEAR_CUTOFF_LINEAR: f64 = 0.003_130_8;
@@ -14,25 +16,17 @@ pub fn decode(u: f64) -> f64 {
 }
 
 /// Linear light to sRGB-encoded: `12.92x` below 0.0031308, `1.055 x^(1/2.4) - 0.055` above.
+/// Branch-free (both sides are computed, one is kept) so that slices of it vectorise.
+#[inline(always)]
 pub fn encode(x: f64) -> f64 {
-    if x <= LINEAR_CUTOFF_LINEAR {
-        x * 12.92
+    let linear = x * 12.92;
+    let above = x > LINEAR_CUTOFF_LINEAR;
+    let curve = 1.055 * pow_positive(if above { x } else { 1.0 }, 1.0 / 2.4) - 0.055;
+    if above {
+        curve
     } else {
-        1.055 * pow_5_12(x) - 0.055
+        linear
     }
-}
-
-/// `x^(1/2.4)` for `x > 0`; see [`pow_positive`].
-fn pow_5_12(x: f64) -> f64 {
-    pow_positive(x, 1.0 / 2.4)
-}
-
-/// `x^a` for `x > 0` as `exp(a·ln x)`: about twice as fast as `powf` here, which matters because
-/// baking runs several powers per lattice point. The relative error is about `(1 + |a ln x|)·ε`,
-/// under 1e-14 for the values a LUT sees and far below the f32 it is stored in.
-#[inline]
-pub fn pow_positive(x: f64, a: f64) -> f64 {
-    (a * x.ln()).exp()
 }
 
 /// f32 encode for the apply path (`--encode-input srgb`).
@@ -57,15 +51,20 @@ mod tests {
     }
 
     #[test]
-    fn fast_power_matches_powf() {
-        for i in 1..=100_000 {
+    fn encode_matches_the_powf_formula() {
+        for i in 4..=100_000 {
             let x = f64::from(i) * 1e-3;
-            let exact = x.powf(1.0 / 2.4);
+            let exact = 1.055 * x.powf(1.0 / 2.4) - 0.055;
             assert!(
-                (pow_5_12(x) - exact).abs() <= 8.0 * f64::EPSILON * exact,
+                (encode(x) - exact).abs() <= 8.0 * f64::EPSILON * exact,
                 "x={x}"
             );
         }
+        assert_eq!(
+            encode(0.001),
+            0.001 * 12.92,
+            "the linear segment below the cutoff"
+        );
     }
 
     #[test]

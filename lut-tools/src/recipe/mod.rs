@@ -156,6 +156,18 @@ impl Recipe {
     }
 }
 
+/// Clamp to [0, 1] and sRGB-encode, branch-free so that baking vectorises it.
+#[derive(Clone, Copy)]
+struct EncodeDisplay;
+
+impl crate::color::fastmath::Map for EncodeDisplay {
+    #[inline(always)]
+    fn map(self, v: f64) -> f64 {
+        let v = if v > 0.0 { v } else { 0.0 };
+        srgb::encode(if v < 1.0 { v } else { 1.0 })
+    }
+}
+
 /// A validated recipe, ready to evaluate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Compiled {
@@ -197,11 +209,7 @@ impl Compiled {
     /// The output encoding: clamp to [0, 1] and sRGB-encode, or nothing for linear output.
     pub fn finish_slice(&self, values: &mut [[f64; 3]]) {
         if self.output == Output::Srgb {
-            for v in values {
-                for c in 0..3 {
-                    v[c] = srgb::encode(if v[c] > 0.0 { v[c].min(1.0) } else { 0.0 });
-                }
-            }
+            crate::color::fastmath::map_in_place(values.as_flattened_mut(), EncodeDisplay);
         }
     }
 

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::tonemap::{Tonemap, TonemapSpec};
 use crate::color::delta_e::bt709_to_xyz;
-use crate::color::srgb::pow_positive;
+use crate::color::fastmath::{map_in_place, pow_positive, Map};
 
 /// Rec.709 luma weights, used by `saturation` and by the CDL saturation (as in OpenColorIO).
 pub const LUMA_709: [f64; 3] = [0.2126, 0.7152, 0.0722];
@@ -271,16 +271,14 @@ impl CompiledOp {
                 }
             }
             CompiledOp::Contrast { amount, pivot } => {
-                let inv_pivot = 1.0 / pivot;
-                for v in values {
-                    for c in 0..3 {
-                        v[c] = if v[c] > 0.0 {
-                            pivot * pow_positive(v[c] * inv_pivot, *amount)
-                        } else {
-                            0.0
-                        };
-                    }
-                }
+                // Over the flat slice, so that the power vectorises.
+                map_in_place(
+                    values.as_flattened_mut(),
+                    Contrast {
+                        amount: *amount,
+                        pivot: *pivot,
+                    },
+                );
             }
             CompiledOp::LiftGammaGain {
                 lift,
@@ -355,6 +353,27 @@ impl CompiledOp {
                 }
                 out
             }
+        }
+    }
+}
+
+/// `pivot · max(0, x/pivot)^amount`, branch-free.
+#[derive(Clone, Copy)]
+struct Contrast {
+    amount: f64,
+    pivot: f64,
+}
+
+impl Map for Contrast {
+    #[inline(always)]
+    fn map(self, v: f64) -> f64 {
+        let positive = v > 0.0;
+        let raised =
+            self.pivot * pow_positive(if positive { v / self.pivot } else { 1.0 }, self.amount);
+        if positive {
+            raised
+        } else {
+            0.0
         }
     }
 }

@@ -1,0 +1,234 @@
+//! Branch-free f64 `ln`, `exp` and `x^a`, written so that the compiler vectorises them across a
+//! slice, and [`map_in_place`], which runs such a function over a slice with AVX2 when the CPU
+//! has it.
+//!
+//! Baking spends most of its time in powers (contrast, the sRGB encode): libm's `ln`/`exp` are
+//! calls that keep the loop scalar. These use only f64 arithmetic and 64-bit integer shifts and
+//! masks (no integer↔float conversions, which AVX2 lacks for 64-bit lanes):
+//! - `ln`: `x = 2^e·m` with `m` in [√½, √2); `ln m = 2·atanh(f)`, `f = (m−1)/(m+1)`, as the odd
+//!   series `2f(1 + f²/3 + f⁴/5 + …)` to `f²³` (|f| ≤ 0.172: the next term is below 1e-19).
+//! - Both series are summed by Estrin's scheme (at most 16 terms).
+//! - `exp`: `y = k·ln2 + r` with `|r| ≤ ln2/2` (Cody–Waite split of ln 2); `e^r` by its Taylor
+//!   series to `r¹⁴`; `2^k` put together in the exponent bits.
+//!
+//! Both are within 2 ulps of libm over the tested ranges; `x^a` within `(4 + 2|a ln x|)` ulps.
+
+const LN2_HI: f64 = 0.693_147_180_369_123_8;
+const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+/// 2^52: adding it to a non-negative integer below 2^52 puts the integer in the low mantissa bits.
+const TWO_52: f64 = 4_503_599_627_370_496.0;
+const ROUNDER: f64 = 1.5 * TWO_52;
+const MANTISSA: u64 = 0x000f_ffff_ffff_ffff;
+const ONE_BITS: u64 = 0x3ff0_0000_0000_0000;
+
+/// `1/(2k+1)`: the atanh series.
+const LN_SERIES: [f64; 12] = {
+    let mut c = [0.0; 12];
+    let mut k = 0;
+    while k < 12 {
+        c[k] = 1.0 / (2 * k + 1) as f64;
+        k += 1;
+    }
+    c
+};
+
+/// `1/n!`: the exp series.
+const EXP_SERIES: [f64; 15] = {
+    let mut c = [1.0; 15];
+    let mut n = 1;
+    while n < 15 {
+        c[n] = c[n - 1] / n as f64;
+        n += 1;
+    }
+    c
+};
+
+/// `Σ c[k]·x^k` by Estrin's scheme: pairs, then pairs of pairs, with powers `x², x⁴, x⁸`. The
+/// dependency chain is four steps deep instead of the N of Horner's rule, which is what limits
+/// these series in a vector loop.
+#[inline(always)]
+fn estrin<const N: usize>(c: &[f64; N], x: f64) -> f64 {
+    let x2 = x * x;
+    let x4 = x2 * x2;
+    let x8 = x4 * x4;
+    let at = |k: usize| if k < N { c[k] } else { 0.0 };
+    let pair = |k: usize| at(k) + at(k + 1) * x;
+    let quad = |k: usize| pair(k) + pair(k + 2) * x2;
+    let octet = |k: usize| quad(k) + quad(k + 4) * x4;
+    octet(0) + octet(8) * x8
+}
+
+#[inline(always)]
+fn select(condition: bool, a: f64, b: f64) -> f64 {
+    if condition {
+        a
+    } else {
+        b
+    }
+}
+
+/// Natural log of a finite `x > 0` (subnormals included).
+#[inline(always)]
+pub fn ln(x: f64) -> f64 {
+    let tiny = x < f64::MIN_POSITIVE;
+    let x = select(tiny, x * TWO_52 * 4.0, x);
+    let bits = x.to_bits();
+    // The biased exponent, read as a float through the 2^52 trick.
+    let biased = f64::from_bits((bits >> 52) | TWO_52.to_bits()) - TWO_52;
+    let m = f64::from_bits((bits & MANTISSA) | ONE_BITS);
+    let high = m > std::f64::consts::SQRT_2;
+    let m = select(high, m * 0.5, m);
+    let e = biased - 1023.0 + select(high, 1.0, 0.0) - select(tiny, 54.0, 0.0);
+    let f = (m - 1.0) / (m + 1.0);
+    let s = f * f;
+    let series = estrin(&LN_SERIES, s);
+    e * LN2_HI + (2.0 * f * series + e * LN2_LO)
+}
+
+/// `e^y`, for `y` clamped to [−708, 709] (results below 1e-307 come out as about 1e-308).
+#[inline(always)]
+pub fn exp(y: f64) -> f64 {
+    let y = y.clamp(-708.0, 709.0);
+    // Round to the nearest integer by adding and removing 1.5·2^52 (no libm call).
+    let k = (y * std::f64::consts::LOG2_E + ROUNDER) - ROUNDER;
+    let r = (y - k * LN2_HI) - k * LN2_LO;
+    let p = estrin(&EXP_SERIES, r);
+    // k + 1023 is in 1..=2046 here; through the 2^52 trick it lands in the low bits, and a shift
+    // by 52 moves it into the exponent field.
+    let scale = f64::from_bits((k + 1023.0 + TWO_52).to_bits() << 52);
+    p * scale
+}
+
+/// `x^a` for finite `x > 0`.
+#[inline(always)]
+pub fn pow_positive(x: f64, a: f64) -> f64 {
+    exp(a * ln(x))
+}
+
+/// A function of one value, for [`map_in_place`]. A trait rather than a closure so that the
+/// function is inlined (and vectorised) inside the AVX2 build.
+pub trait Map: Copy {
+    fn map(self, v: f64) -> f64;
+}
+
+/// `*v = f.map(*v)` for every value, compiled with AVX2 where the CPU has it. Both builds run
+/// the same IEEE operations, so results do not depend on the CPU.
+pub fn map_in_place(values: &mut [f64], f: impl Map) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: `map_avx2` only needs AVX2, which the CPU has (checked just above).
+        #[allow(unsafe_code)]
+        unsafe {
+            map_avx2(values, f)
+        };
+        return;
+    }
+    map_generic(values, f);
+}
+
+#[inline(always)]
+fn map_generic(values: &mut [f64], f: impl Map) {
+    // Sixteen values per step: four independent vectors, so that the long dependency chains of
+    // the series overlap instead of waiting on each other.
+    let mut chunks = values.chunks_exact_mut(16);
+    for chunk in &mut chunks {
+        for v in chunk.iter_mut() {
+            *v = f.map(*v);
+        }
+    }
+    for v in chunks.into_remainder() {
+        *v = f.map(*v);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn map_avx2(values: &mut [f64], f: impl Map) {
+    map_generic(values, f);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ulps(a: f64, b: f64) -> f64 {
+        if a == b {
+            0.0
+        } else {
+            ((a - b) / b).abs() / f64::EPSILON
+        }
+    }
+
+    #[test]
+    fn ln_is_within_two_ulps_of_libm() {
+        let mut rng = fastrand::Rng::with_seed(5);
+        for _ in 0..200_000 {
+            let x = (rng.f64() * 2000.0 - 1000.0).exp2();
+            let (ours, libm) = (ln(x), x.ln());
+            assert!(
+                (ours - libm).abs() <= 2.0 * f64::EPSILON * libm.abs().max(1.0),
+                "ln({x}) = {ours} vs {libm}"
+            );
+        }
+        for x in [
+            1.0,
+            2.0,
+            0.5,
+            std::f64::consts::SQRT_2,
+            f64::MIN_POSITIVE,
+            1e-310,
+            5e-324,
+            f64::MAX,
+        ] {
+            assert!(
+                (ln(x) - x.ln()).abs() <= 2.0 * f64::EPSILON * x.ln().abs().max(1.0),
+                "ln({x})"
+            );
+        }
+        assert_eq!(ln(1.0), 0.0);
+    }
+
+    #[test]
+    fn exp_is_within_two_ulps_of_libm() {
+        let mut rng = fastrand::Rng::with_seed(6);
+        for _ in 0..200_000 {
+            let y = rng.f64() * 1410.0 - 705.0;
+            assert!(
+                ulps(exp(y), y.exp()) <= 2.0,
+                "exp({y}) = {} vs {}",
+                exp(y),
+                y.exp()
+            );
+        }
+        assert_eq!(exp(0.0), 1.0);
+        assert!(exp(-1000.0) < 1e-300 && exp(-1000.0) >= 0.0);
+        assert!(exp(1000.0).is_finite());
+    }
+
+    #[test]
+    fn powers_are_within_a_few_ulps_of_powf() {
+        let mut rng = fastrand::Rng::with_seed(7);
+        for _ in 0..200_000 {
+            let x = rng.f64() * 20.0 + 1e-9;
+            let a = rng.f64() * 4.0 + 0.05;
+            let err = ulps(pow_positive(x, a), x.powf(a));
+            assert!(err <= 4.0 + 2.0 * (a * x.ln()).abs(), "{x}^{a}: {err} ulps");
+        }
+    }
+
+    #[test]
+    fn map_in_place_matches_the_scalar_function() {
+        #[derive(Clone, Copy)]
+        struct Power(f64);
+        impl Map for Power {
+            #[inline(always)]
+            fn map(self, v: f64) -> f64 {
+                pow_positive(v, self.0)
+            }
+        }
+        let mut values: Vec<f64> = (1..1000).map(|i| f64::from(i) * 0.013).collect();
+        let expected: Vec<f64> = values.iter().map(|v| pow_positive(*v, 1.7)).collect();
+        map_in_place(&mut values, Power(1.7));
+        assert_eq!(values, expected);
+    }
+}
