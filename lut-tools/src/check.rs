@@ -11,7 +11,7 @@ use crate::lut::{Lut, Rgb};
 use crate::recipe::Compiled;
 
 pub enum Reference<'a> {
-    Lut(Sampler<'a>),
+    Lut(Box<Sampler<'a>>),
     Recipe(&'a Compiled),
 }
 
@@ -156,7 +156,7 @@ mod tests {
         let inputs = sample_domain([0.0; 3], [2.0; 3], 5000, 1);
         let (report, _) = check(
             &lut,
-            &Reference::Lut(Sampler::new(&lut, Interpolation::Tetrahedral)),
+            &Reference::Lut(Box::new(Sampler::new(&lut, Interpolation::Tetrahedral))),
             &inputs,
             Interpolation::Tetrahedral,
             false,

@@ -1,5 +1,5 @@
-//! The fast path of `lut apply`: tetrahedral lookups without a shaper, a block of pixels at a
-//! time, in two passes.
+//! The fast path of `lut apply`: tetrahedral lookups (after the 1D shaper, if any), a block of
+//! pixels at a time, in two passes.
 //!
 //! - Pass 1 works on structure-of-arrays copies of the block: lattice cell, fractions, the
 //!   tetrahedron and its four weights, all branch-free so that the compiler turns each loop into
@@ -10,7 +10,7 @@
 //! The same code is compiled twice: for the baseline target, and with AVX2 enabled, chosen at run
 //! time. Both give bit-identical results (no fused multiply-adds).
 
-use crate::lut::{Cube, Rgb};
+use crate::lut::{Cube, Rgb, Shaper};
 
 const BLOCK: usize = 256;
 
@@ -20,7 +20,28 @@ const BLOCK: usize = 256;
 #[repr(C, align(16))]
 struct Entry([f32; 4]);
 
+/// A 1D shaper in front of the cube, sampled exactly as `apply::shape` does.
+struct ShaperTable {
+    data: Vec<Rgb>,
+    min: [f32; 3],
+    scale: [f32; 3],
+}
+
+impl ShaperTable {
+    #[inline(always)]
+    fn eval(&self, c: usize, v: f32) -> f32 {
+        let last = (self.data.len() - 1) as f32;
+        let top = self.data.len() - 2;
+        let idx = (v - self.min[c]) * self.scale[c];
+        let idx = if idx > 0.0 { idx.min(last) } else { 0.0 };
+        let i = (idx as usize).min(top);
+        let f = idx - i as f32;
+        self.data[i][c] + f * (self.data[i + 1][c] - self.data[i][c])
+    }
+}
+
 pub struct BlockKernel {
+    shaper: Option<ShaperTable>,
     table: Vec<Entry>,
     size: usize,
     min: [f32; 3],
@@ -28,10 +49,16 @@ pub struct BlockKernel {
 }
 
 impl BlockKernel {
-    pub fn new(cube: &Cube) -> Self {
+    pub fn new(cube: &Cube, shaper: Option<&Shaper>) -> Self {
         let size = cube.size();
         let last = (size - 1) as f32;
         Self {
+            shaper: shaper.map(|s| ShaperTable {
+                data: s.data().to_vec(),
+                min: s.domain_min,
+                scale: [0, 1, 2]
+                    .map(|c| (s.size() - 1) as f32 / (s.domain_max[c] - s.domain_min[c])),
+            }),
             table: cube
                 .data()
                 .iter()
@@ -80,6 +107,13 @@ impl BlockKernel {
             for (i, px) in block.iter().enumerate() {
                 for c in 0..3 {
                     channel[c][i] = px[c];
+                }
+            }
+            if let Some(shaper) = &self.shaper {
+                for c in 0..3 {
+                    for v in &mut channel[c][..len] {
+                        *v = shaper.eval(c, *v);
+                    }
                 }
             }
             // Cell and fraction per channel. `>`/`<` selects map to SIMD max/min, and send NaN

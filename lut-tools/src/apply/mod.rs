@@ -83,8 +83,8 @@ impl<'a> Sampler<'a> {
             )
         });
         let table = cube.data();
-        let block = (shaper.is_none() && interpolation == Interpolation::Tetrahedral)
-            .then(|| block::BlockKernel::new(cube));
+        let block = (interpolation == Interpolation::Tetrahedral)
+            .then(|| block::BlockKernel::new(cube, lut.shaper.as_ref()));
         Self {
             shaper,
             axes,
@@ -112,7 +112,7 @@ impl<'a> Sampler<'a> {
         }
     }
 
-    /// Samples every pixel in place; tetrahedral lookups without a shaper take the block kernel.
+    /// Samples every pixel in place; tetrahedral lookups take the block kernel.
     pub fn sample_slice(&self, pixels: &mut [Rgb]) {
         match &self.block {
             Some(kernel) => kernel.run(pixels),
@@ -315,5 +315,42 @@ mod tests {
         lut.shaper = Some(Shaper::new([0.0; 3], [1.0; 3], table).expect("shaper"));
         let out = Sampler::new(&lut, Interpolation::Trilinear).sample([0.5, 0.25, 1.0]);
         assert!((out[0] - 0.25).abs() < 1e-6 && (out[1] - 0.0625).abs() < 1e-6 && out[2] == 1.0);
+    }
+
+    #[test]
+    fn the_block_kernel_equals_the_per_pixel_path_bit_for_bit() {
+        let mut rng = fastrand::Rng::with_seed(21);
+        let data: Vec<Rgb> = (0..17 * 17 * 17)
+            .map(|_| [rng.f32(), rng.f32(), rng.f32()])
+            .collect();
+        let mut lut = Lut::new(Cube::new(17, [0.0; 3], [2.0; 3], data).expect("cube"));
+        let mut pixels: Vec<Rgb> = (0..1000)
+            .map(|_| [rng.f32() * 2.4 - 0.2, rng.f32() * 2.0, rng.f32() * 2.0])
+            .collect();
+        pixels.extend([
+            [f32::NAN, f32::INFINITY, f32::NEG_INFINITY],
+            [1e30, -1e30, f32::MIN_POSITIVE / 8.0],
+            [2.0; 3],
+            [0.0; 3],
+        ]);
+        for with_shaper in [false, true] {
+            if with_shaper {
+                let table = (0..300)
+                    .map(|i| [(i as f32 / 299.0).sqrt() * 2.0; 3])
+                    .collect();
+                lut.shaper = Some(Shaper::new([0.0; 3], [2.0; 3], table).expect("shaper"));
+            }
+            let sampler = Sampler::new(&lut, Interpolation::Tetrahedral);
+            let mut block = pixels.clone();
+            sampler.sample_slice(&mut block);
+            for (px, out) in pixels.iter().zip(&block) {
+                let one = sampler.sample(*px);
+                assert_eq!(
+                    one.map(f32::to_bits),
+                    out.map(f32::to_bits),
+                    "shaper {with_shaper}: {px:?}"
+                );
+            }
+        }
     }
 }
