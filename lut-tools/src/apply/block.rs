@@ -1,5 +1,5 @@
-//! The fast path of `lut apply`: tetrahedral lookups (after the 1D shaper, if any), a block of
-//! pixels at a time, in two passes.
+//! The fast path of `lut apply`: lookups (after the 1D shaper, if any), a block of pixels at a
+//! time, in two passes.
 //!
 //! - Pass 1 works on structure-of-arrays copies of the block: lattice cell, fractions, the
 //!   tetrahedron and its four weights, all branch-free so that the compiler turns each loop into
@@ -41,6 +41,8 @@ impl ShaperTable {
 }
 
 pub struct BlockKernel {
+    /// Trilinear instead of tetrahedral in pass 2.
+    trilinear: bool,
     shaper: Option<ShaperTable>,
     table: Vec<Entry>,
     size: usize,
@@ -49,10 +51,11 @@ pub struct BlockKernel {
 }
 
 impl BlockKernel {
-    pub fn new(cube: &Cube, shaper: Option<&Shaper>) -> Self {
+    pub fn new(cube: &Cube, shaper: Option<&Shaper>, trilinear: bool) -> Self {
         let size = cube.size();
         let last = (size - 1) as f32;
         Self {
+            trilinear,
             shaper: shaper.map(|s| ShaperTable {
                 data: s.data().to_vec(),
                 min: s.domain_min,
@@ -130,6 +133,13 @@ impl BlockKernel {
                     frac[c][i] = v - whole as f32;
                 }
             }
+            if self.trilinear {
+                self.blend_trilinear(&cell, &frac, len, &mut blended);
+                for (px, v) in block.iter_mut().zip(&blended) {
+                    *px = [v[0], v[1], v[2]];
+                }
+                continue;
+            }
             // The tetrahedron: the axis with the largest fraction is stepped first, the median
             // second (Kasson, Nin & Plouffe 1995); weights from the sorted fractions.
             for i in 0..len {
@@ -179,6 +189,39 @@ impl BlockKernel {
             for (px, v) in block.iter_mut().zip(&blended) {
                 *px = [v[0], v[1], v[2]];
             }
+        }
+    }
+}
+
+impl BlockKernel {
+    /// Pass 2 of trilinear: eight entries per pixel, blended axis by axis in the same order as
+    /// the per-pixel path (red, then green, then blue), so that both give identical results.
+    #[inline(always)]
+    fn blend_trilinear(
+        &self,
+        cell: &[[i32; BLOCK]; 3],
+        frac: &[[f32; BLOCK]; 3],
+        len: usize,
+        out: &mut [[f32; 4]; BLOCK],
+    ) {
+        let n = self.size;
+        let (sr, sg, sb) = (1, n, n * n);
+        let t = &self.table;
+        let lerp = |a: [f32; 4], b: [f32; 4], f: f32| {
+            let mut v = [0.0f32; 4];
+            for c in 0..4 {
+                v[c] = a[c] + f * (b[c] - a[c]);
+            }
+            v
+        };
+        for i in 0..len {
+            let base = cell[0][i] as usize + n * (cell[1][i] as usize + n * cell[2][i] as usize);
+            let (fr, fg, fb) = (frac[0][i], frac[1][i], frac[2][i]);
+            let x00 = lerp(t[base].0, t[base + sr].0, fr);
+            let x10 = lerp(t[base + sg].0, t[base + sr + sg].0, fr);
+            let x01 = lerp(t[base + sb].0, t[base + sr + sb].0, fr);
+            let x11 = lerp(t[base + sg + sb].0, t[base + sr + sg + sb].0, fr);
+            out[i] = lerp(lerp(x00, x10, fg), lerp(x01, x11, fg), fb);
         }
     }
 }

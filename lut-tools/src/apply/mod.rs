@@ -68,7 +68,7 @@ pub struct Sampler<'a> {
     size: usize,
     table: &'a [Rgb],
     interpolation: Interpolation,
-    block: Option<block::BlockKernel>,
+    block: block::BlockKernel,
 }
 
 impl<'a> Sampler<'a> {
@@ -83,8 +83,11 @@ impl<'a> Sampler<'a> {
             )
         });
         let table = cube.data();
-        let block = (interpolation == Interpolation::Tetrahedral)
-            .then(|| block::BlockKernel::new(cube, lut.shaper.as_ref()));
+        let block = block::BlockKernel::new(
+            cube,
+            lut.shaper.as_ref(),
+            interpolation == Interpolation::Trilinear,
+        );
         Self {
             shaper,
             axes,
@@ -112,16 +115,9 @@ impl<'a> Sampler<'a> {
         }
     }
 
-    /// Samples every pixel in place; tetrahedral lookups take the block kernel.
+    /// Samples every pixel in place with the block kernel (same results as [`Sampler::sample`]).
     pub fn sample_slice(&self, pixels: &mut [Rgb]) {
-        match &self.block {
-            Some(kernel) => kernel.run(pixels),
-            None => {
-                for px in pixels.iter_mut() {
-                    *px = self.sample(*px);
-                }
-            }
-        }
+        self.block.run(pixels);
     }
 
     #[inline(always)]
