@@ -115,7 +115,6 @@ pub fn read_exr(bytes: &[u8]) -> Result<Lut, ParseError> {
 pub fn write_exr(lut: &Lut, half: bool) -> Result<Vec<u8>> {
     no_shaper(lut, "EXR")?;
     let cube = &lut.cube;
-    let n = cube.size();
     let mut attributes = LayerAttributes::named("lut");
     let (lo, hi) = (cube.domain_min, cube.domain_max);
     attributes.other.insert(
@@ -126,41 +125,34 @@ pub fn write_exr(lut: &Lut, half: bool) -> Result<Vec<u8>> {
         Text::from(DOMAIN_MAX_ATTR),
         AttributeValue::FloatVec3((hi[0], hi[1], hi[2])),
     );
-    let mut out = Cursor::new(Vec::new());
-    let failed = |e: exr::error::Error| Error::Unsupported(format!("EXR encoding failed: {e}"));
     if half {
-        let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
-            let v = lattice_pixel(cube, p.x(), p.y());
-            (
-                f16::from_f32(v[0]),
-                f16::from_f32(v[1]),
-                f16::from_f32(v[2]),
-            )
-        });
-        Image::from_layer(Layer::new(
-            (n * n, n),
-            attributes,
-            Encoding::FAST_LOSSLESS,
-            channels,
-        ))
-        .write()
-        .to_buffered(&mut out)
-        .map_err(failed)?;
+        encode_strip(cube, attributes, f16::from_f32)
     } else {
-        let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
-            let v = lattice_pixel(cube, p.x(), p.y());
-            (v[0], v[1], v[2])
-        });
-        Image::from_layer(Layer::new(
-            (n * n, n),
-            attributes,
-            Encoding::FAST_LOSSLESS,
-            channels,
-        ))
-        .write()
-        .to_buffered(&mut out)
-        .map_err(failed)?;
+        encode_strip(cube, attributes, |v| v)
     }
+}
+
+/// The strip as an EXR with samples of type `T` (`f32` or `f16`).
+fn encode_strip<T: exr::image::IntoSample>(
+    cube: &Cube,
+    attributes: LayerAttributes,
+    sample: impl Fn(f32) -> T + Sync,
+) -> Result<Vec<u8>> {
+    let n = cube.size();
+    let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
+        let v = lattice_pixel(cube, p.x(), p.y());
+        (sample(v[0]), sample(v[1]), sample(v[2]))
+    });
+    let mut out = Cursor::new(Vec::new());
+    Image::from_layer(Layer::new(
+        (n * n, n),
+        attributes,
+        Encoding::FAST_LOSSLESS,
+        channels,
+    ))
+    .write()
+    .to_buffered(&mut out)
+    .map_err(|e| Error::Unsupported(format!("EXR encoding failed: {e}")))?;
     Ok(out.into_inner())
 }
 
