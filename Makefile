@@ -3,8 +3,11 @@
 CARGO ?= cargo
 LUT := target/release/lut
 OUT := out
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+# Mesa's device-select layer prints a harmless warning without this.
+export NODEVICE_SELECT := 1
 
-.PHONY: all build run test lint rust-test reference bench report clean
+.PHONY: all build run test lint rust-test reference bench report clean gpu-driver
 
 all: build
 
@@ -20,15 +23,22 @@ run: build
 	$(LUT) info $(OUT)/default.cube
 
 # Every test: formatting, lints, the Rust tests (release build, shared with the reference
-# checks), then the reference checks against OpenColorIO and colour-science in a pinned venv.
+# checks; the renderer's on lavapipe), then the reference checks against OpenColorIO and colour-science in a pinned venv.
 test: lint rust-test reference
 
 lint:
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
 
-rust-test:
+rust-test: gpu-driver
 	$(CARGO) test --release --workspace
+
+# The renderer's tests run on a real adapter: Mesa's lavapipe (software Vulkan) when there is no GPU.
+gpu-driver:
+	@ls /usr/share/vulkan/icd.d/lvp_icd.*.json >/dev/null 2>&1 || { \
+		echo "installing mesa-vulkan-drivers (lavapipe)"; \
+		$(SUDO) apt-get update -q && \
+		$(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q mesa-vulkan-drivers; }
 
 reference: build
 	tests/reference/run.sh

@@ -1,0 +1,69 @@
+//! The wgpu instance, adapter, device and queue, headless. Vulkan first (lavapipe where there is
+//! no GPU), then GL.
+
+use crate::RenderError;
+
+pub struct Gpu {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+    /// Rgba32Float can be filtered: the LUT texture keeps full f32 precision.
+    pub float32_filterable: bool,
+}
+
+impl Gpu {
+    pub fn new() -> Result<Self, RenderError> {
+        pollster::block_on(Self::new_async())
+    }
+
+    async fn new_async() -> Result<Self, RenderError> {
+        let mut last_error = RenderError::NoAdapter;
+        for backends in [wgpu::Backends::VULKAN, wgpu::Backends::GL] {
+            let backends = wgpu::Backends::from_env().unwrap_or(backends);
+            let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+                backends,
+                flags: wgpu::InstanceFlags::from_build_config().with_env(),
+                ..wgpu::InstanceDescriptor::new_without_display_handle()
+            });
+            let Ok(adapter) = instance
+                .request_adapter(&wgpu::RequestAdapterOptions {
+                    power_preference: wgpu::PowerPreference::HighPerformance,
+                    force_fallback_adapter: false,
+                    compatible_surface: None,
+                    ..Default::default()
+                })
+                .await
+            else {
+                continue;
+            };
+            let float32_filterable = adapter
+                .features()
+                .contains(wgpu::Features::FLOAT32_FILTERABLE);
+            let required_features = if float32_filterable {
+                wgpu::Features::FLOAT32_FILTERABLE
+            } else {
+                wgpu::Features::empty()
+            };
+            match adapter
+                .request_device(&wgpu::DeviceDescriptor {
+                    label: Some("kiln"),
+                    required_features,
+                    required_limits: adapter.limits(),
+                    ..Default::default()
+                })
+                .await
+            {
+                Ok((device, queue)) => {
+                    return Ok(Self {
+                        device,
+                        queue,
+                        info: adapter.get_info(),
+                        float32_filterable,
+                    });
+                }
+                Err(e) => last_error = RenderError::Device(e.to_string()),
+            }
+        }
+        Err(last_error)
+    }
+}
