@@ -40,8 +40,24 @@ pub struct LutPass {
 }
 
 impl LutPass {
-    /// A pass that renders into targets of `output_format`.
+    /// A pass that renders into targets of `output_format`, with the LUT in Rgba32Float where the
+    /// adapter can filter it and Rgba16Float otherwise.
     pub fn new(gpu: &Gpu, output_format: wgpu::TextureFormat) -> Self {
+        let lut_format = if gpu.float32_filterable {
+            wgpu::TextureFormat::Rgba32Float
+        } else {
+            wgpu::TextureFormat::Rgba16Float
+        };
+        Self::with_lut_format(gpu, output_format, lut_format)
+    }
+
+    /// As [`LutPass::new`] with the LUT texture format chosen by the caller (Rgba32Float needs
+    /// `Gpu::float32_filterable` for trilinear mode; Rgba16Float works everywhere).
+    pub fn with_lut_format(
+        gpu: &Gpu,
+        output_format: wgpu::TextureFormat,
+        lut_format: wgpu::TextureFormat,
+    ) -> Self {
         let device = &gpu.device;
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("lut_pass.wgsl"),
@@ -132,11 +148,6 @@ impl LutPass {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let lut_format = if gpu.float32_filterable {
-            wgpu::TextureFormat::Rgba32Float
-        } else {
-            wgpu::TextureFormat::Rgba16Float
-        };
         Self {
             tetrahedral: pipeline(true),
             trilinear: pipeline(false),

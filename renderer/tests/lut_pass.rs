@@ -143,3 +143,28 @@ fn swapping_luts_in_place_and_by_size_takes_effect() {
         );
     }
 }
+
+#[test]
+fn a_half_float_lut_texture_is_within_half_precision_of_the_cpu() {
+    let gpu = Gpu::new().expect("a GPU adapter");
+    let mut pass = LutPass::with_lut_format(
+        &gpu,
+        wgpu::TextureFormat::Rgba32Float,
+        wgpu::TextureFormat::Rgba16Float,
+    );
+    let pixels = hdr_image(3);
+    let lut = example_lut(33);
+    pass.set_lut(&gpu, &lut).expect("upload");
+    for (mode, interpolation) in [
+        (LutMode::Tetrahedral, Interpolation::Tetrahedral),
+        (LutMode::Trilinear, Interpolation::Trilinear),
+    ] {
+        let out = pass
+            .apply_image(&gpu, &pixels, WIDTH, HEIGHT, mode)
+            .expect("gpu apply");
+        let (worst, _) = max_difference(&out, &cpu_apply(&lut, &pixels, interpolation));
+        eprintln!("33³ {mode:?}, Rgba16Float LUT: max |GPU − CPU| = {worst:e}");
+        // Half floats keep 11 significant bits: 2^-11 of a value up to 1.
+        assert!(worst <= 5e-4, "{mode:?}: {worst:e}");
+    }
+}
