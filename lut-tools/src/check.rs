@@ -11,15 +11,29 @@ use crate::lut::{Lut, Rgb};
 use crate::recipe::Compiled;
 
 pub enum Reference<'a> {
-    Lut(Box<Sampler<'a>>),
+    Lut(Sampler),
     Recipe(&'a Compiled),
 }
 
+/// Inputs per batch handed to a sampler.
+const BATCH: usize = 4096;
+
+/// `sampler` over every input, in parallel batches.
+fn sample_all(sampler: &Sampler, inputs: &[Rgb]) -> Vec<[f64; 3]> {
+    let mut out = inputs.to_vec();
+    out.par_chunks_mut(BATCH)
+        .for_each(|batch| sampler.sample_slice(batch));
+    out.into_iter().map(|v| v.map(f64::from)).collect()
+}
+
 impl Reference<'_> {
-    fn eval(&self, input: Rgb) -> [f64; 3] {
+    fn eval_all(&self, inputs: &[Rgb]) -> Vec<[f64; 3]> {
         match self {
-            Reference::Lut(sampler) => sampler.sample(input).map(f64::from),
-            Reference::Recipe(compiled) => compiled.eval_code(input.map(f64::from)),
+            Reference::Lut(sampler) => sample_all(sampler, inputs),
+            Reference::Recipe(compiled) => inputs
+                .par_iter()
+                .map(|i| compiled.eval_code(i.map(f64::from)))
+                .collect(),
         }
     }
 }
@@ -107,13 +121,12 @@ pub fn check(
     interpolation: Interpolation,
     keep_samples: bool,
 ) -> (CheckReport, Vec<Sample>) {
-    let sampler = Sampler::new(lut, interpolation);
+    let ours_all = sample_all(&Sampler::new(lut, interpolation), inputs);
+    let reference_all = reference.eval_all(inputs);
     let de = DeltaE::default();
-    let samples: Vec<Sample> = inputs
-        .par_iter()
-        .map(|input| {
-            let ours = sampler.sample(*input).map(f64::from);
-            let reference = reference.eval(*input);
+    let samples: Vec<Sample> = (inputs, ours_all, reference_all)
+        .into_par_iter()
+        .map(|(input, ours, reference)| {
             let abs = (0..3)
                 .map(|c| (ours[c] - reference[c]).abs())
                 .fold(0.0, f64::max);
@@ -156,7 +169,7 @@ mod tests {
         let inputs = sample_domain([0.0; 3], [2.0; 3], 5000, 1);
         let (report, _) = check(
             &lut,
-            &Reference::Lut(Box::new(Sampler::new(&lut, Interpolation::Tetrahedral))),
+            &Reference::Lut(Sampler::new(&lut, Interpolation::Tetrahedral)),
             &inputs,
             Interpolation::Tetrahedral,
             false,

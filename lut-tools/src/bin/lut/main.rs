@@ -185,7 +185,7 @@ fn run(command: Command) -> Result<Exit> {
                 Reference::Recipe(&compiled)
             } else {
                 reference_lut = formats::read_file(&against)?;
-                Reference::Lut(Box::new(Sampler::new(&reference_lut, interp)))
+                Reference::Lut(Sampler::new(&reference_lut, interp))
             };
             let (lo, hi) = ours.input_domain();
             let inputs = sample_domain(lo, hi, samples, 2016);
