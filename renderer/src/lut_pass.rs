@@ -194,14 +194,35 @@ impl LutPass {
             return Err(RenderError::Gpu("no LUT texture".into()));
         };
         // Red fastest, then green, then blue: the 3D texture's x, y, z.
-        let (bytes, texel) = match self.lut_format {
+        let upload = |bytes: &[u8], texel: u32| {
+            gpu.queue.write_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &target.texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                bytes,
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(n * texel),
+                    rows_per_image: Some(n),
+                },
+                wgpu::Extent3d {
+                    width: n,
+                    height: n,
+                    depth_or_array_layers: n,
+                },
+            )
+        };
+        match self.lut_format {
             wgpu::TextureFormat::Rgba32Float => {
                 let texels: Vec<[f32; 4]> = cube
                     .data()
                     .iter()
                     .map(|v| [v[0], v[1], v[2], 1.0])
                     .collect();
-                (bytemuck::cast_slice(&texels).to_vec(), 16)
+                upload(bytemuck::cast_slice(&texels), 16);
             }
             _ => {
                 let texels: Vec<[half::f16; 4]> = cube
@@ -209,28 +230,9 @@ impl LutPass {
                     .iter()
                     .map(|v| [v[0], v[1], v[2], 1.0].map(half::f16::from_f32))
                     .collect();
-                (bytemuck::cast_slice(&texels).to_vec(), 8)
+                upload(bytemuck::cast_slice(&texels), 8);
             }
-        };
-        gpu.queue.write_texture(
-            wgpu::TexelCopyTextureInfo {
-                texture: &target.texture,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            &bytes,
-            wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(n * texel),
-                rows_per_image: Some(n),
-            },
-            wgpu::Extent3d {
-                width: n,
-                height: n,
-                depth_or_array_layers: n,
-            },
-        );
+        }
         let pad = |v: [f32; 3], w: f32| [v[0], v[1], v[2], w];
         let params = Params {
             domain_min: pad(cube.domain_min, 0.0),
