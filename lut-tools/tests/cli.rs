@@ -45,74 +45,67 @@ fn bake_info_convert_round_trip() {
     assert!(a == b, "cube → clf → cube must be exact");
 }
 
+/// Runs `lut` expecting exit code 2 and every one of `needles` in its error message.
+fn expect_refusal(args: &[&str], needles: &[&str]) {
+    let out = lut(args);
+    let message = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {message}");
+    for needle in needles {
+        assert!(
+            message.contains(needle),
+            "{args:?}: `{message}` lacks `{needle}`"
+        );
+    }
+}
+
 #[test]
 fn usage_and_input_errors_exit_2_and_say_where() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = path(dir.path(), "x.cube");
-    assert_eq!(
-        lut(&[
+    expect_refusal(
+        &[
             "bake",
             "--preset",
             "uncharted2-blog",
             "--size",
             "200",
             "-o",
-            &out
-        ])
-        .status
-        .code(),
-        Some(2)
+            &out,
+        ],
+        &["200"],
     );
-    let unknown = lut(&["bake", "--preset", "nope", "-o", &out]);
-    assert_eq!(unknown.status.code(), Some(2));
-    assert!(
-        stderr(&unknown).contains("unknown preset `nope`"),
-        "{}",
-        stderr(&unknown)
+    expect_refusal(
+        &["bake", "--preset", "nope", "-o", &out],
+        &["unknown preset `nope`"],
     );
-
-    let recipe = write(
+    let bad_op = write(
         dir.path(),
         "r.json",
         "{\n  \"ops\": [\n    {\"op\": \"blur\"}\n  ]\n}\n",
     );
-    let bad_op = lut(&["bake", "--recipe", &recipe, "-o", &out]);
-    assert_eq!(bad_op.status.code(), Some(2));
-    assert!(
-        stderr(&bad_op).contains("r.json:3") && stderr(&bad_op).contains("blur"),
-        "{}",
-        stderr(&bad_op)
+    expect_refusal(
+        &["bake", "--recipe", &bad_op, "-o", &out],
+        &["r.json:3", "blur"],
     );
-
-    let recipe = write(
+    let negative = write(
         dir.path(),
         "w.json",
         r#"{"ops": [{"op": "tonemap", "preset": "uncharted2-gdc", "white_point": -1}]}"#,
     );
-    let negative = lut(&["bake", "--recipe", &recipe, "-o", &out]);
-    assert_eq!(negative.status.code(), Some(2));
-    assert!(
-        stderr(&negative).contains("ops[0].white_point"),
-        "{}",
-        stderr(&negative)
+    expect_refusal(
+        &["bake", "--recipe", &negative, "-o", &out],
+        &["ops[0].white_point"],
     );
-
     let huge = write(
         dir.path(),
         "huge.cube",
         "TITLE \"x\"\nLUT_3D_SIZE 100000\n0 0 0\n",
     );
-    let refused = lut(&["info", &huge]);
-    assert_eq!(refused.status.code(), Some(2));
-    assert!(
-        stderr(&refused).contains("huge.cube:2"),
-        "{}",
-        stderr(&refused)
+    expect_refusal(&["info", &huge], &["huge.cube:2", "100000"]);
+    expect_refusal(
+        &["info", &path(dir.path(), "missing.cube")],
+        &["missing.cube"],
     );
-
-    let missing = lut(&["info", &path(dir.path(), "missing.cube")]);
-    assert_eq!(missing.status.code(), Some(2));
-    assert!(stderr(&missing).contains("missing.cube"));
     assert!(!Path::new(&out).exists(), "nothing is written on failure");
 }
 
