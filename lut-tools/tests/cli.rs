@@ -281,15 +281,16 @@ fn apply_turns_non_finite_pixels_into_finite_ones() {
 #[test]
 fn formats_that_cannot_hold_the_domain_say_which_can() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let out = lut(&[
-        "bake",
-        "--preset",
-        "uncharted2-blog",
-        "-o",
-        &path(dir.path(), "x.spi3d"),
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains(".cube"), "{}", stderr(&out));
+    expect_refusal(
+        &[
+            "bake",
+            "--preset",
+            "uncharted2-blog",
+            "-o",
+            &path(dir.path(), "x.spi3d"),
+        ],
+        &["0–1", ".cube"],
+    );
     let unit = lut(&[
         "bake",
         "--preset",

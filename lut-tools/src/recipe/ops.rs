@@ -85,11 +85,11 @@ impl Interval {
 #[derive(Debug, Clone, PartialEq)]
 pub enum CompiledOp {
     Scale([f64; 3]),
+    /// The per-channel part of a CDL; its saturation compiles to a separate `Saturation`.
     Cdl {
         slope: [f64; 3],
         offset: [f64; 3],
         power: [f64; 3],
-        saturation: f64,
     },
     Saturation(f64),
     Contrast {
@@ -165,7 +165,6 @@ impl Op {
                     slope: *slope,
                     offset: *offset,
                     power: *power,
-                    saturation: 1.0,
                 };
                 let ops = if *saturation == 1.0 {
                     vec![per_channel]
@@ -221,7 +220,6 @@ impl CompiledOp {
     /// evaluate it once per lattice axis value instead of once per lattice point.
     pub fn is_per_channel(&self) -> bool {
         match self {
-            CompiledOp::Cdl { saturation, .. } => *saturation == 1.0,
             CompiledOp::Saturation(amount) => *amount == 1.0,
             CompiledOp::Matrix(_) => false,
             _ => true,
@@ -249,7 +247,6 @@ impl CompiledOp {
                 slope,
                 offset,
                 power,
-                saturation,
             } => {
                 for v in values.iter_mut() {
                     for c in 0..3 {
@@ -260,9 +257,6 @@ impl CompiledOp {
                             y
                         };
                     }
-                }
-                if *saturation != 1.0 {
-                    CompiledOp::Saturation(*saturation).apply_slice(values);
                 }
             }
             CompiledOp::Saturation(amount) => {
@@ -324,24 +318,6 @@ impl CompiledOp {
         match self {
             CompiledOp::Saturation(amount) => linear_bounds(&saturation_matrix(*amount), input),
             CompiledOp::Matrix(m) => linear_bounds(m, input),
-            CompiledOp::Cdl {
-                slope,
-                offset,
-                power,
-                saturation,
-            } => {
-                let per_channel = CompiledOp::Cdl {
-                    slope: *slope,
-                    offset: *offset,
-                    power: *power,
-                    saturation: 1.0,
-                };
-                let mut mapped = [input[0]; 3];
-                for c in 0..3 {
-                    mapped[c] = per_channel_interval(&per_channel, c, input[c]);
-                }
-                linear_bounds(&saturation_matrix(*saturation), mapped)
-            }
             CompiledOp::Tonemap(curve) => input.map(|i| {
                 let (lo, hi) = curve.range_on(i.lo, i.hi);
                 Interval { lo, hi }
