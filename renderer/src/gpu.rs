@@ -9,6 +9,8 @@ pub struct Gpu {
     pub info: wgpu::AdapterInfo,
     /// Rgba32Float can be filtered: the LUT texture keeps full f32 precision.
     pub float32_filterable: bool,
+    /// Timestamp queries inside passes (per-pass GPU time).
+    pub timestamps: bool,
 }
 
 impl Gpu {
@@ -39,11 +41,14 @@ impl Gpu {
             let float32_filterable = adapter
                 .features()
                 .contains(wgpu::Features::FLOAT32_FILTERABLE);
-            let required_features = if float32_filterable {
-                wgpu::Features::FLOAT32_FILTERABLE
-            } else {
-                wgpu::Features::empty()
-            };
+            let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+            let mut required_features = wgpu::Features::empty();
+            if float32_filterable {
+                required_features |= wgpu::Features::FLOAT32_FILTERABLE;
+            }
+            if timestamps {
+                required_features |= wgpu::Features::TIMESTAMP_QUERY;
+            }
             match adapter
                 .request_device(&wgpu::DeviceDescriptor {
                     label: Some("kiln"),
@@ -59,6 +64,7 @@ impl Gpu {
                         queue,
                         info: adapter.get_info(),
                         float32_filterable,
+                        timestamps,
                     });
                 }
                 Err(e) => last_error = RenderError::Device(e.to_string()),

@@ -1,11 +1,22 @@
-//! Kiln's headless renderer on wgpu. So far: the GPU set-up and the HDR LUT pass that ends every
-//! frame (the talk's 0–2 sRGB-input LUT, tetrahedral or trilinear). The deferred scene comes next.
+//! Kiln's headless renderer on wgpu: the talk's deferred scene (G-buffer, Disney/GGX lighting,
+//! sun shadows, micro-shadows, AO Fresnel, moss, wetness, mip fog, glass) into an HDR target,
+//! then the live 3D LUT (tonemap + grade) as the last pass. The passes and shader features a
+//! frame uses are derived from its scene.
 
+pub mod features;
 pub mod gpu;
-pub mod lut_pass;
+pub mod gpu_scene;
+pub mod passes;
+pub mod renderer;
+pub mod scene;
+pub mod shaders;
+mod sky;
 
+pub use features::{Feature, FeatureSet, Pass};
 pub use gpu::Gpu;
-pub use lut_pass::{LutMode, LutPass};
+pub use passes::lut::{LutMode, LutPass};
+pub use renderer::{PassTime, RenderOptions, Renderer};
+pub use scene::{Scene, SceneError};
 
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
@@ -17,4 +28,6 @@ pub enum RenderError {
     Unsupported(String),
     #[error("GPU error: {0}")]
     Gpu(String),
+    #[error(transparent)]
+    Scene(#[from] SceneError),
 }

@@ -5,7 +5,7 @@ use lut_tools::Lut;
 
 use crate::{Gpu, RenderError};
 
-const SHADER: &str = include_str!("../../shaders/lut_pass.wgsl");
+const SHADER: &str = include_str!("../../../shaders/passes/lut.wgsl");
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LutMode {
@@ -37,6 +37,10 @@ pub struct LutPass {
     params: wgpu::Buffer,
     lut: Option<LutTexture>,
     lut_format: wgpu::TextureFormat,
+    /// The frame's HDR input and the bind group over it and the LUT, rebuilt only when the LUT
+    /// texture is replaced (a new size) or the input changes.
+    input: Option<wgpu::TextureView>,
+    bound: Option<wgpu::BindGroup>,
 }
 
 impl LutPass {
@@ -156,6 +160,8 @@ impl LutPass {
             params,
             lut: None,
             lut_format,
+            input: None,
+            bound: None,
         }
     }
 
@@ -168,7 +174,8 @@ impl LutPass {
         }
         let cube = &lut.cube;
         let n = cube.size() as u32;
-        if self.lut.as_ref().is_none_or(|t| t.size != n) {
+        let new_texture = self.lut.as_ref().is_none_or(|t| t.size != n);
+        if new_texture {
             let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
                 label: Some("lut"),
                 size: wgpu::Extent3d {
@@ -241,23 +248,32 @@ impl LutPass {
         };
         gpu.queue
             .write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
+        if new_texture {
+            self.rebind(gpu);
+        }
         Ok(())
     }
 
-    /// Records the pass: `hdr` (linear, sampled by texel) into `target`.
-    pub fn encode(
-        &self,
-        gpu: &Gpu,
-        encoder: &mut wgpu::CommandEncoder,
-        hdr: &wgpu::TextureView,
-        target: &wgpu::TextureView,
-        mode: LutMode,
-    ) -> Result<(), RenderError> {
-        let lut = self
-            .lut
-            .as_ref()
-            .ok_or_else(|| RenderError::Gpu("no LUT has been set".into()))?;
-        let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+    /// The size of the LUT in use, if any.
+    pub fn lut_size(&self) -> Option<u32> {
+        self.lut.as_ref().map(|t| t.size)
+    }
+
+    /// Sets the HDR frame that [`LutPass::encode_bound`] reads.
+    pub fn set_input(&mut self, gpu: &Gpu, hdr: &wgpu::TextureView) {
+        self.input = Some(hdr.clone());
+        self.rebind(gpu);
+    }
+
+    fn rebind(&mut self, gpu: &Gpu) {
+        self.bound = match (&self.input, &self.lut) {
+            (Some(input), Some(lut)) => Some(self.bind_group(gpu, input, &lut.view)),
+            _ => None,
+        };
+    }
+
+    fn bind_group(&self, gpu: &Gpu, hdr: &wgpu::TextureView, lut: &wgpu::TextureView) -> wgpu::BindGroup {
+        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("lut pass"),
             layout: &self.layout,
             entries: &[
@@ -267,7 +283,7 @@ impl LutPass {
                 },
                 wgpu::BindGroupEntry {
                     binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&lut.view),
+                    resource: wgpu::BindingResource::TextureView(lut),
                 },
                 wgpu::BindGroupEntry {
                     binding: 2,
@@ -278,7 +294,33 @@ impl LutPass {
                     resource: self.params.as_entire_binding(),
                 },
             ],
-        });
+        })
+    }
+
+    /// Records the pass from the input set with [`LutPass::set_input`] into `target`.
+    pub fn encode_bound(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+        mode: LutMode,
+        timestamps: Option<wgpu::RenderPassTimestampWrites>,
+    ) -> Result<(), RenderError> {
+        let bind_group = self
+            .bound
+            .as_ref()
+            .ok_or_else(|| RenderError::Gpu("the LUT pass has no LUT or no input yet".into()))?;
+        self.record(encoder, bind_group, target, mode, timestamps);
+        Ok(())
+    }
+
+    fn record(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        bind_group: &wgpu::BindGroup,
+        target: &wgpu::TextureView,
+        mode: LutMode,
+        timestamps: Option<wgpu::RenderPassTimestampWrites>,
+    ) {
         let attachments = [Some(wgpu::RenderPassColorAttachment {
             view: target,
             depth_slice: None,
@@ -291,14 +333,33 @@ impl LutPass {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("lut pass"),
             color_attachments: &attachments,
+            timestamp_writes: timestamps,
             ..Default::default()
         });
         pass.set_pipeline(match mode {
             LutMode::Tetrahedral => &self.tetrahedral,
             LutMode::Trilinear => &self.trilinear,
         });
-        pass.set_bind_group(0, &bind_group, &[]);
+        pass.set_bind_group(0, bind_group, &[]);
         pass.draw(0..3, 0..1);
+    }
+
+    /// Records the pass: `hdr` (linear, sampled by texel) into `target`, with a bind group made
+    /// for this call (for one-off use; frames use [`LutPass::encode_bound`]).
+    pub fn encode(
+        &self,
+        gpu: &Gpu,
+        encoder: &mut wgpu::CommandEncoder,
+        hdr: &wgpu::TextureView,
+        target: &wgpu::TextureView,
+        mode: LutMode,
+    ) -> Result<(), RenderError> {
+        let lut = self
+            .lut
+            .as_ref()
+            .ok_or_else(|| RenderError::Gpu("no LUT has been set".into()))?;
+        let bind_group = self.bind_group(gpu, hdr, &lut.view);
+        self.record(encoder, &bind_group, target, mode, None);
         Ok(())
     }
 

@@ -1,0 +1,105 @@
+//! Deferred lighting: a full-screen pass from the G-buffer into the HDR target.
+
+use super::*;
+use crate::gpu_scene::GpuScene;
+
+pub struct LightingPass {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+    bind_group: Option<wgpu::BindGroup>,
+}
+
+impl LightingPass {
+    pub fn new(gpu: &Gpu, features: FeatureSet, shadow_layout: Option<&wgpu::BindGroupLayout>) -> Self {
+        let module = shader(gpu, Program::Lighting, features);
+        let layout0 = layout(
+            gpu,
+            "lighting",
+            &[
+                uniform_entry(0),
+                storage_entry(1),
+                texture_entry(2, UNFILTERED),
+                texture_entry(3, UNFILTERED),
+                texture_entry(4, UNFILTERED),
+                texture_entry(5, wgpu::TextureSampleType::Depth),
+                texture_entry(6, FLOAT),
+                sampler_entry(7, wgpu::SamplerBindingType::Filtering),
+            ],
+        );
+        let layouts = [Some(&layout0), shadow_layout];
+        let count = if shadow_layout.is_some() { 2 } else { 1 };
+        let pipeline_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("lighting"),
+            bind_group_layouts: &layouts[..count],
+            immediate_size: 0,
+        });
+        let pipeline = gpu.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("lighting"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: HDR_FORMAT,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            primitive: Default::default(),
+            depth_stencil: None,
+            multisample: Default::default(),
+            multiview_mask: None,
+            cache: None,
+        });
+        Self { pipeline, layout: layout0, bind_group: None }
+    }
+
+    /// Binds the G-buffer (again after a resize).
+    pub fn bind(&mut self, gpu: &Gpu, scene: &GpuScene, gbuffer: &[wgpu::TextureView; 3], depth: &wgpu::TextureView) {
+        use wgpu::BindingResource::{Sampler, TextureView};
+        self.bind_group = Some(bind_group(
+            gpu,
+            "lighting",
+            &self.layout,
+            &[
+                scene.frame.as_entire_binding(),
+                scene.materials.as_entire_binding(),
+                TextureView(&gbuffer[0]),
+                TextureView(&gbuffer[1]),
+                TextureView(&gbuffer[2]),
+                TextureView(depth),
+                TextureView(&scene.sky_view),
+                Sampler(&scene.sky_sampler),
+            ],
+        ));
+    }
+
+    pub fn encode(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        hdr: &wgpu::TextureView,
+        shadow: Option<&wgpu::BindGroup>,
+        timestamps: Option<wgpu::RenderPassTimestampWrites>,
+    ) {
+        let attachments = [color_attachment(hdr, wgpu::LoadOp::Clear(wgpu::Color::BLACK))];
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("lighting"),
+            color_attachments: &attachments,
+            timestamp_writes: timestamps,
+            ..Default::default()
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
+        if let Some(shadow) = shadow {
+            pass.set_bind_group(1, shadow, &[]);
+        }
+        pass.draw(0..3, 0..1);
+    }
+}

@@ -1,0 +1,476 @@
+//! A frame, end to end: the passes the scene needs, recorded into one command buffer, with
+//! per-pass GPU timing and readbacks of the final, HDR and material-index images.
+
+use std::time::Instant;
+
+use glam::{Mat4, Vec3};
+use lut_tools::Lut;
+
+use crate::features::{Feature, FeatureSet, Pass};
+use crate::gpu_scene::{camera_view_proj, sun_view_proj, DrawKind, FrameUniforms, GpuScene};
+use crate::passes::gbuffer::GBufferPass;
+use crate::passes::glass::GlassPass;
+use crate::passes::lighting::LightingPass;
+use crate::passes::lut::{LutMode, LutPass};
+use crate::passes::shadow::ShadowPass;
+use crate::passes::{DEPTH_FORMAT, FINAL_FORMAT, GBUFFER_FORMATS, HDR_FORMAT};
+use crate::scene::{Camera, Scene};
+use crate::{Gpu, RenderError};
+
+#[derive(Debug, Clone, Copy)]
+pub struct RenderOptions {
+    pub width: u32,
+    pub height: u32,
+    pub lut_mode: LutMode,
+    /// Features to leave out even though the scene uses them (for comparisons and tests).
+    pub disabled: FeatureSet,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        Self { width: 960, height: 540, lut_mode: LutMode::Tetrahedral, disabled: FeatureSet::default() }
+    }
+}
+
+/// Largest frame side accepted.
+pub const MAX_SIZE: u32 = 8192;
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct PassTime {
+    pub name: &'static str,
+    pub ms: f64,
+}
+
+struct Targets {
+    gbuffer: [wgpu::Texture; 3],
+    gbuffer_views: [wgpu::TextureView; 3],
+    depth: wgpu::TextureView,
+    hdr: wgpu::Texture,
+    hdr_view: wgpu::TextureView,
+    /// What refraction samples: the lit frame copied before the glass is drawn.
+    scene_copy: wgpu::Texture,
+    scene_copy_view: wgpu::TextureView,
+    final_: wgpu::Texture,
+    final_view: wgpu::TextureView,
+}
+
+impl Targets {
+    fn new(gpu: &Gpu, width: u32, height: u32, refraction: bool) -> Self {
+        let texture = |label, format, usage, (w, h): (u32, u32)| {
+            gpu.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        use wgpu::TextureUsages as U;
+        let size = (width, height);
+        let attachment = U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::COPY_SRC;
+        let gbuffer = [
+            texture("gbuffer base+ao", GBUFFER_FORMATS[0], attachment, size),
+            texture("gbuffer normals", GBUFFER_FORMATS[1], attachment, size),
+            texture("gbuffer surface", GBUFFER_FORMATS[2], attachment, size),
+        ];
+        let gbuffer_views = [0, 1, 2].map(|i| gbuffer[i].create_view(&Default::default()));
+        let depth = texture("depth", DEPTH_FORMAT, U::RENDER_ATTACHMENT | U::TEXTURE_BINDING, size);
+        let hdr = texture("hdr", HDR_FORMAT, attachment, size);
+        let copy_size = if refraction { size } else { (1, 1) };
+        let scene_copy = texture("scene copy", HDR_FORMAT, U::COPY_DST | U::TEXTURE_BINDING, copy_size);
+        let final_ = texture("final", FINAL_FORMAT, U::RENDER_ATTACHMENT | U::COPY_SRC, size);
+        Self {
+            gbuffer_views,
+            gbuffer,
+            depth: depth.create_view(&Default::default()),
+            hdr_view: hdr.create_view(&Default::default()),
+            hdr,
+            scene_copy_view: scene_copy.create_view(&Default::default()),
+            scene_copy,
+            final_view: final_.create_view(&Default::default()),
+            final_,
+        }
+    }
+}
+
+/// GPU timestamps around each pass, where the adapter has them.
+struct Timer {
+    set: wgpu::QuerySet,
+    resolve: wgpu::Buffer,
+    readback: wgpu::Buffer,
+    period_ns: f64,
+    count: u32,
+}
+
+impl Timer {
+    fn new(gpu: &Gpu, passes: usize) -> Option<Self> {
+        if !gpu.timestamps {
+            return None;
+        }
+        let count = 2 * passes as u32;
+        let set = gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("pass timestamps"),
+            ty: wgpu::QueryType::Timestamp,
+            count,
+        });
+        let size = u64::from(count) * 8;
+        let buffer = |label, usage| {
+            gpu.device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false })
+        };
+        Some(Self {
+            set,
+            resolve: buffer("timestamps", wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC),
+            readback: buffer("timestamps readback", wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ),
+            period_ns: f64::from(gpu.queue.get_timestamp_period()),
+            count,
+        })
+    }
+
+    fn writes(&self, pass: usize) -> Option<wgpu::RenderPassTimestampWrites<'_>> {
+        Some(wgpu::RenderPassTimestampWrites {
+            query_set: &self.set,
+            beginning_of_pass_write_index: Some(2 * pass as u32),
+            end_of_pass_write_index: Some(2 * pass as u32 + 1),
+        })
+    }
+}
+
+pub struct Renderer {
+    gpu: Gpu,
+    scene: GpuScene,
+    features: FeatureSet,
+    passes: Vec<Pass>,
+    width: u32,
+    height: u32,
+    targets: Targets,
+    shadow: Option<ShadowPass>,
+    shadow_settings: Option<(u32, f32, f32)>,
+    gbuffer: GBufferPass,
+    lighting: LightingPass,
+    glass: Option<GlassPass>,
+    lut: LutPass,
+    lut_mode: LutMode,
+    camera: Camera,
+    sun: (Vec3, Vec3),
+    fog: [f32; 4],
+    fog_extra: [f32; 4],
+    casters: (Vec3, Vec3),
+    timer: Option<Timer>,
+}
+
+impl Renderer {
+    pub fn new(gpu: Gpu, scene: &Scene, options: RenderOptions) -> Result<Self, RenderError> {
+        check_size(options.width, options.height)?;
+        let scene_data = GpuScene::new(&gpu, scene)?;
+        let mut features = FeatureSet::of_scene(scene);
+        for f in options.disabled.iter() {
+            features = features.without(f);
+        }
+        // Glass features come from the objects actually present.
+        if !scene_data.has(DrawKind::Window) {
+            features = features.without(Feature::GlassWindow);
+        }
+        if !scene_data.has(DrawKind::Refractive) {
+            features = features.without(Feature::GlassRefraction);
+        }
+        let passes = Pass::plan(features);
+        let refraction = features.contains(Feature::GlassRefraction);
+        let targets = Targets::new(&gpu, options.width, options.height, refraction);
+
+        let shadow_settings = scene.sun.shadow.as_ref().map(|s| (s.resolution, s.bias, s.distance));
+        let shadow = match shadow_settings {
+            Some((resolution, ..)) if features.contains(Feature::Shadows) => {
+                Some(ShadowPass::new(&gpu, &scene_data, resolution))
+            }
+            _ => None,
+        };
+        let shadow_layout = shadow.as_ref().map(|s| &s.lookup_layout);
+        let gbuffer = GBufferPass::new(&gpu, &scene_data, features);
+        let mut lighting = LightingPass::new(&gpu, features, shadow_layout);
+        lighting.bind(&gpu, &scene_data, &targets.gbuffer_views, &targets.depth);
+        let glass = (features.contains(Feature::GlassWindow) || refraction).then(|| {
+            let mut glass = GlassPass::new(&gpu, features, shadow_layout);
+            glass.bind(&gpu, &scene_data, &targets.scene_copy_view);
+            glass
+        });
+        let mut lut = LutPass::new(&gpu, FINAL_FORMAT);
+        lut.set_input(&gpu, &targets.hdr_view);
+
+        let casters = scene_data
+            .draws
+            .iter()
+            .filter(|d| d.kind == DrawKind::Opaque)
+            .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), d| {
+                (a.min(d.bounds.0), b.max(d.bounds.1))
+            });
+        let (fog, fog_extra) = match (&scene.fog, features.contains(Feature::Fog)) {
+            (Some(f), true) => (
+                [f.near, f.far, f.density, f.height_falloff],
+                [f.base_height, f.start, scene_data.sky_mip_count as f32, 0.0],
+            ),
+            _ => ([0.0, 1.0, 0.0, 0.0], [0.0, 0.0, scene_data.sky_mip_count as f32, 0.0]),
+        };
+        let sun = (
+            Vec3::from(scene.sun.direction).normalize(),
+            Vec3::from(scene.sun.color) * scene.sun.intensity,
+        );
+        let timer = Timer::new(&gpu, passes.len());
+        Ok(Self {
+            gpu,
+            scene: scene_data,
+            features,
+            passes,
+            width: options.width,
+            height: options.height,
+            targets,
+            shadow,
+            shadow_settings,
+            gbuffer,
+            lighting,
+            glass,
+            lut,
+            lut_mode: options.lut_mode,
+            camera: scene.camera,
+            sun,
+            fog,
+            fog_extra,
+            casters,
+            timer,
+        })
+    }
+
+    pub fn gpu(&self) -> &Gpu {
+        &self.gpu
+    }
+
+    pub fn features(&self) -> FeatureSet {
+        self.features
+    }
+
+    pub fn passes(&self) -> &[Pass] {
+        &self.passes
+    }
+
+    pub fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
+    pub fn camera(&self) -> Camera {
+        self.camera
+    }
+
+    /// Moves the camera; the next frame uses it.
+    pub fn set_camera(&mut self, camera: Camera) {
+        self.camera = camera;
+    }
+
+    pub fn lut_mode(&self) -> LutMode {
+        self.lut_mode
+    }
+
+    pub fn set_lut_mode(&mut self, mode: LutMode) {
+        self.lut_mode = mode;
+    }
+
+    /// Swaps in a new LUT between frames (same size: in place; new size: new texture and bind
+    /// group).
+    pub fn set_lut(&mut self, lut: &Lut) -> Result<(), RenderError> {
+        self.lut.set_lut(&self.gpu, lut)
+    }
+
+    pub fn timestamps(&self) -> bool {
+        self.timer.is_some()
+    }
+
+    fn write_uniforms(&self) {
+        let aspect = self.width as f32 / self.height as f32;
+        let view_proj = camera_view_proj(&self.camera, aspect);
+        let (sun_view_proj, texel, bias) = match self.shadow_settings {
+            Some((resolution, bias, distance)) => {
+                let (m, texel) = sun_view_proj(&self.camera, aspect, self.sun.0, distance, resolution, self.casters);
+                (m, texel, bias)
+            }
+            None => (Mat4::IDENTITY, 0.0, 0.0),
+        };
+        let uniforms = FrameUniforms {
+            view_proj: view_proj.to_cols_array_2d(),
+            inv_view_proj: view_proj.inverse().to_cols_array_2d(),
+            sun_view_proj: sun_view_proj.to_cols_array_2d(),
+            camera: {
+                let p = self.camera.position;
+                [p[0], p[1], p[2], self.camera.exposure.exp2()]
+            },
+            sun_direction: self.sun.0.extend(texel).into(),
+            sun_radiance: self.sun.1.extend(bias).into(),
+            fog: self.fog,
+            fog_extra: self.fog_extra,
+            viewport: [
+                self.width as f32,
+                self.height as f32,
+                1.0 / self.width as f32,
+                1.0 / self.height as f32,
+            ],
+        };
+        self.gpu.queue.write_buffer(&self.scene.frame, 0, bytemuck::bytes_of(&uniforms));
+    }
+
+    /// Records one pass.
+    fn encode_pass(&self, encoder: &mut wgpu::CommandEncoder, index: usize, timestamps: bool) -> Result<(), RenderError> {
+        let t = self.timer.as_ref().filter(|_| timestamps).and_then(|t| t.writes(index));
+        let shadow = self.shadow.as_ref().map(|s| &s.lookup);
+        let targets = &self.targets;
+        match self.passes[index] {
+            Pass::Shadow => {
+                if let Some(s) = &self.shadow {
+                    s.encode(encoder, &self.scene, t);
+                }
+            }
+            Pass::GBuffer => self.gbuffer.encode(encoder, &self.scene, &targets.gbuffer_views, &targets.depth, t),
+            Pass::Lighting => self.lighting.encode(encoder, &targets.hdr_view, shadow, t),
+            Pass::Refraction => {
+                encoder.copy_texture_to_texture(
+                    targets.hdr.as_image_copy(),
+                    targets.scene_copy.as_image_copy(),
+                    wgpu::Extent3d { width: self.width, height: self.height, depth_or_array_layers: 1 },
+                );
+                if let Some(g) = &self.glass {
+                    g.encode(encoder, &self.scene, DrawKind::Refractive, &targets.hdr_view, &targets.depth, shadow, t);
+                }
+            }
+            Pass::Transparent => {
+                if let Some(g) = &self.glass {
+                    g.encode(encoder, &self.scene, DrawKind::Window, &targets.hdr_view, &targets.depth, shadow, t);
+                }
+            }
+            Pass::Lut => self.lut.encode_bound(encoder, &targets.final_view, self.lut_mode, t)?,
+        }
+        Ok(())
+    }
+
+    fn wait(&self) -> Result<(), RenderError> {
+        self.gpu
+            .device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|e| RenderError::Gpu(e.to_string()))
+    }
+
+    /// Renders a frame and waits for it.
+    pub fn render(&mut self) -> Result<(), RenderError> {
+        self.write_uniforms();
+        let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+        for i in 0..self.passes.len() {
+            self.encode_pass(&mut encoder, i, false)?;
+        }
+        self.gpu.queue.submit([encoder.finish()]);
+        self.wait()
+    }
+
+    /// Renders a frame and returns each pass's GPU time: timestamp queries where the adapter
+    /// has them, otherwise each pass submitted on its own and timed on the CPU.
+    pub fn render_timed(&mut self) -> Result<Vec<PassTime>, RenderError> {
+        self.write_uniforms();
+        if let Some(timer) = &self.timer {
+            let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+            for i in 0..self.passes.len() {
+                self.encode_pass(&mut encoder, i, true)?;
+            }
+            encoder.resolve_query_set(&timer.set, 0..timer.count, &timer.resolve, 0);
+            encoder.copy_buffer_to_buffer(&timer.resolve, 0, &timer.readback, 0, u64::from(timer.count) * 8);
+            self.gpu.queue.submit([encoder.finish()]);
+            let slice = timer.readback.slice(..);
+            slice.map_async(wgpu::MapMode::Read, |_| {});
+            self.wait()?;
+            let ticks: Vec<u64> = {
+                let mapped = slice.get_mapped_range().map_err(|e| RenderError::Gpu(e.to_string()))?;
+                bytemuck::cast_slice(&mapped).to_vec()
+            };
+            timer.readback.unmap();
+            return Ok(self
+                .passes
+                .iter()
+                .enumerate()
+                .map(|(i, p)| PassTime {
+                    name: p.name(),
+                    ms: ticks[2 * i + 1].saturating_sub(ticks[2 * i]) as f64 * timer.period_ns / 1e6,
+                })
+                .collect());
+        }
+        let mut times = Vec::with_capacity(self.passes.len());
+        for i in 0..self.passes.len() {
+            let start = Instant::now();
+            let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+            self.encode_pass(&mut encoder, i, false)?;
+            self.gpu.queue.submit([encoder.finish()]);
+            self.wait()?;
+            times.push(PassTime { name: self.passes[i].name(), ms: start.elapsed().as_secs_f64() * 1e3 });
+        }
+        Ok(times)
+    }
+
+    fn read_texture(&self, texture: &wgpu::Texture, bytes_per_pixel: u32) -> Result<Vec<u8>, RenderError> {
+        let (width, height) = (self.width, self.height);
+        let row = (width * bytes_per_pixel).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: u64::from(row * height),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+        encoder.copy_texture_to_buffer(
+            texture.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(height) },
+            },
+            wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        );
+        self.gpu.queue.submit([encoder.finish()]);
+        let slice = buffer.slice(..);
+        slice.map_async(wgpu::MapMode::Read, |_| {});
+        self.wait()?;
+        let mapped = slice.get_mapped_range().map_err(|e| RenderError::Gpu(e.to_string()))?;
+        let packed = (width * bytes_per_pixel) as usize;
+        let mut out = Vec::with_capacity(packed * height as usize);
+        for y in 0..height as usize {
+            let start = y * row as usize;
+            out.extend_from_slice(&mapped[start..start + packed]);
+        }
+        Ok(out)
+    }
+
+    /// The final display-sRGB frame, RGBA8, row-major.
+    pub fn read_final(&self) -> Result<Vec<[u8; 4]>, RenderError> {
+        Ok(bytemuck::cast_slice(&self.read_texture(&self.targets.final_, 4)?).to_vec())
+    }
+
+    /// The HDR linear frame before the LUT (exposure applied).
+    pub fn read_hdr(&self) -> Result<Vec<[f32; 4]>, RenderError> {
+        let bytes = self.read_texture(&self.targets.hdr, 8)?;
+        let halves: &[half::f16] = bytemuck::cast_slice(&bytes);
+        Ok(halves
+            .chunks_exact(4)
+            .map(|c| [c[0].to_f32(), c[1].to_f32(), c[2].to_f32(), c[3].to_f32()])
+            .collect())
+    }
+
+    /// Each pixel's material index in the scene's (sorted) material table; 255 where the sky
+    /// shows. Glass is drawn forward and does not appear here.
+    pub fn read_material_ids(&self) -> Result<Vec<u8>, RenderError> {
+        let bytes = self.read_texture(&self.targets.gbuffer[2], 4)?;
+        Ok(bytes.chunks_exact(4).map(|c| c[3]).collect())
+    }
+}
+
+pub fn check_size(width: u32, height: u32) -> Result<(), RenderError> {
+    if width == 0 || height == 0 || width > MAX_SIZE || height > MAX_SIZE {
+        return Err(RenderError::Unsupported(format!(
+            "frame size {width}×{height}: each side must be in 1..={MAX_SIZE}"
+        )));
+    }
+    Ok(())
+}

@@ -1,0 +1,61 @@
+// The G-buffer: every opaque object's material inputs after the detail maps and wetness.
+// Packing (see the README):
+//   0 Rgba8UnormSrgb: base colour rgb, ambient occlusion
+//   1 Rgba16Float:    shading normal (octahedral xy), vertex normal (octahedral zw)
+//   2 Rgba8Unorm:     roughness, specular, metalness, material index / 255
+//   depth Depth32Float.
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<storage, read> objects: array<ObjectData>;
+@group(0) @binding(2) var<storage, read> materials: array<MaterialData>;
+
+// A material's inputs at one point, before packing.
+struct MaterialSample {
+    base_color: vec3<f32>,
+    roughness: f32,
+    specular: f32,
+    metalness: f32,
+    ao: f32,
+    vertex_normal: vec3<f32>,
+    // How strongly the detail normal map bends the vertex normal.
+    normal_strength: f32,
+};
+
+struct GBufferOut {
+    @location(0) base_ao: vec4<f32>,
+    @location(1) normals: vec4<f32>,
+    @location(2) surface: vec4<f32>,
+};
+
+@vertex
+fn vs_main(v: VertexIn) -> VertexOut {
+    return transform_vertex(v, frame.view_proj);
+}
+
+@fragment
+fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBufferOut {
+    let index = objects[in.object].info.x;
+    let m = materials[index];
+    var vertex_normal = normalize(in.world_normal);
+    if (!front) {
+        vertex_normal = -vertex_normal;
+    }
+    let detail = sample_detail(in.world_position, m);
+    var s: MaterialSample;
+    s.base_color = m.base.rgb;
+    s.roughness = m.surface.x;
+    s.specular = m.surface.y;
+    s.metalness = m.surface.z;
+    s.ao = m.base.a * detail.ao;
+    s.vertex_normal = vertex_normal;
+    s.normal_strength = m.detail.y;
+    s = apply_wetness(s, m, in.world_position, detail.height);
+    // Surface-gradient bump mapping: remove the gradient's normal component, tilt against it.
+    let g = detail.gradient - s.vertex_normal * dot(detail.gradient, s.vertex_normal);
+    let normal = normalize(s.vertex_normal - s.normal_strength * g);
+    var out: GBufferOut;
+    out.base_ao = vec4<f32>(s.base_color, s.ao);
+    out.normals = vec4<f32>(oct_encode(normal), oct_encode(s.vertex_normal));
+    out.surface = vec4<f32>(s.roughness, s.specular, s.metalness, f32(index) / 255.0);
+    return out;
+}
