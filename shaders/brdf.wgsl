@@ -20,16 +20,19 @@ fn f0_of(s: Surface) -> vec3<f32> {
     return mix(vec3<f32>(0.08 * s.specular), s.base_color, s.metalness);
 }
 
+fn pow5(x: f32) -> f32 {
+    let x2 = x * x;
+    return x2 * x2 * x;
+}
+
 fn fresnel_schlick(f0: vec3<f32>, cos_theta: f32) -> vec3<f32> {
-    let m = 1.0 - saturate(cos_theta);
-    let m2 = m * m;
-    return f0 + (1.0 - f0) * (m2 * m2 * m);
+    return f0 + (1.0 - f0) * pow5(1.0 - saturate(cos_theta));
 }
 
 fn burley_diffuse(roughness: f32, n_dot_l: f32, n_dot_v: f32, l_dot_h: f32) -> f32 {
     let fd90 = 0.5 + 2.0 * roughness * l_dot_h * l_dot_h;
-    let l = pow(1.0 - n_dot_l, 5.0);
-    let v = pow(1.0 - n_dot_v, 5.0);
+    let l = pow5(1.0 - n_dot_l);
+    let v = pow5(1.0 - n_dot_v);
     return (1.0 + (fd90 - 1.0) * l) * (1.0 + (fd90 - 1.0) * v) / PI;
 }
 
@@ -69,9 +72,9 @@ fn microfacet_lobes(s: Surface, l: vec3<f32>) -> Lobes {
     return lobes;
 }
 
-// Image-based ambient from the sky texture's mips: irradiance from a blurry mip along the
-// normal, reflection from a mip chosen by roughness, with an analytic split-sum fit
-// (Karis 2014, mobile approximation).
+// Sky ambient: diffuse from the sky's irradiance in spherical harmonics, reflections from the
+// sky texture's mips chosen by roughness with an analytic split-sum fit (Karis 2014, mobile
+// approximation).
 fn env_brdf_approx(f0: vec3<f32>, roughness: f32, n_dot_v: f32) -> vec3<f32> {
     let c0 = vec4<f32>(-1.0, -0.0275, -0.572, 0.022);
     let c1 = vec4<f32>(1.0, 0.0425, 1.04, -0.04);
@@ -85,9 +88,19 @@ fn sky_radiance(d: vec3<f32>, mip: f32) -> vec3<f32> {
     return textureSampleLevel(sky_texture, sky_sampler, sky_uv(d), mip).rgb;
 }
 
+// Irradiance over π along `n` (the same basis order as sky.rs).
+fn sky_irradiance(n: vec3<f32>) -> vec3<f32> {
+    let c = frame.sky_sh;
+    let e = c[0].rgb * 0.282095
+        + c[1].rgb * (0.488603 * n.y) + c[2].rgb * (0.488603 * n.z) + c[3].rgb * (0.488603 * n.x)
+        + c[4].rgb * (1.092548 * n.x * n.y) + c[5].rgb * (1.092548 * n.y * n.z)
+        + c[6].rgb * (0.315392 * (3.0 * n.z * n.z - 1.0)) + c[7].rgb * (1.092548 * n.x * n.z)
+        + c[8].rgb * (0.546274 * (n.x * n.x - n.y * n.y));
+    return max(e, vec3<f32>(0.0));
+}
+
 fn ambient_diffuse(s: Surface) -> vec3<f32> {
-    let mips = frame.fog_extra.z;
-    return s.base_color * (1.0 - s.metalness) * sky_radiance(s.normal, mips - 2.0);
+    return s.base_color * (1.0 - s.metalness) * sky_irradiance(s.normal);
 }
 
 fn ambient_specular(s: Surface) -> vec3<f32> {

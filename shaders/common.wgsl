@@ -19,6 +19,8 @@ struct Frame {
     fog_extra: vec4<f32>,
     // width, height, 1/width, 1/height.
     viewport: vec4<f32>,
+    // The sky's irradiance over π, order-2 spherical harmonics (rgb).
+    sky_sh: array<vec4<f32>, 9>,
 };
 
 struct ObjectData {
@@ -88,9 +90,8 @@ fn oct_decode(e: vec2<f32>) -> vec3<f32> {
     return normalize(n);
 }
 
-// Direction to equirectangular sky UV (u around the horizon, v = 0 at the zenith).
+// Direction to sky-texture UV: the octahedral map (cheap to evaluate, unlike atan2/acos, and
+// without a pole).
 fn sky_uv(d: vec3<f32>) -> vec2<f32> {
-    let u = atan2(d.z, d.x) * (0.5 / PI) + 0.5;
-    let v = acos(clamp(d.y, -1.0, 1.0)) / PI;
-    return vec2<f32>(u, v);
+    return oct_encode(d.xzy) * vec2<f32>(0.5, -0.5) + 0.5;
 }

@@ -19,6 +19,7 @@ pub struct FrameUniforms {
     pub fog: [f32; 4],
     pub fog_extra: [f32; 4],
     pub viewport: [f32; 4],
+    pub sky_sh: [[f32; 4]; 9],
 }
 
 #[repr(C)]
@@ -70,6 +71,7 @@ pub struct Draw {
     pub window_tint: [f32; 3],
     /// World-space bounding box.
     pub bounds: (Vec3, Vec3),
+    pub casts_shadow: bool,
 }
 
 pub struct GpuScene {
@@ -81,6 +83,8 @@ pub struct GpuScene {
     pub sky_view: wgpu::TextureView,
     pub sky_sampler: wgpu::Sampler,
     pub sky_mip_count: u32,
+    /// The sky's irradiance over π as spherical harmonics (ambient diffuse).
+    pub sky_sh: [[f32; 4]; 9],
     pub draws: Vec<Draw>,
 }
 
@@ -106,9 +110,10 @@ impl GpuScene {
                     if c & 4 == 0 { lo.z } else { hi.z },
                 ))
             });
-            let bounds = corners.fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), p| {
-                (a.min(p), b.max(p))
-            });
+            let bounds = corners.fold(
+                (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+                |(a, b), p| (a.min(p), b.max(p)),
+            );
             let material_index = scene.material_index(&object.material).unwrap_or(0);
             let material = &scene.materials[&object.material];
             let radius = (bounds.1 - bounds.0).max_element() * 0.5;
@@ -132,6 +137,7 @@ impl GpuScene {
                 base_vertex: vertices.len() as i32,
                 window_tint,
                 bounds,
+                casts_shadow: object.cast_shadow && kind == DrawKind::Opaque,
             });
             vertices.extend_from_slice(&mesh.vertices);
             indices.extend_from_slice(&mesh.indices);
@@ -146,8 +152,16 @@ impl GpuScene {
             })
         };
         let storage = wgpu::BufferUsages::STORAGE;
-        let vertices = buffer("vertices", bytemuck::cast_slice(&vertices), wgpu::BufferUsages::VERTEX);
-        let indices = buffer("indices", bytemuck::cast_slice(&indices), wgpu::BufferUsages::INDEX);
+        let vertices = buffer(
+            "vertices",
+            bytemuck::cast_slice(&vertices),
+            wgpu::BufferUsages::VERTEX,
+        );
+        let indices = buffer(
+            "indices",
+            bytemuck::cast_slice(&indices),
+            wgpu::BufferUsages::INDEX,
+        );
         let objects = buffer("objects", bytemuck::cast_slice(&objects), storage);
         let materials = buffer("materials", bytemuck::cast_slice(&materials), storage);
         let frame = device.create_buffer(&wgpu::BufferDescriptor {
@@ -158,14 +172,19 @@ impl GpuScene {
         });
 
         let sun = &scene.sun;
-        let mips = sky::sky_mips(
+        let model = sky::SkyModel::new(
             &scene.sky,
             Vec3::from(sun.direction),
             Vec3::from(sun.color) * sun.intensity.min(4.0),
         );
+        let mips = sky::sky_mips(&model);
         let sky_texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("sky"),
-            size: wgpu::Extent3d { width: sky::WIDTH, height: sky::HEIGHT, depth_or_array_layers: 1 },
+            size: wgpu::Extent3d {
+                width: sky::WIDTH,
+                height: sky::HEIGHT,
+                depth_or_array_layers: 1,
+            },
             mip_level_count: mips.len() as u32,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
@@ -182,14 +201,20 @@ impl GpuScene {
                     aspect: wgpu::TextureAspect::All,
                 },
                 bytemuck::cast_slice(texels),
-                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(w * 8), rows_per_image: Some(*h) },
-                wgpu::Extent3d { width: *w, height: *h, depth_or_array_layers: 1 },
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(w * 8),
+                    rows_per_image: Some(*h),
+                },
+                wgpu::Extent3d {
+                    width: *w,
+                    height: *h,
+                    depth_or_array_layers: 1,
+                },
             );
         }
         let sky_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("sky"),
-            address_mode_u: wgpu::AddressMode::Repeat,
-            address_mode_v: wgpu::AddressMode::ClampToEdge,
             mag_filter: wgpu::FilterMode::Linear,
             min_filter: wgpu::FilterMode::Linear,
             mipmap_filter: wgpu::MipmapFilterMode::Linear,
@@ -204,6 +229,7 @@ impl GpuScene {
             sky_view: sky_texture.create_view(&Default::default()),
             sky_sampler,
             sky_mip_count: mips.len() as u32,
+            sky_sh: model.irradiance_sh(),
             draws,
         })
     }
@@ -212,13 +238,23 @@ impl GpuScene {
         self.draws.iter().any(|d| d.kind == kind)
     }
 
-    /// Binds the mesh buffers and draws every object of `kind` (its object index as instance).
-    pub fn draw<'a>(&'a self, pass: &mut wgpu::RenderPass<'a>, kind: DrawKind, per_draw: impl Fn(&mut wgpu::RenderPass<'a>, &Draw)) {
+    /// Binds the mesh buffers and draws every object `wanted` picks (its object index as the
+    /// instance), calling `per_draw` before each.
+    pub fn draw(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        wanted: impl Fn(&Draw) -> bool,
+        per_draw: impl Fn(&mut wgpu::RenderPass<'_>, &Draw),
+    ) {
         pass.set_vertex_buffer(0, self.vertices.slice(..));
         pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
-        for d in self.draws.iter().filter(|d| d.kind == kind) {
+        for d in self.draws.iter().filter(|d| wanted(d)) {
             per_draw(pass, d);
-            pass.draw_indexed(d.first_index..d.first_index + d.index_count, d.base_vertex, d.object..d.object + 1);
+            pass.draw_indexed(
+                d.first_index..d.first_index + d.index_count,
+                d.base_vertex,
+                d.object..d.object + 1,
+            );
         }
     }
 }
@@ -267,8 +303,17 @@ fn material_data(m: &crate::scene::Material) -> MaterialData {
 
 /// The camera's view-projection (wgpu clip space, depth 0..1).
 pub fn camera_view_proj(camera: &crate::scene::Camera, aspect: f32) -> Mat4 {
-    let view = Mat4::look_at_rh(Vec3::from(camera.position), Vec3::from(camera.target), up_for(Vec3::from(camera.target) - Vec3::from(camera.position)));
-    let proj = Mat4::perspective_rh(camera.fov_degrees.to_radians(), aspect, camera.near, camera.far);
+    let view = Mat4::look_at_rh(
+        Vec3::from(camera.position),
+        Vec3::from(camera.target),
+        up_for(Vec3::from(camera.target) - Vec3::from(camera.position)),
+    );
+    let proj = Mat4::perspective_rh(
+        camera.fov_degrees.to_radians(),
+        aspect,
+        camera.near,
+        camera.far,
+    );
     proj * view
 }
 
@@ -320,6 +365,13 @@ pub fn sun_view_proj(
         z_near = z_near.min(z);
         z_far = z_far.max(z);
     }
-    let proj = Mat4::orthographic_rh(cx - radius, cx + radius, cy - radius, cy + radius, z_near - 1.0, z_far + 1.0);
+    let proj = Mat4::orthographic_rh(
+        cx - radius,
+        cx + radius,
+        cy - radius,
+        cy + radius,
+        z_near - 1.0,
+        z_far + 1.0,
+    );
     (proj * view, texel)
 }

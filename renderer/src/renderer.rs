@@ -28,7 +28,12 @@ pub struct RenderOptions {
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        Self { width: 960, height: 540, lut_mode: LutMode::Tetrahedral, disabled: FeatureSet::default() }
+        Self {
+            width: 960,
+            height: 540,
+            lut_mode: LutMode::Tetrahedral,
+            disabled: FeatureSet::default(),
+        }
     }
 }
 
@@ -59,7 +64,11 @@ impl Targets {
         let texture = |label, format, usage, (w, h): (u32, u32)| {
             gpu.device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
-                size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+                size: wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: 1,
+                },
                 mip_level_count: 1,
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
@@ -77,11 +86,26 @@ impl Targets {
             texture("gbuffer surface", GBUFFER_FORMATS[2], attachment, size),
         ];
         let gbuffer_views = [0, 1, 2].map(|i| gbuffer[i].create_view(&Default::default()));
-        let depth = texture("depth", DEPTH_FORMAT, U::RENDER_ATTACHMENT | U::TEXTURE_BINDING, size);
+        let depth = texture(
+            "depth",
+            DEPTH_FORMAT,
+            U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
+            size,
+        );
         let hdr = texture("hdr", HDR_FORMAT, attachment, size);
         let copy_size = if refraction { size } else { (1, 1) };
-        let scene_copy = texture("scene copy", HDR_FORMAT, U::COPY_DST | U::TEXTURE_BINDING, copy_size);
-        let final_ = texture("final", FINAL_FORMAT, U::RENDER_ATTACHMENT | U::COPY_SRC, size);
+        let scene_copy = texture(
+            "scene copy",
+            HDR_FORMAT,
+            U::COPY_DST | U::TEXTURE_BINDING,
+            copy_size,
+        );
+        let final_ = texture(
+            "final",
+            FINAL_FORMAT,
+            U::RENDER_ATTACHMENT | U::COPY_SRC,
+            size,
+        );
         Self {
             gbuffer_views,
             gbuffer,
@@ -118,12 +142,23 @@ impl Timer {
         });
         let size = u64::from(count) * 8;
         let buffer = |label, usage| {
-            gpu.device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false })
+            gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage,
+                mapped_at_creation: false,
+            })
         };
         Some(Self {
             set,
-            resolve: buffer("timestamps", wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC),
-            readback: buffer("timestamps readback", wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ),
+            resolve: buffer(
+                "timestamps",
+                wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            ),
+            readback: buffer(
+                "timestamps readback",
+                wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            ),
             period_ns: f64::from(gpu.queue.get_timestamp_period()),
             count,
         })
@@ -180,7 +215,11 @@ impl Renderer {
         let refraction = features.contains(Feature::GlassRefraction);
         let targets = Targets::new(&gpu, options.width, options.height, refraction);
 
-        let shadow_settings = scene.sun.shadow.as_ref().map(|s| (s.resolution, s.bias, s.distance));
+        let shadow_settings = scene
+            .sun
+            .shadow
+            .as_ref()
+            .map(|s| (s.resolution, s.bias, s.distance));
         let shadow = match shadow_settings {
             Some((resolution, ..)) if features.contains(Feature::Shadows) => {
                 Some(ShadowPass::new(&gpu, &scene_data, resolution))
@@ -199,19 +238,19 @@ impl Renderer {
         let mut lut = LutPass::new(&gpu, FINAL_FORMAT);
         lut.set_input(&gpu, &targets.hdr_view);
 
-        let casters = scene_data
-            .draws
-            .iter()
-            .filter(|d| d.kind == DrawKind::Opaque)
-            .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), d| {
-                (a.min(d.bounds.0), b.max(d.bounds.1))
-            });
+        let casters = scene_data.draws.iter().filter(|d| d.casts_shadow).fold(
+            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+            |(a, b), d| (a.min(d.bounds.0), b.max(d.bounds.1)),
+        );
         let (fog, fog_extra) = match (&scene.fog, features.contains(Feature::Fog)) {
             (Some(f), true) => (
                 [f.near, f.far, f.density, f.height_falloff],
                 [f.base_height, f.start, scene_data.sky_mip_count as f32, 0.0],
             ),
-            _ => ([0.0, 1.0, 0.0, 0.0], [0.0, 0.0, scene_data.sky_mip_count as f32, 0.0]),
+            _ => (
+                [0.0, 1.0, 0.0, 0.0],
+                [0.0, 0.0, scene_data.sky_mip_count as f32, 0.0],
+            ),
         };
         let sun = (
             Vec3::from(scene.sun.direction).normalize(),
@@ -290,7 +329,14 @@ impl Renderer {
         let view_proj = camera_view_proj(&self.camera, aspect);
         let (sun_view_proj, texel, bias) = match self.shadow_settings {
             Some((resolution, bias, distance)) => {
-                let (m, texel) = sun_view_proj(&self.camera, aspect, self.sun.0, distance, resolution, self.casters);
+                let (m, texel) = sun_view_proj(
+                    &self.camera,
+                    aspect,
+                    self.sun.0,
+                    distance,
+                    resolution,
+                    self.casters,
+                );
                 (m, texel, bias)
             }
             None => (Mat4::IDENTITY, 0.0, 0.0),
@@ -313,13 +359,25 @@ impl Renderer {
                 1.0 / self.width as f32,
                 1.0 / self.height as f32,
             ],
+            sky_sh: self.scene.sky_sh,
         };
-        self.gpu.queue.write_buffer(&self.scene.frame, 0, bytemuck::bytes_of(&uniforms));
+        self.gpu
+            .queue
+            .write_buffer(&self.scene.frame, 0, bytemuck::bytes_of(&uniforms));
     }
 
     /// Records one pass.
-    fn encode_pass(&self, encoder: &mut wgpu::CommandEncoder, index: usize, timestamps: bool) -> Result<(), RenderError> {
-        let t = self.timer.as_ref().filter(|_| timestamps).and_then(|t| t.writes(index));
+    fn encode_pass(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        index: usize,
+        timestamps: bool,
+    ) -> Result<(), RenderError> {
+        let t = self
+            .timer
+            .as_ref()
+            .filter(|_| timestamps)
+            .and_then(|t| t.writes(index));
         let shadow = self.shadow.as_ref().map(|s| &s.lookup);
         let targets = &self.targets;
         match self.passes[index] {
@@ -328,24 +386,52 @@ impl Renderer {
                     s.encode(encoder, &self.scene, t);
                 }
             }
-            Pass::GBuffer => self.gbuffer.encode(encoder, &self.scene, &targets.gbuffer_views, &targets.depth, t),
+            Pass::GBuffer => self.gbuffer.encode(
+                encoder,
+                &self.scene,
+                &targets.gbuffer_views,
+                &targets.depth,
+                t,
+            ),
             Pass::Lighting => self.lighting.encode(encoder, &targets.hdr_view, shadow, t),
             Pass::Refraction => {
                 encoder.copy_texture_to_texture(
                     targets.hdr.as_image_copy(),
                     targets.scene_copy.as_image_copy(),
-                    wgpu::Extent3d { width: self.width, height: self.height, depth_or_array_layers: 1 },
+                    wgpu::Extent3d {
+                        width: self.width,
+                        height: self.height,
+                        depth_or_array_layers: 1,
+                    },
                 );
                 if let Some(g) = &self.glass {
-                    g.encode(encoder, &self.scene, DrawKind::Refractive, &targets.hdr_view, &targets.depth, shadow, t);
+                    g.encode(
+                        encoder,
+                        &self.scene,
+                        DrawKind::Refractive,
+                        &targets.hdr_view,
+                        &targets.depth,
+                        shadow,
+                        t,
+                    );
                 }
             }
             Pass::Transparent => {
                 if let Some(g) = &self.glass {
-                    g.encode(encoder, &self.scene, DrawKind::Window, &targets.hdr_view, &targets.depth, shadow, t);
+                    g.encode(
+                        encoder,
+                        &self.scene,
+                        DrawKind::Window,
+                        &targets.hdr_view,
+                        &targets.depth,
+                        shadow,
+                        t,
+                    );
                 }
             }
-            Pass::Lut => self.lut.encode_bound(encoder, &targets.final_view, self.lut_mode, t)?,
+            Pass::Lut => self
+                .lut
+                .encode_bound(encoder, &targets.final_view, self.lut_mode, t)?,
         }
         Ok(())
     }
@@ -379,13 +465,21 @@ impl Renderer {
                 self.encode_pass(&mut encoder, i, true)?;
             }
             encoder.resolve_query_set(&timer.set, 0..timer.count, &timer.resolve, 0);
-            encoder.copy_buffer_to_buffer(&timer.resolve, 0, &timer.readback, 0, u64::from(timer.count) * 8);
+            encoder.copy_buffer_to_buffer(
+                &timer.resolve,
+                0,
+                &timer.readback,
+                0,
+                u64::from(timer.count) * 8,
+            );
             self.gpu.queue.submit([encoder.finish()]);
             let slice = timer.readback.slice(..);
             slice.map_async(wgpu::MapMode::Read, |_| {});
             self.wait()?;
             let ticks: Vec<u64> = {
-                let mapped = slice.get_mapped_range().map_err(|e| RenderError::Gpu(e.to_string()))?;
+                let mapped = slice
+                    .get_mapped_range()
+                    .map_err(|e| RenderError::Gpu(e.to_string()))?;
                 bytemuck::cast_slice(&mapped).to_vec()
             };
             timer.readback.unmap();
@@ -395,7 +489,8 @@ impl Renderer {
                 .enumerate()
                 .map(|(i, p)| PassTime {
                     name: p.name(),
-                    ms: ticks[2 * i + 1].saturating_sub(ticks[2 * i]) as f64 * timer.period_ns / 1e6,
+                    ms: ticks[2 * i + 1].saturating_sub(ticks[2 * i]) as f64 * timer.period_ns
+                        / 1e6,
                 })
                 .collect());
         }
@@ -406,14 +501,22 @@ impl Renderer {
             self.encode_pass(&mut encoder, i, false)?;
             self.gpu.queue.submit([encoder.finish()]);
             self.wait()?;
-            times.push(PassTime { name: self.passes[i].name(), ms: start.elapsed().as_secs_f64() * 1e3 });
+            times.push(PassTime {
+                name: self.passes[i].name(),
+                ms: start.elapsed().as_secs_f64() * 1e3,
+            });
         }
         Ok(times)
     }
 
-    fn read_texture(&self, texture: &wgpu::Texture, bytes_per_pixel: u32) -> Result<Vec<u8>, RenderError> {
+    fn read_texture(
+        &self,
+        texture: &wgpu::Texture,
+        bytes_per_pixel: u32,
+    ) -> Result<Vec<u8>, RenderError> {
         let (width, height) = (self.width, self.height);
-        let row = (width * bytes_per_pixel).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let row = (width * bytes_per_pixel).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
             size: u64::from(row * height),
@@ -425,15 +528,25 @@ impl Renderer {
             texture.as_image_copy(),
             wgpu::TexelCopyBufferInfo {
                 buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(row), rows_per_image: Some(height) },
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row),
+                    rows_per_image: Some(height),
+                },
             },
-            wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
         );
         self.gpu.queue.submit([encoder.finish()]);
         let slice = buffer.slice(..);
         slice.map_async(wgpu::MapMode::Read, |_| {});
         self.wait()?;
-        let mapped = slice.get_mapped_range().map_err(|e| RenderError::Gpu(e.to_string()))?;
+        let mapped = slice
+            .get_mapped_range()
+            .map_err(|e| RenderError::Gpu(e.to_string()))?;
         let packed = (width * bytes_per_pixel) as usize;
         let mut out = Vec::with_capacity(packed * height as usize);
         for y in 0..height as usize {

@@ -4,15 +4,20 @@
 
 use crate::features::{Feature, FeatureSet};
 
+/// A module's source: compiled in, or read from `$KILN_SHADER_DIR` when that is set (to edit
+/// shaders without rebuilding; a file that cannot be read falls back to the compiled-in one).
 macro_rules! wgsl {
     ($path:literal) => {
-        include_str!(concat!("../../shaders/", $path))
+        from_dir($path).unwrap_or(include_str!(concat!("../../shaders/", $path)))
     };
 }
 
-const COMMON: &str = wgsl!("common.wgsl");
-const BRDF: &str = wgsl!("brdf.wgsl");
-const OBJECT_VERTEX: &str = wgsl!("object_vertex.wgsl");
+fn from_dir(path: &str) -> Option<&'static str> {
+    let dir = std::env::var_os("KILN_SHADER_DIR")?;
+    let text = std::fs::read_to_string(std::path::Path::new(&dir).join(path)).ok()?;
+    // Leaked: a development switch, read once per pipeline.
+    Some(Box::leak(text.into_boxed_str()))
+}
 
 /// A program: one render pipeline's shader source.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -24,7 +29,12 @@ pub enum Program {
 }
 
 impl Program {
-    pub const ALL: [Program; 4] = [Program::Shadow, Program::GBuffer, Program::Lighting, Program::Glass];
+    pub const ALL: [Program; 4] = [
+        Program::Shadow,
+        Program::GBuffer,
+        Program::Lighting,
+        Program::Glass,
+    ];
 
     /// The features whose modules this program includes.
     pub fn features(self) -> &'static [Feature] {
@@ -84,10 +94,14 @@ fn module(feature: Feature, enabled: bool) -> &'static str {
 
 /// The WGSL source of `program` with `features` enabled.
 pub fn compose(program: Program, features: FeatureSet) -> String {
-    let mut source = String::from(COMMON);
+    let mut source = String::from(wgsl!("common.wgsl"));
     let draws_objects = program != Program::Lighting;
     let shades = matches!(program, Program::Lighting | Program::Glass);
-    for (part, wanted) in [(OBJECT_VERTEX, draws_objects), (BRDF, shades)] {
+    let parts = [
+        (wgsl!("object_vertex.wgsl"), draws_objects),
+        (wgsl!("brdf.wgsl"), shades),
+    ];
+    for (part, wanted) in parts {
         if wanted {
             source.push('\n');
             source.push_str(part);

@@ -1,55 +1,77 @@
-//! Every WGSL file in `shaders/` parses and validates on the CPU with naga, for every value of
-//! its feature switches (override constants).
-
-use std::path::Path;
+//! Every WGSL program validates on the CPU with naga, for every combination of the features it
+//! can be composed with, and the LUT pass for both of its override values.
 
 use naga::valid::{Capabilities, ValidationFlags, Validator};
+use renderer::shaders::{compose, Program};
+use renderer::{Feature, FeatureSet};
 
-/// The override constants each shader is specialised by.
-fn variants(file: &str) -> Vec<Vec<(&'static str, f64)>> {
-    match file {
-        "lut_pass.wgsl" => vec![vec![("TETRAHEDRAL", 1.0)], vec![("TETRAHEDRAL", 0.0)]],
-        _ => vec![vec![]],
-    }
+fn validate(name: &str, source: &str, constants: &[(&str, f64)]) {
+    let module = naga::front::wgsl::parse_str(source)
+        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+    let info = Validator::new(ValidationFlags::all(), Capabilities::all())
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+    let constants: naga::back::PipelineConstants =
+        constants.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    let (specialised, _) =
+        naga::back::pipeline_constants::process_overrides(&module, &info, None, &constants)
+            .unwrap_or_else(|e| panic!("{name} {constants:?}: {e:?}"));
+    Validator::new(ValidationFlags::all(), Capabilities::all())
+        .validate(&specialised)
+        .unwrap_or_else(|e| panic!("{name} {constants:?}: {e:?}"));
 }
 
 #[test]
-fn every_shader_variant_validates() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shaders");
+fn every_program_validates_with_every_feature_combination() {
     let mut checked = 0;
-    for entry in std::fs::read_dir(&dir).expect("shaders/") {
-        let path = entry.expect("entry").path();
-        if path.extension().and_then(|e| e.to_str()) != Some("wgsl") {
-            continue;
-        }
-        let name = path
-            .file_name()
-            .and_then(|n| n.to_str())
-            .unwrap_or_default()
-            .to_string();
-        let source = std::fs::read_to_string(&path).expect("read");
-        let module = naga::front::wgsl::parse_str(&source)
-            .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&source)));
-        let info = Validator::new(ValidationFlags::all(), Capabilities::all())
-            .validate(&module)
-            .unwrap_or_else(|e| panic!("{name}: {e:?}"));
-        for constants in variants(&name) {
-            let constants: naga::back::PipelineConstants = constants
-                .into_iter()
-                .map(|(k, v)| (k.to_string(), v))
-                .collect();
-            let (specialised, _) =
-                naga::back::pipeline_constants::process_overrides(&module, &info, None, &constants)
-                    .unwrap_or_else(|e| panic!("{name} {constants:?}: {e:?}"));
-            Validator::new(ValidationFlags::all(), Capabilities::all())
-                .validate(&specialised)
-                .unwrap_or_else(|e| panic!("{name} {constants:?}: {e:?}"));
+    for program in Program::ALL {
+        for features in FeatureSet::subsets(program.features()) {
+            let name = format!("{} {:?}", program.name(), features.names());
+            validate(&name, &compose(program, features), &[]);
             checked += 1;
         }
     }
-    assert!(
-        checked >= 2,
-        "no shader variants found in {}",
-        dir.display()
-    );
+    // shadow 1 + gbuffer 4 + lighting 32 + glass 4.
+    assert_eq!(checked, 41);
+}
+
+#[test]
+fn the_lut_pass_validates_in_both_modes() {
+    let source = include_str!("../../shaders/passes/lut.wgsl");
+    validate("lut tetrahedral", source, &[("TETRAHEDRAL", 1.0)]);
+    validate("lut trilinear", source, &[("TETRAHEDRAL", 0.0)]);
+}
+
+#[test]
+fn a_disabled_feature_brings_none_of_its_code() {
+    let all = Feature::ALL
+        .iter()
+        .fold(FeatureSet::default(), |s, f| s.with(*f));
+    let none = FeatureSet::default();
+    let lighting_on = compose(Program::Lighting, all);
+    let lighting_off = compose(Program::Lighting, none);
+    for marker in [
+        "fuzz_brdf",
+        "apply_light_wrap",
+        "one_minus_exp_over_x",
+        "textureSampleCompareLevel",
+        "aperture",
+    ] {
+        assert!(
+            lighting_on.contains(marker),
+            "{marker} missing with the feature on"
+        );
+        assert!(
+            !lighting_off.contains(marker),
+            "{marker} compiled with the feature off"
+        );
+    }
+    let gbuffer_off = compose(Program::GBuffer, none);
+    for marker in ["value_noise", "clamp_range(wetness"] {
+        assert!(compose(Program::GBuffer, all).contains(marker));
+        assert!(
+            !gbuffer_off.contains(marker),
+            "{marker} compiled with the feature off"
+        );
+    }
 }

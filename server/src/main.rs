@@ -9,7 +9,11 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "kiln", version, about = "Kiln: live HDR colour grading on a deferred scene")]
+#[command(
+    name = "kiln",
+    version,
+    about = "Kiln: live HDR colour grading on a deferred scene"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

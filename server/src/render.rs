@@ -55,7 +55,11 @@ pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
     let (w, h) = text
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("`{text}` is not WxH (e.g. 960x540)"))?;
-    let parse = |s: &str| s.trim().parse::<u32>().map_err(|_| format!("`{text}` is not WxH (e.g. 960x540)"));
+    let parse = |s: &str| {
+        s.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("`{text}` is not WxH (e.g. 960x540)"))
+    };
     let size = (parse(w)?, parse(h)?);
     renderer::renderer::check_size(size.0, size.1).map_err(|e| e.to_string())?;
     Ok(size)
@@ -117,8 +121,14 @@ pub fn run(args: &RenderArgs) -> Result<(), KilnError> {
     let scene = Scene::load(&args.scene).map_err(|e| KilnError::Input(e.to_string()))?;
     let lut = load_lut(args.lut.as_deref(), args.recipe.as_deref())?;
     let gpu = Gpu::new()?;
-    let adapter = Adapter { name: gpu.info.name.clone(), backend: format!("{:?}", gpu.info.backend) };
-    let disabled = args.disable.iter().fold(FeatureSet::default(), |s, f| s.with(*f));
+    let adapter = Adapter {
+        name: gpu.info.name.clone(),
+        backend: format!("{:?}", gpu.info.backend),
+    };
+    let disabled = args
+        .disable
+        .iter()
+        .fold(FeatureSet::default(), |s, f| s.with(*f));
     let options = RenderOptions {
         width: args.size.0,
         height: args.size.1,
@@ -176,12 +186,21 @@ pub fn run(args: &RenderArgs) -> Result<(), KilnError> {
                 .passes()
                 .iter()
                 .zip(per_pass.iter_mut())
-                .map(|(p, times)| PassMs { name: p.name(), ms: median(times) })
+                .map(|(p, times)| PassMs {
+                    name: p.name(),
+                    ms: median(times),
+                })
                 .collect(),
-            pass_timing: if renderer.timestamps() { "gpu-timestamps" } else { "cpu-submit-wait" },
+            pass_timing: if renderer.timestamps() {
+                "gpu-timestamps"
+            } else {
+                "cpu-submit-wait"
+            },
         };
-        let text = serde_json::to_string_pretty(&report).map_err(|e| KilnError::Input(e.to_string()))?;
-        std::fs::write(path, text + "\n").map_err(|e| KilnError::Input(format!("{}: {e}", path.display())))?;
+        let text =
+            serde_json::to_string_pretty(&report).map_err(|e| KilnError::Input(e.to_string()))?;
+        std::fs::write(path, text + "\n")
+            .map_err(|e| KilnError::Input(format!("{}: {e}", path.display())))?;
     }
     Ok(())
 }
@@ -189,12 +208,17 @@ pub fn run(args: &RenderArgs) -> Result<(), KilnError> {
 fn write_png(path: &Path, renderer: &Renderer) -> Result<(), KilnError> {
     let (w, h) = renderer.size();
     let pixels = renderer.read_final()?;
-    let bytes = encode_png(w, h, &pixels).map_err(|e| KilnError::Input(format!("{}: {e}", path.display())))?;
+    let bytes = encode_png(w, h, &pixels)
+        .map_err(|e| KilnError::Input(format!("{}: {e}", path.display())))?;
     std::fs::write(path, bytes).map_err(|e| KilnError::Input(format!("{}: {e}", path.display())))
 }
 
 /// An RGB8 PNG of display-sRGB pixels (alpha dropped).
-pub fn encode_png(width: u32, height: u32, pixels: &[[u8; 4]]) -> Result<Vec<u8>, png::EncodingError> {
+pub fn encode_png(
+    width: u32,
+    height: u32,
+    pixels: &[[u8; 4]],
+) -> Result<Vec<u8>, png::EncodingError> {
     let mut out = Vec::new();
     {
         let mut encoder = png::Encoder::new(&mut out, width, height);

@@ -23,15 +23,22 @@ fn fog_amount(camera: vec3<f32>, direction: vec3<f32>, distance: f32) -> f32 {
     return 1.0 - exp(-max(optical_depth, 0.0));
 }
 
+// The mip of the sky texture the fog colour comes from at `distance`: the talk's
+// `(1 - saturate((depth - near) / (far - near))) * numMipLevels`.
+fn fog_mip(distance: f32) -> f32 {
+    let near = frame.fog.x;
+    let far = frame.fog.y;
+    let mips = frame.fog_extra.z - 1.0;
+    return (1.0 - saturate((distance - near) / (far - near))) * mips;
+}
+
+// Fog over a surface at `world_position` (the glass passes; the lighting pass shares the fog
+// colour's texture lookup with the sky's).
 fn apply_fog(color: vec3<f32>, world_position: vec3<f32>) -> vec3<f32> {
     let camera = frame.camera.xyz;
     let to_surface = world_position - camera;
     let distance = length(to_surface);
     let direction = to_surface / max(distance, 1e-6);
-    let near = frame.fog.x;
-    let far = frame.fog.y;
-    let mips = frame.fog_extra.z - 1.0;
-    let mip_level = (1.0 - saturate((distance - near) / (far - near))) * mips;
-    let fog_color = textureSampleLevel(sky_texture, sky_sampler, sky_uv(direction), mip_level).rgb;
+    let fog_color = textureSampleLevel(sky_texture, sky_sampler, sky_uv(direction), fog_mip(distance)).rgb;
     return mix(color, fog_color, fog_amount(camera, direction, distance));
 }

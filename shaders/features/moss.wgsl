@@ -28,9 +28,9 @@ fn fuzz_brdf(s: Surface, l: vec3<f32>) -> f32 {
     return d * v;
 }
 
-// Direct sunlight on a moss surface, per unit of sun radiance, shadow included.
-fn moss_direct(s: Surface, m: MaterialData, l: vec3<f32>, shadow: f32) -> vec3<f32> {
-    let lobes = microfacet_lobes(s, l);
+// Direct sunlight on a moss surface from its microfacet lobes, per unit of sun radiance,
+// shadow included.
+fn moss_direct(s: Surface, m: MaterialData, l: vec3<f32>, shadow: f32, lobes: Lobes) -> vec3<f32> {
     let wrap = apply_light_wrap(m.moss_wrap.rgb, s.normal, s.vertex_normal, l);
     let n_dot_l = saturate(dot(s.normal, l));
     let fuzz = m.moss_wrap.a;

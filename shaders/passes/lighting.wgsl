@@ -28,22 +28,26 @@ fn world_position_of(pixel: vec2<f32>, depth: f32) -> vec3<f32> {
 fn fs_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
     let pixel = vec2<i32>(position.xy);
     let depth = textureLoad(gbuffer_depth, pixel, 0);
-    let exposure = frame.camera.w;
-    if (depth >= 1.0) {
-        let far_point = world_position_of(position.xy, 1.0);
-        let d = normalize(far_point - frame.camera.xyz);
-        return vec4<f32>(sky_radiance(d, 0.0) * exposure, 1.0);
-    }
     let base_ao = textureLoad(gbuffer_base, pixel, 0);
     let normals = textureLoad(gbuffer_normals, pixel, 0);
     let surface = textureLoad(gbuffer_surface, pixel, 0);
     let m = materials[u32(surface.w * 255.0 + 0.5)];
 
+    // Sky pixels and fog share one lookup along the view ray: mip 0 for the sky, the fog's mip
+    // by distance for surfaces. (A software rasteriser runs both sides of a branch, so the sky
+    // is not a separate early-out.)
+    let is_sky = depth >= 1.0;
+    let position_ws = world_position_of(position.xy, depth);
+    let to_point = position_ws - frame.camera.xyz;
+    let distance = length(to_point);
+    let direction = to_point / distance;
+    let along_view = sky_radiance(direction, select(fog_mip(distance), 0.0, is_sky));
+
     var s: Surface;
-    s.position = world_position_of(position.xy, depth);
+    s.position = position_ws;
     s.normal = oct_decode(normals.xy);
     s.vertex_normal = oct_decode(normals.zw);
-    s.view = normalize(frame.camera.xyz - s.position);
+    s.view = -direction;
     s.base_color = base_ao.rgb;
     s.roughness = surface.x;
     s.specular = surface.y;
@@ -52,16 +56,16 @@ fn fs_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
 
     let l = frame.sun_direction.xyz;
     let shadow = apply_micro_shadow(s.ao, s.normal, l, sun_shadow(s.position, s.vertex_normal));
-    var direct: vec3<f32>;
+    // One microfacet evaluation; moss reshapes it.
+    let lobes = microfacet_lobes(s, l);
+    var direct = (lobes.diffuse + lobes.specular) * (saturate(dot(s.normal, l)) * shadow);
     var occlusion = vec3<f32>(s.ao);
     if ((m.flags.x & FLAG_MOSS) != 0u) {
-        direct = moss_direct(s, m, l, shadow);
+        direct = moss_direct(s, m, l, shadow, lobes);
         occlusion = moss_ao(s.ao, s.base_color, m);
-    } else {
-        let lobes = microfacet_lobes(s, l);
-        direct = (lobes.diffuse + lobes.specular) * (saturate(dot(s.normal, l)) * shadow);
     }
     let ambient = (ambient_diffuse(s) + ambient_specular(s)) * occlusion;
     let lit = direct * frame.sun_radiance.rgb + ambient;
-    return vec4<f32>(apply_fog(lit, s.position) * exposure, 1.0);
+    let fogged = mix(lit, along_view, fog_amount(frame.camera.xyz, direction, distance));
+    return vec4<f32>(select(fogged, along_view, is_sky) * frame.camera.w, 1.0);
 }

@@ -13,7 +13,11 @@ pub struct GlassPass {
 }
 
 impl GlassPass {
-    pub fn new(gpu: &Gpu, features: FeatureSet, shadow_layout: Option<&wgpu::BindGroupLayout>) -> Self {
+    pub fn new(
+        gpu: &Gpu,
+        features: FeatureSet,
+        shadow_layout: Option<&wgpu::BindGroupLayout>,
+    ) -> Self {
         let module = shader(gpu, Program::Glass, features);
         let layout0 = layout(
             gpu,
@@ -30,39 +34,49 @@ impl GlassPass {
         );
         let layouts = [Some(&layout0), shadow_layout];
         let count = if shadow_layout.is_some() { 2 } else { 1 };
-        let pipeline_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("glass"),
-            bind_group_layouts: &layouts[..count],
-            immediate_size: 0,
-        });
+        let pipeline_layout = gpu
+            .device
+            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("glass"),
+                bind_group_layouts: &layouts[..count],
+                immediate_size: 0,
+            });
         let pipeline = |entry: &str, blend: Option<wgpu::BlendState>, depth_write: bool| {
-            gpu.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(entry),
-                layout: Some(&pipeline_layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(vertex_layout())],
-                },
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some(entry),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState { format: HDR_FORMAT, blend, write_mask: wgpu::ColorWrites::ALL })],
-                }),
-                primitive: wgpu::PrimitiveState { cull_mode: Some(wgpu::Face::Back), ..Default::default() },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(depth_write),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: Default::default(),
-                multiview_mask: None,
-                cache: None,
-            })
+            gpu.device
+                .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(entry),
+                    layout: Some(&pipeline_layout),
+                    vertex: wgpu::VertexState {
+                        module: &module,
+                        entry_point: Some("vs_main"),
+                        compilation_options: Default::default(),
+                        buffers: &[Some(vertex_layout())],
+                    },
+                    fragment: Some(wgpu::FragmentState {
+                        module: &module,
+                        entry_point: Some(entry),
+                        compilation_options: Default::default(),
+                        targets: &[Some(wgpu::ColorTargetState {
+                            format: HDR_FORMAT,
+                            blend,
+                            write_mask: wgpu::ColorWrites::ALL,
+                        })],
+                    }),
+                    primitive: wgpu::PrimitiveState {
+                        cull_mode: Some(wgpu::Face::Back),
+                        ..Default::default()
+                    },
+                    depth_stencil: Some(wgpu::DepthStencilState {
+                        format: DEPTH_FORMAT,
+                        depth_write_enabled: Some(depth_write),
+                        depth_compare: Some(wgpu::CompareFunction::Less),
+                        stencil: Default::default(),
+                        bias: Default::default(),
+                    }),
+                    multisample: Default::default(),
+                    multiview_mask: None,
+                    cache: None,
+                })
         };
         // Premultiplied: src + dst × (tint × transparency), the constant set per window.
         let window_blend = wgpu::BlendState {
@@ -85,7 +99,13 @@ impl GlassPass {
             min_filter: wgpu::FilterMode::Linear,
             ..Default::default()
         });
-        Self { refraction, window, layout: layout0, bind_group: None, scene_sampler }
+        Self {
+            refraction,
+            window,
+            layout: layout0,
+            bind_group: None,
+            scene_sampler,
+        }
     }
 
     /// Binds the copy of the lit frame that refraction samples (again after a resize).
@@ -127,11 +147,18 @@ impl GlassPass {
         let Some(pipeline) = pipeline else { return };
         let attachments = [color_attachment(hdr, wgpu::LoadOp::Load)];
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some(if kind == DrawKind::Window { "transparent" } else { "refraction" }),
+            label: Some(if kind == DrawKind::Window {
+                "transparent"
+            } else {
+                "refraction"
+            }),
             color_attachments: &attachments,
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: depth,
-                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store }),
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Load,
+                    store: wgpu::StoreOp::Store,
+                }),
                 stencil_ops: None,
             }),
             timestamp_writes: timestamps,
@@ -142,11 +169,15 @@ impl GlassPass {
         if let Some(shadow) = shadow {
             pass.set_bind_group(1, shadow, &[]);
         }
-        scene.draw(&mut pass, kind, |pass, d| {
-            if kind == DrawKind::Window {
-                let [r, g, b] = d.window_tint.map(f64::from);
-                pass.set_blend_constant(wgpu::Color { r, g, b, a: 1.0 });
-            }
-        });
+        scene.draw(
+            &mut pass,
+            |d| d.kind == kind,
+            |pass, d| {
+                if kind == DrawKind::Window {
+                    let [r, g, b] = d.window_tint.map(f64::from);
+                    pass.set_blend_constant(wgpu::Color { r, g, b, a: 1.0 });
+                }
+            },
+        );
     }
 }

@@ -10,7 +10,11 @@ pub struct LightingPass {
 }
 
 impl LightingPass {
-    pub fn new(gpu: &Gpu, features: FeatureSet, shadow_layout: Option<&wgpu::BindGroupLayout>) -> Self {
+    pub fn new(
+        gpu: &Gpu,
+        features: FeatureSet,
+        shadow_layout: Option<&wgpu::BindGroupLayout>,
+    ) -> Self {
         let module = shader(gpu, Program::Lighting, features);
         let layout0 = layout(
             gpu,
@@ -28,41 +32,55 @@ impl LightingPass {
         );
         let layouts = [Some(&layout0), shadow_layout];
         let count = if shadow_layout.is_some() { 2 } else { 1 };
-        let pipeline_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("lighting"),
-            bind_group_layouts: &layouts[..count],
-            immediate_size: 0,
-        });
-        let pipeline = gpu.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("lighting"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: HDR_FORMAT,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            multiview_mask: None,
-            cache: None,
-        });
-        Self { pipeline, layout: layout0, bind_group: None }
+        let pipeline_layout = gpu
+            .device
+            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("lighting"),
+                bind_group_layouts: &layouts[..count],
+                immediate_size: 0,
+            });
+        let pipeline = gpu
+            .device
+            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("lighting"),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: HDR_FORMAT,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                primitive: Default::default(),
+                depth_stencil: None,
+                multisample: Default::default(),
+                multiview_mask: None,
+                cache: None,
+            });
+        Self {
+            pipeline,
+            layout: layout0,
+            bind_group: None,
+        }
     }
 
     /// Binds the G-buffer (again after a resize).
-    pub fn bind(&mut self, gpu: &Gpu, scene: &GpuScene, gbuffer: &[wgpu::TextureView; 3], depth: &wgpu::TextureView) {
+    pub fn bind(
+        &mut self,
+        gpu: &Gpu,
+        scene: &GpuScene,
+        gbuffer: &[wgpu::TextureView; 3],
+        depth: &wgpu::TextureView,
+    ) {
         use wgpu::BindingResource::{Sampler, TextureView};
         self.bind_group = Some(bind_group(
             gpu,
@@ -88,7 +106,10 @@ impl LightingPass {
         shadow: Option<&wgpu::BindGroup>,
         timestamps: Option<wgpu::RenderPassTimestampWrites>,
     ) {
-        let attachments = [color_attachment(hdr, wgpu::LoadOp::Clear(wgpu::Color::BLACK))];
+        let attachments = [color_attachment(
+            hdr,
+            wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+        )];
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("lighting"),
             color_attachments: &attachments,

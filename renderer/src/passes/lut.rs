@@ -272,7 +272,12 @@ impl LutPass {
         };
     }
 
-    fn bind_group(&self, gpu: &Gpu, hdr: &wgpu::TextureView, lut: &wgpu::TextureView) -> wgpu::BindGroup {
+    fn bind_group(
+        &self,
+        gpu: &Gpu,
+        hdr: &wgpu::TextureView,
+        lut: &wgpu::TextureView,
+    ) -> wgpu::BindGroup {
         gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("lut pass"),
             layout: &self.layout,

@@ -1,7 +1,7 @@
 //! The sun's shadow map: opaque objects, depth only, from the sun.
 
 use super::*;
-use crate::gpu_scene::{DrawKind, GpuScene};
+use crate::gpu_scene::GpuScene;
 
 pub struct ShadowPass {
     pipeline: wgpu::RenderPipeline,
@@ -16,37 +16,49 @@ impl ShadowPass {
     pub fn new(gpu: &Gpu, scene: &GpuScene, resolution: u32) -> Self {
         let module = shader(gpu, Program::Shadow, FeatureSet::default());
         let layout0 = layout(gpu, "shadow", &[uniform_entry(0), storage_entry(1)]);
-        let pipeline_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("shadow"),
-            bind_group_layouts: &[Some(&layout0)],
-            immediate_size: 0,
-        });
-        let pipeline = gpu.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("shadow"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout())],
-            },
-            fragment: None,
-            // No culling: planes and open meshes cast from both sides.
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: wgpu::DepthBiasState { constant: 2, slope_scale: 1.5, clamp: 0.0 },
-            }),
-            multisample: Default::default(),
-            multiview_mask: None,
-            cache: None,
-        });
+        let pipeline_layout = gpu
+            .device
+            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("shadow"),
+                bind_group_layouts: &[Some(&layout0)],
+                immediate_size: 0,
+            });
+        let pipeline = gpu
+            .device
+            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("shadow"),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(vertex_layout())],
+                },
+                fragment: None,
+                // No culling: planes and open meshes cast from both sides.
+                primitive: wgpu::PrimitiveState::default(),
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: wgpu::DepthBiasState {
+                        constant: 2,
+                        slope_scale: 1.5,
+                        clamp: 0.0,
+                    },
+                }),
+                multisample: Default::default(),
+                multiview_mask: None,
+                cache: None,
+            });
         let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("shadow map"),
-            size: wgpu::Extent3d { width: resolution, height: resolution, depth_or_array_layers: 1 },
+            size: wgpu::Extent3d {
+                width: resolution,
+                height: resolution,
+                depth_or_array_layers: 1,
+            },
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
@@ -67,24 +79,44 @@ impl ShadowPass {
             gpu,
             "shadow lookup",
             &lookup_layout,
-            &[wgpu::BindingResource::TextureView(&map), wgpu::BindingResource::Sampler(&sampler)],
+            &[
+                wgpu::BindingResource::TextureView(&map),
+                wgpu::BindingResource::Sampler(&sampler),
+            ],
         );
         let bind_group = bind_group(
             gpu,
             "shadow",
             &layout0,
-            &[scene.frame.as_entire_binding(), scene.objects.as_entire_binding()],
+            &[
+                scene.frame.as_entire_binding(),
+                scene.objects.as_entire_binding(),
+            ],
         );
-        Self { pipeline, bind_group, map, lookup, lookup_layout }
+        Self {
+            pipeline,
+            bind_group,
+            map,
+            lookup,
+            lookup_layout,
+        }
     }
 
-    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, scene: &GpuScene, timestamps: Option<wgpu::RenderPassTimestampWrites>) {
+    pub fn encode(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        scene: &GpuScene,
+        timestamps: Option<wgpu::RenderPassTimestampWrites>,
+    ) {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("shadow"),
             color_attachments: &[],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &self.map,
-                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Store,
+                }),
                 stencil_ops: None,
             }),
             timestamp_writes: timestamps,
@@ -92,6 +124,6 @@ impl ShadowPass {
         });
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &self.bind_group, &[]);
-        scene.draw(&mut pass, DrawKind::Opaque, |_, _| {});
+        scene.draw(&mut pass, |d| d.casts_shadow, |_, _| {});
     }
 }

@@ -22,12 +22,20 @@ pub struct Mesh {
 pub const MAX_TRIANGLES: usize = 4_000_000;
 
 impl Mesh {
-    pub fn build(source: &MeshSource, base_dir: &std::path::Path, field: &str) -> Result<Self, SceneError> {
+    pub fn build(
+        source: &MeshSource,
+        base_dir: &std::path::Path,
+        field: &str,
+    ) -> Result<Self, SceneError> {
         Ok(match source {
             MeshSource::Plane { size } => plane(size[0], size[1]),
             MeshSource::Sphere { radius, segments } => sphere(*radius, *segments, |_| 1.0),
             MeshSource::Box { size } => cuboid(Vec3::from(*size)),
-            MeshSource::Rock { radius, seed, bumpiness } => {
+            MeshSource::Rock {
+                radius,
+                seed,
+                bumpiness,
+            } => {
                 let mut rock = sphere(*radius, 64, |n| 1.0 + bumpiness * rock_noise(n, *seed));
                 rock.recompute_normals();
                 rock
@@ -51,7 +59,8 @@ impl Mesh {
     fn recompute_normals(&mut self) {
         let mut normals = vec![Vec3::ZERO; self.vertices.len()];
         for t in self.indices.chunks_exact(3) {
-            let [a, b, c] = [t[0], t[1], t[2]].map(|i| Vec3::from(self.vertices[i as usize].position));
+            let [a, b, c] =
+                [t[0], t[1], t[2]].map(|i| Vec3::from(self.vertices[i as usize].position));
             let n = (b - a).cross(c - a);
             for &i in t {
                 normals[i as usize] += n;
@@ -71,14 +80,18 @@ fn plane(width: f32, depth: f32) -> Mesh {
         for i in 0..=n {
             let x = (i as f32 / n as f32 - 0.5) * width;
             let z = (j as f32 / n as f32 - 0.5) * depth;
-            mesh.vertices.push(Vertex { position: [x, 0.0, z], normal: [0.0, 1.0, 0.0] });
+            mesh.vertices.push(Vertex {
+                position: [x, 0.0, z],
+                normal: [0.0, 1.0, 0.0],
+            });
         }
     }
     for j in 0..n {
         for i in 0..n {
             let a = j * (n + 1) + i;
             let b = a + n + 1;
-            mesh.indices.extend_from_slice(&[a, b, a + 1, a + 1, b, b + 1]);
+            mesh.indices
+                .extend_from_slice(&[a, b, a + 1, a + 1, b, b + 1]);
         }
     }
     mesh
@@ -93,9 +106,16 @@ fn sphere(radius: f32, segments: u32, radius_scale: impl Fn(Vec3) -> f32) -> Mes
         let theta = std::f32::consts::PI * r as f32 / rings as f32;
         for s in 0..=sectors {
             let phi = std::f32::consts::TAU * s as f32 / sectors as f32;
-            let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+            let n = Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            );
             let p = n * radius * radius_scale(n);
-            mesh.vertices.push(Vertex { position: p.into(), normal: n.into() });
+            mesh.vertices.push(Vertex {
+                position: p.into(),
+                normal: n.into(),
+            });
         }
     }
     let row = sectors + 1;
@@ -103,7 +123,8 @@ fn sphere(radius: f32, segments: u32, radius_scale: impl Fn(Vec3) -> f32) -> Mes
         for s in 0..sectors {
             let a = r * row + s;
             let b = a + row;
-            mesh.indices.extend_from_slice(&[a, a + 1, b, a + 1, b + 1, b]);
+            mesh.indices
+                .extend_from_slice(&[a, a + 1, b, a + 1, b + 1, b]);
         }
     }
     mesh
@@ -121,9 +142,13 @@ fn cuboid(size: Vec3) -> Mesh {
             let base = mesh.vertices.len() as u32;
             for (a, b) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
                 let p = (n + u * a + v * b) * h;
-                mesh.vertices.push(Vertex { position: p.into(), normal: n.into() });
+                mesh.vertices.push(Vertex {
+                    position: p.into(),
+                    normal: n.into(),
+                });
             }
-            mesh.indices.extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
+            mesh.indices
+                .extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
         }
     }
     mesh
@@ -171,8 +196,13 @@ fn load_obj(path: &std::path::Path, field: &str) -> Result<Mesh, SceneError> {
         field: field.to_string(),
         message,
     };
-    let options = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
-    let (models, _) = tobj::load_obj(path, &options).map_err(|e| invalid(format!("cannot load OBJ: {e}")))?;
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ..Default::default()
+    };
+    let (models, _) =
+        tobj::load_obj(path, &options).map_err(|e| invalid(format!("cannot load OBJ: {e}")))?;
     let mut mesh = Mesh::default();
     let mut has_normals = true;
     for model in &models {
@@ -181,9 +211,16 @@ fn load_obj(path: &std::path::Path, field: &str) -> Result<Mesh, SceneError> {
         let count = m.positions.len() / 3;
         has_normals &= m.normals.len() == m.positions.len();
         for i in 0..count {
-            let position = [m.positions[3 * i], m.positions[3 * i + 1], m.positions[3 * i + 2]];
+            let position = [
+                m.positions[3 * i],
+                m.positions[3 * i + 1],
+                m.positions[3 * i + 2],
+            ];
             if position.iter().any(|x| !x.is_finite()) {
-                return Err(invalid(format!("vertex {i} of `{}` is not finite", model.name)));
+                return Err(invalid(format!(
+                    "vertex {i} of `{}` is not finite",
+                    model.name
+                )));
             }
             let normal = if has_normals {
                 [m.normals[3 * i], m.normals[3 * i + 1], m.normals[3 * i + 2]]
@@ -194,7 +231,10 @@ fn load_obj(path: &std::path::Path, field: &str) -> Result<Mesh, SceneError> {
         }
         for &i in &m.indices {
             if i as usize >= count {
-                return Err(invalid(format!("index {i} of `{}` is out of range", model.name)));
+                return Err(invalid(format!(
+                    "index {i} of `{}` is out of range",
+                    model.name
+                )));
             }
             mesh.indices.push(base + i);
         }
@@ -205,11 +245,19 @@ fn load_obj(path: &std::path::Path, field: &str) -> Result<Mesh, SceneError> {
     if mesh.indices.is_empty() {
         return Err(invalid("the OBJ file has no faces".into()));
     }
-    if !has_normals || mesh.vertices.iter().any(|v| !v.normal.iter().all(|x| x.is_finite())) {
+    if !has_normals
+        || mesh
+            .vertices
+            .iter()
+            .any(|v| !v.normal.iter().all(|x| x.is_finite()))
+    {
         mesh.recompute_normals();
     }
     for v in &mut mesh.vertices {
-        v.normal = Vec3::from(v.normal).try_normalize().unwrap_or(Vec3::Y).into();
+        v.normal = Vec3::from(v.normal)
+            .try_normalize()
+            .unwrap_or(Vec3::Y)
+            .into();
     }
     Ok(mesh)
 }
@@ -219,12 +267,16 @@ mod tests {
     use super::*;
 
     fn closed_and_outward(mesh: &Mesh) {
-        let centre = mesh.vertices.iter().fold(Vec3::ZERO, |a, v| a + Vec3::from(v.position))
+        let centre = mesh
+            .vertices
+            .iter()
+            .fold(Vec3::ZERO, |a, v| a + Vec3::from(v.position))
             / mesh.vertices.len() as f32;
         let mut outward = 0;
         let mut total = 0;
         for t in mesh.indices.chunks_exact(3) {
-            let [a, b, c] = [t[0], t[1], t[2]].map(|i| Vec3::from(mesh.vertices[i as usize].position));
+            let [a, b, c] =
+                [t[0], t[1], t[2]].map(|i| Vec3::from(mesh.vertices[i as usize].position));
             let n = (b - a).cross(c - a);
             if n.length() < 1e-9 {
                 continue;
@@ -234,7 +286,10 @@ mod tests {
                 outward += 1;
             }
         }
-        assert_eq!(outward, total, "every triangle winds counter-clockwise seen from outside");
+        assert_eq!(
+            outward, total,
+            "every triangle winds counter-clockwise seen from outside"
+        );
     }
 
     #[test]
@@ -246,26 +301,42 @@ mod tests {
             }
         }
         let (lo, hi) = cuboid(Vec3::new(1.0, 2.0, 3.0)).bounds();
-        assert_eq!((lo, hi), (Vec3::new(-0.5, -1.0, -1.5), Vec3::new(0.5, 1.0, 1.5)));
+        assert_eq!(
+            (lo, hi),
+            (Vec3::new(-0.5, -1.0, -1.5), Vec3::new(0.5, 1.0, 1.5))
+        );
     }
 
     #[test]
     fn plane_faces_up() {
         let mesh = plane(4.0, 2.0);
         for t in mesh.indices.chunks_exact(3) {
-            let [a, b, c] = [t[0], t[1], t[2]].map(|i| Vec3::from(mesh.vertices[i as usize].position));
+            let [a, b, c] =
+                [t[0], t[1], t[2]].map(|i| Vec3::from(mesh.vertices[i as usize].position));
             assert!((b - a).cross(c - a).y > 0.0);
         }
     }
 
     #[test]
     fn rock_is_deterministic_and_bumpy() {
-        let source = MeshSource::Rock { radius: 1.0, seed: 3, bumpiness: 0.3 };
+        let source = MeshSource::Rock {
+            radius: 1.0,
+            seed: 3,
+            bumpiness: 0.3,
+        };
         let a = Mesh::build(&source, std::path::Path::new("."), "mesh").expect("rock");
         let b = Mesh::build(&source, std::path::Path::new("."), "mesh").expect("rock");
-        assert_eq!(bytemuck::cast_slice::<_, u8>(&a.vertices), bytemuck::cast_slice::<_, u8>(&b.vertices));
-        let radii: Vec<f32> = a.vertices.iter().map(|v| Vec3::from(v.position).length()).collect();
-        let spread = radii.iter().cloned().fold(0.0f32, f32::max) - radii.iter().cloned().fold(f32::MAX, f32::min);
+        assert_eq!(
+            bytemuck::cast_slice::<_, u8>(&a.vertices),
+            bytemuck::cast_slice::<_, u8>(&b.vertices)
+        );
+        let radii: Vec<f32> = a
+            .vertices
+            .iter()
+            .map(|v| Vec3::from(v.position).length())
+            .collect();
+        let spread = radii.iter().cloned().fold(0.0f32, f32::max)
+            - radii.iter().cloned().fold(f32::MAX, f32::min);
         assert!(spread > 0.2 && spread < 0.9, "radius spread {spread}");
     }
 
@@ -277,11 +348,17 @@ mod tests {
         std::fs::write(&path, "v 0 0 0\nv 1 0 0\nf 1 2 9\n").expect("write");
         let err = load_obj(&path, "objects[0].mesh").expect_err("bad index");
         let text = err.to_string();
-        assert!(text.contains("bad.obj") && text.contains("objects[0].mesh"), "{text}");
+        assert!(
+            text.contains("bad.obj") && text.contains("objects[0].mesh"),
+            "{text}"
+        );
         std::fs::write(&path, "v 0 0 0\nv 1 0 0\nv 0 0 -1\nf 1 2 3\n").expect("write");
         let mesh = load_obj(&path, "m").expect("triangle");
         assert_eq!(mesh.indices.len(), 3);
-        assert!(Vec3::from(mesh.vertices[0].normal).y > 0.99, "normals from the face");
+        assert!(
+            Vec3::from(mesh.vertices[0].normal).y > 0.99,
+            "normals from the face"
+        );
         std::fs::remove_dir_all(&dir).ok();
     }
 }

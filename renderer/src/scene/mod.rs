@@ -130,7 +130,7 @@ impl Default for Sky {
             zenith: [0.25, 0.45, 0.9],
             horizon: [0.8, 0.85, 0.9],
             ground: [0.35, 0.3, 0.25],
-            intensity: 1.0,
+            intensity: 0.4,
         }
     }
 }
@@ -301,6 +301,13 @@ pub struct Object {
     pub material: String,
     #[serde(default)]
     pub transform: Transform,
+    /// Whether it is drawn into the sun's shadow map (a flat ground cannot shadow anything).
+    #[serde(default = "yes")]
+    pub cast_shadow: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -326,7 +333,9 @@ pub enum MeshSource {
         bumpiness: f32,
     },
     /// A Wavefront OBJ file, relative to the scene file.
-    Obj { path: PathBuf },
+    Obj {
+        path: PathBuf,
+    },
 }
 
 fn default_segments() -> u32 {
@@ -396,7 +405,11 @@ impl Scene {
     }
 
     /// Parses and validates `text`; `file` names it in errors.
-    pub fn from_json(text: &str, file: &str, base_dir: impl AsRef<Path>) -> Result<Self, SceneError> {
+    pub fn from_json(
+        text: &str,
+        file: &str,
+        base_dir: impl AsRef<Path>,
+    ) -> Result<Self, SceneError> {
         let mut deserializer = serde_json::Deserializer::from_str(text);
         let mut scene: Scene =
             serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
@@ -411,11 +424,13 @@ impl Scene {
                 }
             })?;
         scene.base_dir = base_dir.as_ref().to_path_buf();
-        scene.validate().map_err(|(field, message)| SceneError::Invalid {
-            file: file.to_string(),
-            field,
-            message,
-        })?;
+        scene
+            .validate()
+            .map_err(|(field, message)| SceneError::Invalid {
+                file: file.to_string(),
+                field,
+                message,
+            })?;
         Ok(scene)
     }
 
@@ -481,11 +496,22 @@ impl Scene {
                     v.range(&f("wetness.porosity"), p, 0.0, 1.0);
                 }
                 if w.puddles.len() > MAX_PUDDLES {
-                    v.fail(&f("wetness.puddles"), &format!("at most {MAX_PUDDLES} puddles"));
+                    v.fail(
+                        &f("wetness.puddles"),
+                        &format!("at most {MAX_PUDDLES} puddles"),
+                    );
                 }
                 for (i, p) in w.puddles.iter().enumerate() {
-                    v.finite3(&f(&format!("wetness.puddles[{i}].center")), [p.center[0], p.center[1], 0.0]);
-                    v.range(&f(&format!("wetness.puddles[{i}].radius")), p.radius, 1e-3, 1e6);
+                    v.finite3(
+                        &f(&format!("wetness.puddles[{i}].center")),
+                        [p.center[0], p.center[1], 0.0],
+                    );
+                    v.range(
+                        &f(&format!("wetness.puddles[{i}].radius")),
+                        p.radius,
+                        1e-3,
+                        1e6,
+                    );
                 }
             }
             if let Some(g) = &m.glass {
@@ -532,7 +558,9 @@ impl Scene {
                         v.range(&f(&format!("mesh.size[{k}]")), *s, 1e-4, 1e6);
                     }
                 }
-                MeshSource::Rock { radius, bumpiness, .. } => {
+                MeshSource::Rock {
+                    radius, bumpiness, ..
+                } => {
                     v.range(&f("mesh.radius"), *radius, 1e-4, 1e6);
                     v.range(&f("mesh.bumpiness"), *bumpiness, 0.0, 0.9);
                 }
@@ -582,7 +610,10 @@ impl Validator {
 
     fn color(&mut self, field: &str, value: [f32; 3], max: f32) {
         if value.iter().any(|x| !(*x >= 0.0 && *x <= max)) {
-            self.fail(field, &format!("{value:?}: each channel must be in [0, {max}]"));
+            self.fail(
+                field,
+                &format!("{value:?}: each channel must be in [0, {max}]"),
+            );
         }
     }
 

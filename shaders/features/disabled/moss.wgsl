@@ -1,5 +1,4 @@
-fn moss_direct(s: Surface, m: MaterialData, l: vec3<f32>, shadow: f32) -> vec3<f32> {
-    let lobes = microfacet_lobes(s, l);
+fn moss_direct(s: Surface, m: MaterialData, l: vec3<f32>, shadow: f32, lobes: Lobes) -> vec3<f32> {
     return (lobes.diffuse + lobes.specular) * (saturate(dot(s.normal, l)) * shadow);
 }
 

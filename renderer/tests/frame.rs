@@ -1,0 +1,343 @@
+//! Whole frames on the machine's adapter (lavapipe here and in CI): the LUT pass equals
+//! lut-tools' CPU apply of the HDR frame from the same render, the built-in scenes match their
+//! golden images under FLIP, each feature changes only the pixels it should, and LUT swaps
+//! between frames take effect.
+//!
+//! Goldens are re-blessed only on request: `KILN_BLESS=1 cargo test -p renderer --test frame`.
+
+use std::path::PathBuf;
+
+use glam::{Mat4, Vec3};
+use lut_tools::apply::{apply_pixels, ApplyOptions};
+use lut_tools::{bake, Interpolation, Lut, Recipe};
+use renderer::gpu_scene::camera_view_proj;
+use renderer::{Feature, FeatureSet, Gpu, LutMode, RenderOptions, Renderer, Scene};
+
+const WIDTH: u32 = 320;
+const HEIGHT: u32 = 180;
+/// Mean FLIP error a golden may differ by: renders on one adapter are deterministic (0.0), so
+/// this leaves room only for another driver version's rounding.
+const FLIP_MEAN_LIMIT: f32 = 0.02;
+
+fn preset_lut() -> Lut {
+    bake(&Recipe::from_preset("uncharted2-blog"), 33)
+        .expect("bake")
+        .lut
+}
+
+struct Frame {
+    final_: Vec<[u8; 4]>,
+    hdr: Vec<[f32; 4]>,
+    ids: Vec<u8>,
+}
+
+fn render(scene: &Scene, disabled: FeatureSet, lut: &Lut) -> (Frame, FeatureSet) {
+    let gpu = Gpu::new().expect("a GPU adapter (lavapipe: apt install mesa-vulkan-drivers)");
+    let options = RenderOptions {
+        width: WIDTH,
+        height: HEIGHT,
+        lut_mode: LutMode::Tetrahedral,
+        disabled,
+    };
+    let mut r = Renderer::new(gpu, scene, options).expect("renderer");
+    r.set_lut(lut).expect("lut");
+    r.render().expect("frame");
+    let frame = Frame {
+        final_: r.read_final().expect("final"),
+        hdr: r.read_hdr().expect("hdr"),
+        ids: r.read_material_ids().expect("ids"),
+    };
+    (frame, r.features())
+}
+
+#[test]
+fn the_final_frame_is_the_cpu_apply_of_the_hdr_frame() {
+    let scene = Scene::load("default").expect("scene");
+    let lut = preset_lut();
+    let (frame, _) = render(&scene, FeatureSet::default(), &lut);
+    assert!(
+        frame.hdr.iter().all(|p| p.iter().all(|c| c.is_finite())),
+        "non-finite HDR pixel"
+    );
+    let mut rgb: Vec<[f32; 3]> = frame.hdr.iter().map(|p| [p[0], p[1], p[2]]).collect();
+    let options = ApplyOptions {
+        interpolation: Interpolation::Tetrahedral,
+        encode_input_srgb: true,
+        threads: 1,
+    };
+    apply_pixels(&lut, &mut rgb, WIDTH as usize, options, &|_| {}).expect("cpu apply");
+    let mut worst = 0.0f32;
+    for (gpu, cpu) in frame.final_.iter().zip(&rgb) {
+        for k in 0..3 {
+            worst = worst.max((f32::from(gpu[k]) / 255.0 - cpu[k]).abs());
+        }
+    }
+    // The 8-bit target rounds to the nearest code: half a step, plus the LUT pass's 2e-4.
+    assert!(
+        worst <= 0.5 / 255.0 + 2e-4,
+        "largest difference {worst} ({} codes)",
+        worst * 255.0
+    );
+}
+
+fn golden_path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/golden")
+        .join(format!("{name}.png"))
+}
+
+fn rgb8(pixels: &[[u8; 4]]) -> Vec<u8> {
+    pixels.iter().flat_map(|p| [p[0], p[1], p[2]]).collect()
+}
+
+fn read_png(path: &PathBuf) -> Option<(u32, u32, Vec<u8>)> {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).ok()?));
+    let mut reader = decoder.read_info().ok()?;
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).ok()?;
+    buf.truncate(info.buffer_size());
+    (info.color_type == png::ColorType::Rgb).then_some((info.width, info.height, buf))
+}
+
+fn write_png(path: &PathBuf, rgb: &[u8]) {
+    let file = std::fs::File::create(path).expect("create golden");
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), WIDTH, HEIGHT);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder
+        .write_header()
+        .expect("header")
+        .write_image_data(rgb)
+        .expect("write golden");
+}
+
+#[test]
+fn built_in_scenes_match_their_goldens() {
+    let bless = std::env::var_os("KILN_BLESS").is_some();
+    let lut = preset_lut();
+    for name in ["default", "minimal"] {
+        let scene = Scene::load(name).expect("scene");
+        let (frame, _) = render(&scene, FeatureSet::default(), &lut);
+        let test = rgb8(&frame.final_);
+        let path = golden_path(name);
+        if bless {
+            write_png(&path, &test);
+            eprintln!("blessed {}", path.display());
+            continue;
+        }
+        let Some((w, h, golden)) = read_png(&path) else {
+            panic!(
+                "no golden at {} (an RGB8 PNG); render it and look at it, then bless with \
+                 KILN_BLESS=1 cargo test -p renderer --test frame",
+                path.display()
+            );
+        };
+        assert_eq!((w, h), (WIDTH, HEIGHT), "{name}: golden size");
+        let error = nv_flip::flip(
+            nv_flip::FlipImageRgb8::with_data(WIDTH, HEIGHT, &golden),
+            nv_flip::FlipImageRgb8::with_data(WIDTH, HEIGHT, &test),
+            nv_flip::DEFAULT_PIXELS_PER_DEGREE,
+        );
+        let mean = nv_flip::FlipPool::from_image(&error).mean();
+        if mean > FLIP_MEAN_LIMIT {
+            let out = std::env::temp_dir().join(format!("kiln-{name}-actual.png"));
+            write_png(&out, &test);
+            panic!(
+                "{name}: mean FLIP {mean} over {FLIP_MEAN_LIMIT}; this render is at {}",
+                out.display()
+            );
+        }
+    }
+}
+
+/// Pixels covered by the screen-space bounding rectangle of each object whose material
+/// `pick`s (glass is drawn forward and is not in the material-index buffer).
+fn object_rects(scene: &Scene, pick: impl Fn(&renderer::scene::Material) -> bool) -> Vec<bool> {
+    let view_proj: Mat4 = camera_view_proj(&scene.camera, WIDTH as f32 / HEIGHT as f32);
+    let mut mask = vec![false; (WIDTH * HEIGHT) as usize];
+    for o in &scene.objects {
+        if !pick(&scene.materials[&o.material]) {
+            continue;
+        }
+        let mesh = renderer::scene::Mesh::build(&o.mesh, &scene.base_dir, "mesh").expect("mesh");
+        let model = o.transform.matrix();
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        for v in &mesh.vertices {
+            let p = view_proj.project_point3(model.transform_point3(Vec3::from(v.position)));
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        // NDC to pixels, one pixel of slack for rasterisation.
+        let x0 = (((lo.x + 1.0) * 0.5 * WIDTH as f32) - 1.0).max(0.0) as u32;
+        let x1 = (((hi.x + 1.0) * 0.5 * WIDTH as f32) + 1.0).min(WIDTH as f32 - 1.0) as u32;
+        let y0 = (((1.0 - hi.y) * 0.5 * HEIGHT as f32) - 1.0).max(0.0) as u32;
+        let y1 = (((1.0 - lo.y) * 0.5 * HEIGHT as f32) + 1.0).min(HEIGHT as f32 - 1.0) as u32;
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                mask[(y * WIDTH + x) as usize] = true;
+            }
+        }
+    }
+    mask
+}
+
+fn changed(a: &[f32; 4], b: &[f32; 4]) -> bool {
+    (0..3).any(|k| (a[k] - b[k]).abs() > 1e-3 * (1.0 + a[k].abs()))
+}
+
+/// Material indices (in the scene's sorted material table) of materials `pick` selects.
+fn material_ids(scene: &Scene, pick: impl Fn(&renderer::scene::Material) -> bool) -> Vec<u8> {
+    scene
+        .materials
+        .values()
+        .enumerate()
+        .filter(|(_, m)| pick(m))
+        .map(|(i, _)| i as u8)
+        .collect()
+}
+
+#[test]
+fn each_feature_changes_only_the_pixels_it_should() {
+    let scene = Scene::load("default").expect("scene");
+    let lut = preset_lut();
+    let (full, features) = render(&scene, FeatureSet::default(), &lut);
+    let glass = object_rects(&scene, |m| m.glass.is_some());
+    let has_ao = |m: &renderer::scene::Material| {
+        m.glass.is_none() && (m.ao < 1.0 || m.detail.as_ref().is_some_and(|d| d.ao > 0.0))
+    };
+    for feature in features.iter() {
+        let (off, off_features) = render(&scene, FeatureSet::default().with(feature), &lut);
+        assert!(
+            !off_features.contains(feature),
+            "{} still compiled",
+            feature.name()
+        );
+        // Where the feature may act, by material index (255: the sky) or by screen rectangle.
+        let (ids, rects): (Vec<u8>, Vec<bool>) = match feature {
+            Feature::Moss => (material_ids(&scene, |m| m.moss.is_some()), glass.clone()),
+            Feature::Wetness => (material_ids(&scene, |m| m.wetness.is_some()), glass.clone()),
+            Feature::Detail => (material_ids(&scene, |m| m.detail.is_some()), glass.clone()),
+            Feature::MicroShadow | Feature::AoFresnel => {
+                (material_ids(&scene, has_ao), glass.clone())
+            }
+            Feature::Fog | Feature::Shadows => {
+                (material_ids(&scene, |m| m.glass.is_none()), glass.clone())
+            }
+            Feature::GlassWindow => (
+                vec![],
+                object_rects(&scene, |m| {
+                    m.glass
+                        .as_ref()
+                        .is_some_and(|g| g.kind == renderer::scene::GlassKind::Window)
+                }),
+            ),
+            Feature::GlassRefraction => (
+                vec![],
+                object_rects(&scene, |m| {
+                    m.glass
+                        .as_ref()
+                        .is_some_and(|g| g.kind != renderer::scene::GlassKind::Window)
+                }),
+            ),
+        };
+        let mut touched = 0;
+        for i in 0..full.hdr.len() {
+            if !changed(&full.hdr[i], &off.hdr[i]) {
+                continue;
+            }
+            touched += 1;
+            assert!(
+                ids.contains(&full.ids[i]) || rects[i],
+                "{}: pixel ({}, {}) of material {} changed",
+                feature.name(),
+                i as u32 % WIDTH,
+                i as u32 / WIDTH,
+                full.ids[i]
+            );
+        }
+        assert!(
+            touched > 50,
+            "{}: only {touched} pixels changed",
+            feature.name()
+        );
+        // Direction checks where the feature's sign is known.
+        let outside_glass = |i: usize| !glass[i];
+        match feature {
+            Feature::Shadows => {
+                for i in (0..full.hdr.len()).filter(|&i| outside_glass(i)) {
+                    for k in 0..3 {
+                        assert!(
+                            off.hdr[i][k] >= full.hdr[i][k] - 1e-3,
+                            "removing shadows darkened pixel {i}"
+                        );
+                    }
+                }
+            }
+            Feature::AoFresnel => {
+                for i in (0..full.hdr.len()).filter(|&i| outside_glass(i)) {
+                    for k in 0..3 {
+                        assert!(
+                            off.hdr[i][k] <= full.hdr[i][k] + 1e-3,
+                            "AO Fresnel off brightened pixel {i}"
+                        );
+                    }
+                }
+            }
+            Feature::Fog => {
+                // Fog is heavier far away: the far pillars change more than the near ground.
+                let far = material_ids(&scene, |m| m.glass.is_none() && m.detail.is_none());
+                let mean_change = |pick: &dyn Fn(usize) -> bool| {
+                    let (sum, n) = (0..full.hdr.len())
+                        .filter(|&i| outside_glass(i) && pick(i))
+                        .fold((0.0, 0), |(s, n), i| {
+                            (
+                                s + (full.hdr[i][1] - off.hdr[i][1]).abs()
+                                    / (off.hdr[i][1].abs() + 1e-3),
+                                n + 1,
+                            )
+                        });
+                    sum / n.max(1) as f32
+                };
+                let far_change = mean_change(&|i| far.contains(&full.ids[i]));
+                let near_change =
+                    mean_change(&|i| i as u32 / WIDTH > HEIGHT * 3 / 4 && full.ids[i] != 255);
+                assert!(
+                    far_change > 2.0 * near_change,
+                    "fog: far {far_change} vs near {near_change}"
+                );
+            }
+            _ => {}
+        }
+    }
+}
+
+#[test]
+fn a_lut_swapped_between_frames_takes_effect() {
+    let scene = Scene::load("minimal").expect("scene");
+    let gpu = Gpu::new().expect("adapter");
+    let options = RenderOptions {
+        width: WIDTH,
+        height: HEIGHT,
+        ..Default::default()
+    };
+    let mut r = Renderer::new(gpu, &scene, options).expect("renderer");
+    let a = preset_lut();
+    let b = bake(&Recipe::from_preset("uncharted2-gdc"), 33)
+        .expect("bake")
+        .lut;
+    let c = bake(&Recipe::from_preset("uncharted2-gdc"), 17)
+        .expect("bake")
+        .lut;
+    let mut frames = Vec::new();
+    for lut in [&a, &b, &c, &a] {
+        r.set_lut(lut).expect("swap");
+        r.render().expect("frame");
+        frames.push(r.read_final().expect("final"));
+    }
+    assert_ne!(frames[0], frames[1], "a same-size swap changed nothing");
+    assert_ne!(frames[1], frames[2], "a new-size swap changed nothing");
+    assert_eq!(
+        frames[0], frames[3],
+        "swapping back did not restore the first frame"
+    );
+}

@@ -1,0 +1,103 @@
+//! `kiln render` end to end: the files it writes, its report, and its refusals.
+
+use std::process::Command;
+
+fn kiln() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_kiln"));
+    c.env("NODEVICE_SELECT", "1");
+    c
+}
+
+#[test]
+fn render_writes_the_frame_the_hdr_frame_and_a_report() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let png = dir.path().join("frame.png");
+    let exr = dir.path().join("frame.exr");
+    let report = dir.path().join("report.json");
+    let out = kiln()
+        .args([
+            "render", "--scene", "minimal", "--size", "160x90", "--frames", "2", "-o",
+        ])
+        .arg(&png)
+        .arg("--hdr")
+        .arg(&exr)
+        .arg("--report")
+        .arg(&report)
+        .output()
+        .expect("run kiln");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let frame = lut_tools::image_io::read_image(&png).expect("png");
+    assert_eq!((frame.width, frame.height), (160, 90));
+    let hdr = lut_tools::image_io::read_image(&exr).expect("exr");
+    assert_eq!((hdr.width, hdr.height), (160, 90));
+    // The sun makes some of the HDR frame brighter than display white could hold.
+    assert!(
+        hdr.pixels.iter().any(|p| p[0] > 1.0),
+        "no HDR values above 1"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("json");
+    assert_eq!(
+        report["passes"],
+        serde_json::json!(["shadow", "gbuffer", "lighting", "lut"])
+    );
+    assert_eq!(report["features"], serde_json::json!(["shadows"]));
+    assert!(report["adapter"]["name"]
+        .as_str()
+        .is_some_and(|n| !n.is_empty()));
+    assert!(report["frame_ms"].as_f64().is_some_and(|t| t > 0.0));
+    let passes = report["pass_ms"].as_array().expect("pass_ms");
+    assert_eq!(passes.len(), 4);
+    assert!(passes
+        .iter()
+        .all(|p| p["ms"].as_f64().is_some_and(|t| t >= 0.0)));
+}
+
+fn refusal(args: &[&str]) -> String {
+    let out = kiln().args(args).output().expect("run kiln");
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn bad_input_is_refused_with_exit_2() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let scene = dir.path().join("bad.json");
+    std::fs::write(
+        &scene,
+        "{\"camera\": {\"position\": [0, 1, 5], \"target\": [0, 0, 0], \"fov\": 3}}",
+    )
+    .expect("write");
+    let png = dir.path().join("x.png");
+    let png = png.to_str().expect("utf-8");
+    let e = refusal(&[
+        "render",
+        "--scene",
+        scene.to_str().expect("utf-8"),
+        "-o",
+        png,
+    ]);
+    assert!(
+        e.contains("bad.json:1:") && e.contains("camera") && e.contains("fov"),
+        "{e}"
+    );
+    let e = refusal(&["render", "--scene", "nowhere.json", "-o", png]);
+    assert!(e.contains("nowhere.json"), "{e}");
+    let e = refusal(&["render", "--size", "0x10", "-o", png]);
+    assert!(e.contains("0×10"), "{e}");
+    let e = refusal(&["render", "--disable", "bloom", "-o", png]);
+    assert!(e.contains("bloom") && e.contains("micro_shadow"), "{e}");
+    let lut = dir.path().join("bad.cube");
+    std::fs::write(&lut, "LUT_3D_SIZE 2\n0 0 0\n").expect("write");
+    let e = refusal(&["render", "--lut", lut.to_str().expect("utf-8"), "-o", png]);
+    assert!(e.contains("bad.cube"), "{e}");
+}
