@@ -13,7 +13,7 @@ use crate::passes::glass::GlassPass;
 use crate::passes::lighting::LightingPass;
 use crate::passes::lut::{LutMode, LutPass};
 use crate::passes::shadow::ShadowPass;
-use crate::passes::{DEPTH_FORMAT, FINAL_FORMAT, GBUFFER_FORMATS, HDR_FORMAT};
+use crate::passes::{DEPTH_FORMAT, FINAL_FORMAT, GBUFFER_FORMAT, HDR_FORMAT};
 use crate::scene::{Camera, Scene};
 use crate::{Gpu, RenderError};
 
@@ -47,8 +47,8 @@ pub struct PassTime {
 }
 
 struct Targets {
-    gbuffer: [wgpu::Texture; 3],
-    gbuffer_views: [wgpu::TextureView; 3],
+    gbuffer: wgpu::Texture,
+    gbuffer_view: wgpu::TextureView,
     depth: wgpu::TextureView,
     hdr: wgpu::Texture,
     hdr_view: wgpu::TextureView,
@@ -80,12 +80,7 @@ impl Targets {
         use wgpu::TextureUsages as U;
         let size = (width, height);
         let attachment = U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::COPY_SRC;
-        let gbuffer = [
-            texture("gbuffer base+ao", GBUFFER_FORMATS[0], attachment, size),
-            texture("gbuffer normals", GBUFFER_FORMATS[1], attachment, size),
-            texture("gbuffer surface", GBUFFER_FORMATS[2], attachment, size),
-        ];
-        let gbuffer_views = [0, 1, 2].map(|i| gbuffer[i].create_view(&Default::default()));
+        let gbuffer = texture("gbuffer", GBUFFER_FORMAT, attachment, size);
         let depth = texture(
             "depth",
             DEPTH_FORMAT,
@@ -107,7 +102,7 @@ impl Targets {
             size,
         );
         Self {
-            gbuffer_views,
+            gbuffer_view: gbuffer.create_view(&Default::default()),
             gbuffer,
             depth: depth.create_view(&Default::default()),
             hdr_view: hdr.create_view(&Default::default()),
@@ -229,7 +224,7 @@ impl Renderer {
         let shadow_layout = shadow.as_ref().map(|s| &s.lookup_layout);
         let gbuffer = GBufferPass::new(&gpu, &scene_data, features);
         let mut lighting = LightingPass::new(&gpu, features, shadow_layout);
-        lighting.bind(&gpu, &scene_data, &targets.gbuffer_views, &targets.depth);
+        lighting.bind(&gpu, &scene_data, &targets.gbuffer_view, &targets.depth);
         let glass = (features.contains(Feature::GlassWindow) || refraction).then(|| {
             let mut glass = GlassPass::new(&gpu, features, shadow_layout);
             glass.bind(&gpu, &scene_data, &targets.scene_copy_view);
@@ -389,7 +384,7 @@ impl Renderer {
             Pass::GBuffer => self.gbuffer.encode(
                 encoder,
                 &self.scene,
-                &targets.gbuffer_views,
+                &targets.gbuffer_view,
                 &targets.depth,
                 t,
             ),
@@ -449,6 +444,30 @@ impl Renderer {
         self.write_uniforms();
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
         for i in 0..self.passes.len() {
+            self.encode_pass(&mut encoder, i, false)?;
+        }
+        self.gpu.queue.submit([encoder.finish()]);
+        self.wait()
+    }
+
+    /// Renders a frame in two submissions: every pass before the LUT pass, then `before_lut`
+    /// (which may swap in a newer LUT with [`Renderer::set_lut`]), then the LUT pass. A live
+    /// service uses it so that a LUT arriving while the scene renders still reaches this frame.
+    pub fn render_then_lut(
+        &mut self,
+        before_lut: impl FnOnce(&mut Self),
+    ) -> Result<(), RenderError> {
+        self.write_uniforms();
+        let last = self.passes.len().saturating_sub(1);
+        let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+        for i in 0..last {
+            self.encode_pass(&mut encoder, i, false)?;
+        }
+        self.gpu.queue.submit([encoder.finish()]);
+        self.wait()?;
+        before_lut(self);
+        let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+        for i in last..self.passes.len() {
             self.encode_pass(&mut encoder, i, false)?;
         }
         self.gpu.queue.submit([encoder.finish()]);
@@ -574,8 +593,9 @@ impl Renderer {
     /// Each pixel's material index in the scene's (sorted) material table; 255 where the sky
     /// shows. Glass is drawn forward and does not appear here.
     pub fn read_material_ids(&self) -> Result<Vec<u8>, RenderError> {
-        let bytes = self.read_texture(&self.targets.gbuffer[2], 4)?;
-        Ok(bytes.chunks_exact(4).map(|c| c[3]).collect())
+        let bytes = self.read_texture(&self.targets.gbuffer, 16)?;
+        // The top byte of the packed w word (little-endian u32s).
+        Ok(bytes.chunks_exact(16).map(|c| c[15]).collect())
     }
 }
 

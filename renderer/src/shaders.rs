@@ -115,3 +115,8 @@ pub fn compose(program: Program, features: FeatureSet) -> String {
     source.push_str(program.main());
     source
 }
+
+/// The LUT pass's source (one program; its two modes are an override constant).
+pub fn lut_pass() -> &'static str {
+    wgsl!("passes/lut.wgsl")
+}

@@ -16,8 +16,9 @@ use renderer::{Feature, FeatureSet, Gpu, LutMode, RenderOptions, Renderer, Scene
 const WIDTH: u32 = 320;
 const HEIGHT: u32 = 180;
 /// Mean FLIP error a golden may differ by: renders on one adapter are deterministic (0.0), so
-/// this leaves room only for another driver version's rounding.
-const FLIP_MEAN_LIMIT: f32 = 0.02;
+/// this leaves room only for another driver version's rounding (a one-tap-shadow change
+/// scored 0.016).
+const FLIP_MEAN_LIMIT: f32 = 0.005;
 
 fn preset_lut() -> Lut {
     bake(&Recipe::from_preset("uncharted2-blog"), 33)
@@ -139,6 +140,7 @@ fn built_in_scenes_match_their_goldens() {
             nv_flip::DEFAULT_PIXELS_PER_DEGREE,
         );
         let mean = nv_flip::FlipPool::from_image(&error).mean();
+        eprintln!("{name}: mean FLIP {mean:.5} against the golden");
         if mean > FLIP_MEAN_LIMIT {
             let out = std::env::temp_dir().join(format!("kiln-{name}-actual.png"));
             write_png(&out, &test);

@@ -1,4 +1,5 @@
-// Sun shadow map: a depth render from the sun, looked up with 2×2 hardware PCF at four offsets.
+// Sun shadow map: a depth render from the sun, looked up once with 2×2 hardware PCF (a
+// software rasteriser pays for every extra tap; four taps cost a fifth of the lighting pass).
 // The lookup point is pushed along the geometry normal by the bias (in shadow-map texels) to
 // keep acne off surfaces lit at grazing angles. Its bindings are group 1, present only when the
 // scene has shadows.
@@ -15,12 +16,5 @@ fn sun_shadow(world_position: vec3<f32>, vertex_normal: vec3<f32>) -> f32 {
     if (any(uv < vec2<f32>(0.0)) || any(uv > vec2<f32>(1.0)) || ndc.z > 1.0) {
         return 1.0;
     }
-    let size = vec2<f32>(textureDimensions(shadow_map));
-    let step = 0.75 / size;
-    var lit = 0.0;
-    for (var i = 0; i < 4; i = i + 1) {
-        let o = vec2<f32>(f32(i & 1) * 2.0 - 1.0, f32(i >> 1u) * 2.0 - 1.0) * step;
-        lit = lit + textureSampleCompareLevel(shadow_map, shadow_sampler, uv + o, ndc.z);
-    }
-    return lit * 0.25;
+    return textureSampleCompareLevel(shadow_map, shadow_sampler, uv, ndc.z);
 }

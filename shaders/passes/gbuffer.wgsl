@@ -1,9 +1,10 @@
-// The G-buffer: every opaque object's material inputs after the detail maps and wetness.
-// Packing (see the README):
-//   0 Rgba8UnormSrgb: base colour rgb, ambient occlusion
-//   1 Rgba16Float:    shading normal (octahedral xy), vertex normal (octahedral zw)
-//   2 Rgba8Unorm:     roughness, specular, metalness, material index / 255
-//   depth Depth32Float.
+// The G-buffer: every opaque object's material inputs after the detail maps and wetness, packed
+// into one Rgba32Uint target (one store here, one load in lighting; a software rasteriser pays
+// per target and per load) plus Depth32Float:
+//   x: unorm8 ×4: sqrt(base colour) rgb (gamma 2 keeps the darks), ambient occlusion
+//   y: snorm16 ×2: shading normal, octahedral
+//   z: snorm16 ×2: vertex (geometry) normal, octahedral
+//   w: unorm8 ×4: roughness, specular, metalness, material index (255: nothing drawn, the sky)
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> objects: array<ObjectData>;
@@ -21,19 +22,13 @@ struct MaterialSample {
     normal_strength: f32,
 };
 
-struct GBufferOut {
-    @location(0) base_ao: vec4<f32>,
-    @location(1) normals: vec4<f32>,
-    @location(2) surface: vec4<f32>,
-};
-
 @vertex
 fn vs_main(v: VertexIn) -> VertexOut {
     return transform_vertex(v, frame.view_proj);
 }
 
 @fragment
-fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBufferOut {
+fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<u32> {
     let index = objects[in.object].info.x;
     let m = materials[index];
     var vertex_normal = normalize(in.world_normal);
@@ -53,9 +48,10 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBufferOut {
     // Surface-gradient bump mapping: remove the gradient's normal component, tilt against it.
     let g = detail.gradient - s.vertex_normal * dot(detail.gradient, s.vertex_normal);
     let normal = normalize(s.vertex_normal - s.normal_strength * g);
-    var out: GBufferOut;
-    out.base_ao = vec4<f32>(s.base_color, s.ao);
-    out.normals = vec4<f32>(oct_encode(normal), oct_encode(s.vertex_normal));
-    out.surface = vec4<f32>(s.roughness, s.specular, s.metalness, f32(index) / 255.0);
-    return out;
+    return vec4<u32>(
+        pack4x8unorm(vec4<f32>(sqrt(saturate(s.base_color)), s.ao)),
+        pack2x16snorm(oct_encode(normal)),
+        pack2x16snorm(oct_encode(s.vertex_normal)),
+        pack4x8unorm(vec4<f32>(s.roughness, s.specular, s.metalness, f32(index) / 255.0)),
+    );
 }

@@ -4,12 +4,10 @@
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> materials: array<MaterialData>;
-@group(0) @binding(2) var gbuffer_base: texture_2d<f32>;
-@group(0) @binding(3) var gbuffer_normals: texture_2d<f32>;
-@group(0) @binding(4) var gbuffer_surface: texture_2d<f32>;
-@group(0) @binding(5) var gbuffer_depth: texture_depth_2d;
-@group(0) @binding(6) var sky_texture: texture_2d<f32>;
-@group(0) @binding(7) var sky_sampler: sampler;
+@group(0) @binding(2) var gbuffer: texture_2d<u32>;
+@group(0) @binding(3) var gbuffer_depth: texture_depth_2d;
+@group(0) @binding(4) var sky_texture: texture_2d<f32>;
+@group(0) @binding(5) var sky_sampler: sampler;
 
 @vertex
 fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
@@ -28,10 +26,11 @@ fn world_position_of(pixel: vec2<f32>, depth: f32) -> vec3<f32> {
 fn fs_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
     let pixel = vec2<i32>(position.xy);
     let depth = textureLoad(gbuffer_depth, pixel, 0);
-    let base_ao = textureLoad(gbuffer_base, pixel, 0);
-    let normals = textureLoad(gbuffer_normals, pixel, 0);
-    let surface = textureLoad(gbuffer_surface, pixel, 0);
-    let m = materials[u32(surface.w * 255.0 + 0.5)];
+    // Unpacked as gbuffer.wgsl packs it.
+    let packed = textureLoad(gbuffer, pixel, 0);
+    let base_ao = unpack4x8unorm(packed.x);
+    let surface = unpack4x8unorm(packed.w);
+    let m = materials[packed.w >> 24u];
 
     // Sky pixels and fog share one lookup along the view ray: mip 0 for the sky, the fog's mip
     // by distance for surfaces. (A software rasteriser runs both sides of a branch, so the sky
@@ -45,10 +44,10 @@ fn fs_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
 
     var s: Surface;
     s.position = position_ws;
-    s.normal = oct_decode(normals.xy);
-    s.vertex_normal = oct_decode(normals.zw);
+    s.normal = oct_decode(unpack2x16snorm(packed.y));
+    s.vertex_normal = oct_decode(unpack2x16snorm(packed.z));
     s.view = -direction;
-    s.base_color = base_ao.rgb;
+    s.base_color = base_ao.rgb * base_ao.rgb;
     s.roughness = surface.x;
     s.specular = surface.y;
     s.metalness = surface.z;

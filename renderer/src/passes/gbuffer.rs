@@ -1,4 +1,4 @@
-//! The G-buffer pass: opaque objects into three colour targets and depth (packing in
+//! The G-buffer pass: opaque objects into one packed colour target and depth (packing in
 //! `shaders/passes/gbuffer.wgsl`).
 
 use super::*;
@@ -24,13 +24,11 @@ impl GBufferPass {
                 bind_group_layouts: &[Some(&layout0)],
                 immediate_size: 0,
             });
-        let targets = GBUFFER_FORMATS.map(|format| {
-            Some(wgpu::ColorTargetState {
-                format,
-                blend: None,
-                write_mask: wgpu::ColorWrites::ALL,
-            })
-        });
+        let targets = [Some(wgpu::ColorTargetState {
+            format: GBUFFER_FORMAT,
+            blend: None,
+            write_mask: wgpu::ColorWrites::ALL,
+        })];
         let pipeline = gpu
             .device
             .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -83,25 +81,18 @@ impl GBufferPass {
         &self,
         encoder: &mut wgpu::CommandEncoder,
         scene: &GpuScene,
-        gbuffer: &[wgpu::TextureView; 3],
+        gbuffer: &wgpu::TextureView,
         depth: &wgpu::TextureView,
         timestamps: Option<wgpu::RenderPassTimestampWrites>,
     ) {
-        let clear = wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT);
-        let attachments = [
-            color_attachment(&gbuffer[0], clear),
-            color_attachment(&gbuffer[1], clear),
-            // Material index 255: nothing drawn (the sky).
-            color_attachment(
-                &gbuffer[2],
-                wgpu::LoadOp::Clear(wgpu::Color {
-                    r: 0.0,
-                    g: 0.0,
-                    b: 0.0,
-                    a: 1.0,
-                }),
-            ),
-        ];
+        // Material index 255 in the top byte of w: nothing drawn (the sky).
+        let clear = wgpu::Color {
+            r: 0.0,
+            g: 0.0,
+            b: 0.0,
+            a: f64::from(255u32 << 24),
+        };
+        let attachments = [color_attachment(gbuffer, wgpu::LoadOp::Clear(clear))];
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("gbuffer"),
             color_attachments: &attachments,

@@ -22,12 +22,10 @@ impl LightingPass {
             &[
                 uniform_entry(0),
                 storage_entry(1),
-                texture_entry(2, UNFILTERED),
-                texture_entry(3, UNFILTERED),
-                texture_entry(4, UNFILTERED),
-                texture_entry(5, wgpu::TextureSampleType::Depth),
-                texture_entry(6, FLOAT),
-                sampler_entry(7, wgpu::SamplerBindingType::Filtering),
+                texture_entry(2, wgpu::TextureSampleType::Uint),
+                texture_entry(3, wgpu::TextureSampleType::Depth),
+                texture_entry(4, FLOAT),
+                sampler_entry(5, wgpu::SamplerBindingType::Filtering),
             ],
         );
         let layouts = [Some(&layout0), shadow_layout];
@@ -78,7 +76,7 @@ impl LightingPass {
         &mut self,
         gpu: &Gpu,
         scene: &GpuScene,
-        gbuffer: &[wgpu::TextureView; 3],
+        gbuffer: &wgpu::TextureView,
         depth: &wgpu::TextureView,
     ) {
         use wgpu::BindingResource::{Sampler, TextureView};
@@ -89,9 +87,7 @@ impl LightingPass {
             &[
                 scene.frame.as_entire_binding(),
                 scene.materials.as_entire_binding(),
-                TextureView(&gbuffer[0]),
-                TextureView(&gbuffer[1]),
-                TextureView(&gbuffer[2]),
+                TextureView(gbuffer),
                 TextureView(depth),
                 TextureView(&scene.sky_view),
                 Sampler(&scene.sky_sampler),

@@ -5,8 +5,6 @@ use lut_tools::Lut;
 
 use crate::{Gpu, RenderError};
 
-const SHADER: &str = include_str!("../../../shaders/passes/lut.wgsl");
-
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LutMode {
     /// Four texel loads with weights computed in the shader (matches the CPU apply).
@@ -65,7 +63,7 @@ impl LutPass {
         let device = &gpu.device;
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("lut_pass.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+            source: wgpu::ShaderSource::Wgsl(crate::shaders::lut_pass().into()),
         });
         let texture_entry = |binding, view_dimension, filterable| wgpu::BindGroupLayoutEntry {
             binding,
