@@ -210,6 +210,9 @@ impl Renderer {
         let refraction = features.contains(Feature::GlassRefraction);
         let targets = Targets::new(&gpu, options.width, options.height, refraction);
 
+        // Shader and pipeline errors (say, an edited shader from $KILN_SHADER_DIR) come back as
+        // errors rather than wgpu's default panic.
+        let scope = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let shadow_settings = scene
             .sun
             .shadow
@@ -232,6 +235,11 @@ impl Renderer {
         });
         let mut lut = LutPass::new(&gpu, FINAL_FORMAT);
         lut.set_input(&gpu, &targets.hdr_view);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(RenderError::Gpu(format!(
+                "building the frame's pipelines: {e}"
+            )));
+        }
 
         let casters = scene_data.draws.iter().filter(|d| d.casts_shadow).fold(
             (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),

@@ -36,7 +36,7 @@ impl Mesh {
                 seed,
                 bumpiness,
             } => {
-                let mut rock = sphere(*radius, 64, |n| 1.0 + bumpiness * rock_noise(n, *seed));
+                let mut rock = sphere(*radius, 40, |n| 1.0 + bumpiness * rock_noise(n, *seed));
                 rock.recompute_normals();
                 rock
             }

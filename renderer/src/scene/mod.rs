@@ -339,7 +339,7 @@ pub enum MeshSource {
 }
 
 fn default_segments() -> u32 {
-    48
+    32
 }
 fn default_bumpiness() -> f32 {
     0.25
