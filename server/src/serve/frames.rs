@@ -1,0 +1,141 @@
+//! `GET /api/frame`: the latest frame read back (once per frame, however many clients ask),
+//! encoded as PNG, JPEG or EXR off the render loop, and kept per frame number and format.
+
+use std::sync::{Arc, Mutex};
+
+use axum::body::Bytes;
+use lut_tools::image_io::{encode_exr, RgbImage};
+use tokio::sync::OnceCell;
+
+use super::errors::ApiError;
+use super::render_loop::{Engine, Pixels, Snapshot, Stage};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Encoding {
+    Png,
+    Jpeg,
+    Exr,
+}
+
+impl Encoding {
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name.to_ascii_lowercase().as_str() {
+            "png" => Some(Self::Png),
+            "jpeg" | "jpg" => Some(Self::Jpeg),
+            "exr" => Some(Self::Exr),
+            _ => None,
+        }
+    }
+
+    pub fn content_type(self) -> &'static str {
+        match self {
+            Self::Png => "image/png",
+            Self::Jpeg => "image/jpeg",
+            Self::Exr => "image/x-exr",
+        }
+    }
+}
+
+/// An encoded frame.
+#[derive(Debug, Clone)]
+pub struct Encoded {
+    pub frame: u64,
+    pub lut_id: String,
+    pub bytes: Bytes,
+}
+
+type Key = (u64, Stage, Encoding);
+type Cell = Arc<OnceCell<Encoded>>;
+
+#[derive(Default)]
+pub struct FrameCache {
+    entries: Mutex<Vec<(Key, Cell)>>,
+}
+
+impl FrameCache {
+    /// The latest frame as `encoding`. Concurrent requests for the same frame share one
+    /// read-back and one encode.
+    pub async fn get(
+        &self,
+        engine: &Engine,
+        stage: Stage,
+        encoding: Encoding,
+    ) -> Result<Encoded, ApiError> {
+        let latest = engine.latest().frame;
+        let key = (latest, stage, encoding);
+        let cell = {
+            let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+            entries.retain(|(k, _)| k.0 + 2 >= latest);
+            match entries.iter().find(|(k, _)| *k == key) {
+                Some((_, c)) => c.clone(),
+                None => {
+                    let c: Cell = Arc::default();
+                    entries.push((key, c.clone()));
+                    c
+                }
+            }
+        };
+        cell.get_or_try_init(|| async {
+            let snapshot = engine.read(stage).await.map_err(ApiError::unavailable)?;
+            tokio::task::spawn_blocking(move || encode(&snapshot, encoding))
+                .await
+                .map_err(|e| ApiError::internal(e.to_string()))?
+        })
+        .await
+        .cloned()
+    }
+}
+
+pub fn encode(snapshot: &Snapshot, encoding: Encoding) -> Result<Encoded, ApiError> {
+    let (w, h) = (snapshot.width, snapshot.height);
+    let failed = |e: String| ApiError::internal(format!("encoding the frame failed: {e}"));
+    let bytes = match (&*snapshot.pixels, encoding) {
+        (Pixels::Final(p), Encoding::Png) => {
+            crate::render::encode_png(w, h, p).map_err(|e| failed(e.to_string()))?
+        }
+        (Pixels::Final(p), Encoding::Jpeg) => {
+            let rgb: Vec<u8> = p.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
+            let mut out = Vec::new();
+            let encoder = jpeg_encoder::Encoder::new(&mut out, 90);
+            let (w16, h16) = (
+                u16::try_from(w).map_err(|e| failed(e.to_string()))?,
+                u16::try_from(h).map_err(|e| failed(e.to_string()))?,
+            );
+            encoder
+                .encode(&rgb, w16, h16, jpeg_encoder::ColorType::Rgb)
+                .map_err(|e| failed(e.to_string()))?;
+            out
+        }
+        (Pixels::Final(p), Encoding::Exr) => {
+            let image = RgbImage {
+                width: w as usize,
+                height: h as usize,
+                pixels: p
+                    .iter()
+                    .map(|p| [p[0], p[1], p[2]].map(|c| f32::from(c) / 255.0))
+                    .collect(),
+                alpha: None,
+            };
+            encode_exr(&image).map_err(|e| failed(e.to_string()))?
+        }
+        (Pixels::Hdr(p), Encoding::Exr) => {
+            let image = RgbImage {
+                width: w as usize,
+                height: h as usize,
+                pixels: p.iter().map(|p| [p[0], p[1], p[2]]).collect(),
+                alpha: None,
+            };
+            encode_exr(&image).map_err(|e| failed(e.to_string()))?
+        }
+        (Pixels::Hdr(_), _) => {
+            return Err(ApiError::bad_query(
+                "the HDR frame is linear float: ask for format=exr",
+            ))
+        }
+    };
+    Ok(Encoded {
+        frame: snapshot.frame,
+        lut_id: snapshot.lut_id.clone(),
+        bytes: Bytes::from(bytes),
+    })
+}

@@ -1,0 +1,406 @@
+//! The render loop: one std thread owns the `Renderer`, renders frames at up to `--fps`, and
+//! before each frame's LUT pass takes the newest pending LUT (so a LUT that arrives while the
+//! scene renders still reaches that frame). Requests hand it work through an inbox and wait on
+//! a oneshot reply; nothing the HTTP side does can block a frame for longer than a mutex swap.
+
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use lut_tools::Lut;
+use renderer::scene::Camera;
+use renderer::{FeatureSet, Gpu, LutMode, RenderOptions, Renderer, Scene};
+use tokio::sync::{oneshot, watch};
+
+use super::events::Event;
+use super::ingest::LutMeta;
+use super::state::{Current, Live};
+use crate::KilnError;
+
+/// A LUT waiting for the next frame.
+pub struct PendingLut {
+    pub lut: Arc<Lut>,
+    pub meta: LutMeta,
+    /// When the request arrived, or the watched file was modified.
+    pub origin: Instant,
+    pub reply: Option<oneshot::Sender<Outcome>>,
+}
+
+#[derive(Debug)]
+pub enum Outcome {
+    /// Shown first by frame `frame`, which finished `latency_ms` after the LUT's origin.
+    Applied { frame: u64, latency_ms: f64 },
+    /// A newer LUT arrived before any frame showed this one.
+    Superseded { by: String },
+    /// The GPU refused it.
+    Failed(String),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Stage {
+    Final,
+    Hdr,
+}
+
+#[derive(Debug)]
+pub enum Pixels {
+    Final(Vec<[u8; 4]>),
+    Hdr(Vec<[f32; 4]>),
+}
+
+/// A read-back frame.
+#[derive(Debug, Clone)]
+pub struct Snapshot {
+    pub frame: u64,
+    pub lut_id: String,
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Arc<Pixels>,
+}
+
+struct ReadRequest {
+    stage: Stage,
+    reply: oneshot::Sender<Result<Snapshot, String>>,
+}
+
+#[derive(Default)]
+struct Inbox {
+    lut: Option<PendingLut>,
+    camera: Option<(Camera, oneshot::Sender<u64>)>,
+    reads: Vec<ReadRequest>,
+    shutdown: bool,
+}
+
+/// What every frame publishes.
+#[derive(Debug, Clone, Default)]
+pub struct FrameInfo {
+    pub frame: u64,
+    pub ms: f64,
+    pub lut_id: String,
+}
+
+type Shared = Arc<(Mutex<Inbox>, Condvar)>;
+
+fn lock(inbox: &Shared) -> MutexGuard<'_, Inbox> {
+    inbox.0.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+pub struct Engine {
+    inbox: Shared,
+    frames: watch::Receiver<FrameInfo>,
+    thread: Mutex<Option<JoinHandle<()>>>,
+    live: Arc<Live>,
+    pub size: (u32, u32),
+}
+
+pub struct EngineConfig {
+    pub scene: Scene,
+    pub size: (u32, u32),
+    pub fps: u32,
+}
+
+impl Engine {
+    /// Starts the render thread and waits until its GPU, renderer and first LUT are ready.
+    pub fn start(config: EngineConfig, live: Arc<Live>) -> Result<(Engine, Camera), KilnError> {
+        let inbox: Shared = Arc::default();
+        let (frames_tx, frames) = watch::channel(FrameInfo::default());
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        let size = config.size;
+        let thread_inbox = inbox.clone();
+        let thread_live = live.clone();
+        let thread = std::thread::Builder::new()
+            .name("kiln-render".into())
+            .spawn(move || {
+                let live = thread_live;
+                let mut renderer = match make_renderer(&config, &live) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(e));
+                        return;
+                    }
+                };
+                let _ = ready_tx.send(Ok(renderer.camera()));
+                run(&mut renderer, &thread_inbox, &live, &frames_tx, config.fps);
+            })
+            .map_err(|e| KilnError::Gpu(format!("could not start the render thread: {e}")))?;
+        let camera = ready_rx
+            .recv()
+            .map_err(|_| KilnError::Gpu("the render thread died while starting".into()))??;
+        Ok((
+            Engine {
+                inbox,
+                frames,
+                thread: Mutex::new(Some(thread)),
+                live,
+                size,
+            },
+            camera,
+        ))
+    }
+
+    /// Queues `pending` for the next frame. A LUT still waiting is superseded by it.
+    pub fn submit_lut(&self, pending: PendingLut) -> Result<(), KilnError> {
+        let mut inbox = lock(&self.inbox);
+        if inbox.shutdown {
+            return Err(KilnError::Gpu("the server is shutting down".into()));
+        }
+        let by = pending.meta.id.clone();
+        if let Some(old) = inbox.lut.replace(pending) {
+            self.live.stats.superseded();
+            if let Some(reply) = old.reply {
+                let _ = reply.send(Outcome::Superseded { by });
+            }
+        }
+        drop(inbox);
+        self.inbox.1.notify_all();
+        Ok(())
+    }
+
+    /// Queues a camera for the next frame; the reply is the frame that used it.
+    pub fn submit_camera(&self, camera: Camera) -> oneshot::Receiver<u64> {
+        let (tx, rx) = oneshot::channel();
+        let mut inbox = lock(&self.inbox);
+        // A camera still waiting is simply replaced: its sender drops, its request sees it.
+        inbox.camera = Some((camera, tx));
+        drop(inbox);
+        self.inbox.1.notify_all();
+        rx
+    }
+
+    /// Reads back the latest finished frame.
+    pub async fn read(&self, stage: Stage) -> Result<Snapshot, String> {
+        let (reply, rx) = oneshot::channel();
+        {
+            let mut inbox = lock(&self.inbox);
+            if inbox.shutdown {
+                return Err("the server is shutting down".into());
+            }
+            inbox.reads.push(ReadRequest { stage, reply });
+        }
+        self.inbox.1.notify_all();
+        rx.await
+            .map_err(|_| "the render loop stopped".to_string())?
+    }
+
+    pub fn frames(&self) -> watch::Receiver<FrameInfo> {
+        self.frames.clone()
+    }
+
+    pub fn latest(&self) -> FrameInfo {
+        self.frames.borrow().clone()
+    }
+
+    /// Stops the render thread after its current frame and waits for it.
+    pub fn stop(&self) {
+        lock(&self.inbox).shutdown = true;
+        self.inbox.1.notify_all();
+        let thread = self.thread.lock().unwrap_or_else(|e| e.into_inner()).take();
+        if let Some(t) = thread {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for Engine {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+fn make_renderer(config: &EngineConfig, live: &Live) -> Result<Renderer, KilnError> {
+    let gpu = Gpu::new()?;
+    tracing::info!(adapter = %gpu.info.name, backend = ?gpu.info.backend, "GPU ready");
+    let options = RenderOptions {
+        width: config.size.0,
+        height: config.size.1,
+        lut_mode: LutMode::Tetrahedral,
+        disabled: FeatureSet::default(),
+    };
+    let mut renderer = Renderer::new(gpu, &config.scene, options)?;
+    let lut = live.current().lut;
+    renderer.set_lut(&lut)?;
+    Ok(renderer)
+}
+
+struct ReadCache {
+    final_: Option<Snapshot>,
+    hdr: Option<Snapshot>,
+}
+
+fn run(
+    renderer: &mut Renderer,
+    inbox: &Shared,
+    live: &Live,
+    frames_tx: &watch::Sender<FrameInfo>,
+    fps: u32,
+) {
+    let interval = if fps == 0 {
+        Duration::ZERO
+    } else {
+        Duration::from_secs_f64(1.0 / f64::from(fps))
+    };
+    let mut frame = 0u64;
+    let mut next = Instant::now();
+    let mut cache = ReadCache {
+        final_: None,
+        hdr: None,
+    };
+    let mut lut_id = live.current().meta.id;
+    loop {
+        // Wait for the next frame's slot, a new LUT or camera, or a read-back.
+        let camera = {
+            let mut guard = lock(inbox);
+            loop {
+                if guard.shutdown {
+                    for r in guard.reads.drain(..) {
+                        let _ = r.reply.send(Err("the server is shutting down".into()));
+                    }
+                    return;
+                }
+                if frame > 0 && !guard.reads.is_empty() {
+                    let reads = std::mem::take(&mut guard.reads);
+                    drop(guard);
+                    serve_reads(renderer, reads, frame, &lut_id, &mut cache);
+                    guard = lock(inbox);
+                    continue;
+                }
+                let now = Instant::now();
+                if now >= next || guard.lut.is_some() || guard.camera.is_some() {
+                    break;
+                }
+                guard = inbox
+                    .1
+                    .wait_timeout(guard, next - now)
+                    .map(|(g, _)| g)
+                    .unwrap_or_else(|e| e.into_inner().0);
+            }
+            guard.camera.take()
+        };
+
+        let start = Instant::now();
+        if let Some((c, _)) = &camera {
+            renderer.set_camera(*c);
+        }
+        let mut applied: Option<PendingLut> = None;
+        let result = renderer.render_then_lut(|r| {
+            let Some(mut pending) = lock(inbox).lut.take() else {
+                return;
+            };
+            match r.set_lut(&pending.lut) {
+                Ok(()) => applied = Some(pending),
+                Err(e) => {
+                    tracing::warn!(id = %pending.meta.id, error = %e, "the GPU refused a LUT");
+                    if let Some(reply) = pending.reply.take() {
+                        let _ = reply.send(Outcome::Failed(e.to_string()));
+                    }
+                }
+            }
+        });
+        let end = Instant::now();
+        let ms = end.duration_since(start).as_secs_f64() * 1e3;
+        next = start + interval;
+        if let Err(e) = result {
+            tracing::error!(error = %e, "frame failed");
+            live.stats.failed_frame();
+            live.events.send(Event::Error {
+                source: "render",
+                message: e.to_string(),
+                path: None,
+            });
+            if let Some(mut p) = applied {
+                if let Some(reply) = p.reply.take() {
+                    let _ = reply.send(Outcome::Failed(format!("the frame failed: {e}")));
+                }
+            }
+            std::thread::sleep(Duration::from_millis(100));
+            continue;
+        }
+        frame += 1;
+        if let Some(mut pending) = applied {
+            let latency_ms = end.saturating_duration_since(pending.origin).as_secs_f64() * 1e3;
+            lut_id = pending.meta.id.clone();
+            let source = pending.meta.source;
+            live.stats.reload(source, latency_ms);
+            live.events.send(Event::Lut {
+                id: pending.meta.id.clone(),
+                source,
+                frame,
+                latency_ms,
+                path: pending.meta.path.clone(),
+            });
+            tracing::info!(id = %lut_id, source = source.name(), frame, latency_ms, "LUT applied");
+            if let Some(reply) = pending.reply.take() {
+                let _ = reply.send(Outcome::Applied { frame, latency_ms });
+            }
+            live.set_current(Current {
+                lut: pending.lut,
+                meta: pending.meta,
+                frame,
+            });
+        }
+        if let Some((c, reply)) = camera {
+            live.set_camera(c);
+            let _ = reply.send(frame);
+        }
+        live.stats.frame(ms, end);
+        frames_tx.send_replace(FrameInfo {
+            frame,
+            ms,
+            lut_id: lut_id.clone(),
+        });
+        live.events.send(Event::Frame {
+            frame,
+            ms,
+            lut: lut_id.clone(),
+        });
+    }
+}
+
+fn serve_reads(
+    renderer: &Renderer,
+    reads: Vec<ReadRequest>,
+    frame: u64,
+    lut_id: &str,
+    cache: &mut ReadCache,
+) {
+    let (width, height) = renderer.size();
+    for stage in [Stage::Final, Stage::Hdr] {
+        if !reads.iter().any(|r| r.stage == stage) {
+            continue;
+        }
+        let slot = match stage {
+            Stage::Final => &mut cache.final_,
+            Stage::Hdr => &mut cache.hdr,
+        };
+        if slot.as_ref().is_none_or(|s| s.frame != frame) {
+            let pixels = match stage {
+                Stage::Final => renderer.read_final().map(Pixels::Final),
+                Stage::Hdr => renderer.read_hdr().map(Pixels::Hdr),
+            };
+            *slot = match pixels {
+                Ok(p) => Some(Snapshot {
+                    frame,
+                    lut_id: lut_id.to_string(),
+                    width,
+                    height,
+                    pixels: Arc::new(p),
+                }),
+                Err(e) => {
+                    tracing::error!(error = %e, "read-back failed");
+                    None
+                }
+            };
+        }
+    }
+    for r in reads {
+        let slot = match r.stage {
+            Stage::Final => &cache.final_,
+            Stage::Hdr => &cache.hdr,
+        };
+        let answer = slot
+            .clone()
+            .filter(|s| s.frame == frame)
+            .ok_or_else(|| "the frame read-back failed".to_string());
+        let _ = r.reply.send(answer);
+    }
+}

@@ -1,0 +1,262 @@
+//! `--watch PATH`: reload the LUT when the file (or any LUT file in the folder) changes.
+//!
+//! The parent folder is watched rather than the file, so saves that write a temporary file and
+//! rename it over the target, deletions and files that appear later are all seen. Bursts of
+//! events are debounced; a file that does not parse yet (still being written) is retried until
+//! it parses or `--watch-timeout-ms` passes, and only then reported as an error. A deleted file
+//! keeps the last good LUT. A path whose folder does not exist yet is waited for.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant, SystemTime};
+
+use lut_tools::formats::Format;
+use notify::{RecursiveMode, Watcher};
+use tokio::sync::mpsc;
+use tokio::task::JoinHandle;
+
+use super::events::Event;
+use super::ingest::{self, LutMeta, Source};
+use super::render_loop::PendingLut;
+use super::state::AppState;
+
+const RETRY: Duration = Duration::from_millis(40);
+const REATTACH: Duration = Duration::from_millis(250);
+
+#[derive(Debug, Clone)]
+pub struct WatchConfig {
+    pub path: PathBuf,
+    pub debounce: Duration,
+    pub timeout: Duration,
+}
+
+#[derive(Debug, Clone)]
+enum Target {
+    /// One file; its folder is watched.
+    File {
+        dir: PathBuf,
+        name: std::ffi::OsString,
+    },
+    /// Every LUT file directly in a folder.
+    Folder(PathBuf),
+}
+
+impl Target {
+    fn of(path: &Path) -> Target {
+        let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+        let is_folder =
+            absolute.is_dir() || (!absolute.exists() && Format::from_path(&absolute).is_err());
+        match (is_folder, absolute.file_name(), absolute.parent()) {
+            (false, Some(name), Some(dir)) => Target::File {
+                dir: dir.to_path_buf(),
+                name: name.to_os_string(),
+            },
+            _ => Target::Folder(absolute),
+        }
+    }
+
+    fn dir(&self) -> &Path {
+        match self {
+            Target::File { dir, .. } => dir,
+            Target::Folder(dir) => dir,
+        }
+    }
+
+    fn wants(&self, path: &Path) -> bool {
+        let Some(name) = path.file_name() else {
+            return false;
+        };
+        match self {
+            Target::File { name: want, .. } => name == want.as_os_str(),
+            Target::Folder(dir) => {
+                let text = name.to_string_lossy();
+                path.parent() == Some(dir.as_path())
+                    && !text.starts_with('.')
+                    && !text.ends_with('~')
+                    && Format::from_path(path).is_ok()
+            }
+        }
+    }
+}
+
+/// A change waiting to be read.
+struct Due {
+    at: Instant,
+    /// When the file first failed to parse since its last change.
+    failing_since: Option<Instant>,
+}
+
+pub fn spawn(state: AppState, config: WatchConfig) -> JoinHandle<()> {
+    tokio::spawn(run(state, config))
+}
+
+async fn run(state: AppState, config: WatchConfig) {
+    let target = Target::of(&config.path);
+    let shown = config.path.display().to_string();
+    let mut shutdown = state.shutdown.subscribe();
+    let (tx, mut rx) = mpsc::unbounded_channel::<PathBuf>();
+    let mut due: HashMap<PathBuf, Due> = HashMap::new();
+    let mut last: HashMap<PathBuf, (String, Option<SystemTime>)> = HashMap::new();
+    let mut watcher: Option<notify::RecommendedWatcher> = None;
+    let mut announced_wait = false;
+    loop {
+        if *shutdown.borrow() {
+            return;
+        }
+        // (Re)attach to the folder once it exists.
+        if watcher.is_none() || !target.dir().is_dir() {
+            watcher = None;
+            if target.dir().is_dir() {
+                match attach(&target, tx.clone()) {
+                    Ok(w) => {
+                        tracing::info!(path = %shown, "watching");
+                        watcher = Some(w);
+                        announced_wait = false;
+                        // Whatever is there now counts as a change (a file created while
+                        // nothing watched, or the file present at start).
+                        if let Target::File { dir, name } = &target {
+                            let file = dir.join(name);
+                            if file.is_file() {
+                                due.insert(
+                                    file,
+                                    Due {
+                                        at: Instant::now(),
+                                        failing_since: None,
+                                    },
+                                );
+                            }
+                        }
+                    }
+                    Err(e) => {
+                        tracing::warn!(path = %shown, error = %e, "could not watch");
+                        state.live.stats.watch_error(Some(format!("{shown}: {e}")));
+                    }
+                }
+            } else if !announced_wait {
+                tracing::info!(path = %shown, "waiting for the watched path to appear");
+                state.live.events.send(Event::Watch {
+                    path: shown.clone(),
+                    change: "waiting",
+                });
+                announced_wait = true;
+            }
+        }
+        let next_due = due.values().map(|d| d.at).min();
+        let sleep_until = next_due
+            .unwrap_or_else(|| Instant::now() + REATTACH)
+            .min(Instant::now() + REATTACH);
+        tokio::select! {
+            changed = rx.recv() => {
+                let Some(path) = changed else { return };
+                if target.wants(&path) {
+                    due.insert(path, Due { at: Instant::now() + config.debounce, failing_since: None });
+                }
+            }
+            _ = tokio::time::sleep_until(sleep_until.into()) => {
+                let now = Instant::now();
+                let ready: Vec<PathBuf> = due.iter().filter(|(_, d)| d.at <= now).map(|(p, _)| p.clone()).collect();
+                for path in ready {
+                    let failing_since = due.get(&path).and_then(|d| d.failing_since);
+                    match load(&state, &path, &mut last).await {
+                        Loaded::Done => { due.remove(&path); }
+                        Loaded::NotYet(message) => {
+                            let since = failing_since.unwrap_or(now);
+                            if now.duration_since(since) >= config.timeout {
+                                due.remove(&path);
+                                let path_text = path.display().to_string();
+                                tracing::warn!(path = %path_text, error = %message, "watched file does not parse; keeping the last good LUT");
+                                state.live.stats.watch_error(Some(message.clone()));
+                                state.live.events.send(Event::Error { source: "watch", message, path: Some(path_text) });
+                            } else {
+                                due.insert(path, Due { at: now + RETRY, failing_since: Some(since) });
+                            }
+                        }
+                    }
+                }
+            }
+            _ = shutdown.changed() => return,
+        }
+    }
+}
+
+fn attach(
+    target: &Target,
+    tx: mpsc::UnboundedSender<PathBuf>,
+) -> notify::Result<notify::RecommendedWatcher> {
+    let mut watcher = notify::recommended_watcher(move |res: notify::Result<notify::Event>| {
+        if let Ok(event) = res {
+            if event.kind.is_access() {
+                return;
+            }
+            for p in event.paths {
+                let _ = tx.send(p);
+            }
+        }
+    })?;
+    watcher.watch(target.dir(), RecursiveMode::NonRecursive)?;
+    Ok(watcher)
+}
+
+enum Loaded {
+    Done,
+    NotYet(String),
+}
+
+/// Reads, parses and submits one changed file.
+async fn load(
+    state: &AppState,
+    path: &Path,
+    last: &mut HashMap<PathBuf, (String, Option<SystemTime>)>,
+) -> Loaded {
+    let shown = path.display().to_string();
+    let meta = match std::fs::metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            tracing::info!(path = %shown, "watched file removed; keeping the last good LUT");
+            state.live.events.send(Event::Watch {
+                path: shown,
+                change: "removed",
+            });
+            last.remove(path);
+            return Loaded::Done;
+        }
+        Err(e) => return Loaded::NotYet(format!("{shown}: {e}")),
+    };
+    let mtime = meta.modified().ok();
+    let owned = path.to_path_buf();
+    let parsed = tokio::task::spawn_blocking(move || {
+        let bytes = std::fs::read(&owned).map_err(|e| format!("{}: {e}", owned.display()))?;
+        let hint = Format::from_path(&owned).ok();
+        ingest::parse(&bytes, hint, &owned.display().to_string()).map_err(|e| e.detail)
+    })
+    .await;
+    let (lut, format) = match parsed {
+        Ok(Ok(v)) => v,
+        Ok(Err(message)) => return Loaded::NotYet(message),
+        Err(e) => return Loaded::NotYet(e.to_string()),
+    };
+    let mut meta = LutMeta::of(&lut, format.name(), Source::Watch);
+    meta.path = Some(shown.clone());
+    state.live.stats.watch_error(None);
+    let key = (meta.id.clone(), mtime);
+    if last.get(path) == Some(&key) {
+        return Loaded::Done;
+    }
+    last.insert(path.to_path_buf(), key);
+    // Latency runs from the file's modification time.
+    let origin = mtime
+        .and_then(|m| SystemTime::now().duration_since(m).ok())
+        .and_then(|age| Instant::now().checked_sub(age))
+        .unwrap_or_else(Instant::now);
+    tracing::info!(path = %shown, id = %meta.id, "watched file changed");
+    if let Err(e) = state.engine.submit_lut(PendingLut {
+        lut: Arc::new(lut),
+        meta,
+        origin,
+        reply: None,
+    }) {
+        tracing::warn!(error = %e, "could not submit the watched LUT");
+    }
+    Loaded::Done
+}
