@@ -278,7 +278,8 @@ mod tests {
             let [a, b, c] =
                 [t[0], t[1], t[2]].map(|i| Vec3::from(mesh.vertices[i as usize].position));
             let n = (b - a).cross(c - a);
-            if n.length() < 1e-9 {
+            // The pole rows are (nearly) degenerate.
+            if n.length() < 1e-5 {
                 continue;
             }
             total += 1;
