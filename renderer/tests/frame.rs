@@ -343,3 +343,59 @@ fn a_lut_swapped_between_frames_takes_effect() {
         "swapping back did not restore the first frame"
     );
 }
+
+#[test]
+fn thin_shell_and_solid_glass_bend_the_background_differently() {
+    let scene_with = |kind: &str| {
+        let json = format!(
+            r#"{{
+  "camera": {{"position": [0, 1, 4], "target": [0, 1, 0]}},
+  "sun": {{"direction": [0.3, 0.8, 0.5], "intensity": 3}},
+  "materials": {{
+    "wall": {{"base_color": [0.6, 0.5, 0.4], "detail": {{"scale": 3, "ao": 0.8}}}},
+    "glass": {{"base_color": [1, 1, 1], "roughness": 0.05, "glass": {{"kind": "{kind}", "ior": 1.5, "thickness": 0.2}}}}
+  }},
+  "objects": [
+    {{"mesh": {{"primitive": "box", "size": [8, 6, 0.2]}}, "material": "wall", "transform": {{"translation": [0, 1, -2]}}}},
+    {{"mesh": {{"primitive": "sphere", "radius": 0.8}}, "material": "glass", "transform": {{"translation": [0, 1, 0]}}}}
+  ]
+}}"#
+        );
+        Scene::from_json(&json, "glass.json", ".").expect("scene")
+    };
+    let lut = preset_lut();
+    let thin = scene_with("thin_shell");
+    let (with_glass, features) = render(&thin, FeatureSet::default(), &lut);
+    assert!(features.contains(Feature::GlassRefraction));
+    let (without, _) = render(
+        &thin,
+        FeatureSet::default().with(Feature::GlassRefraction),
+        &lut,
+    );
+    let (solid, _) = render(&scene_with("solid"), FeatureSet::default(), &lut);
+    let sphere = object_rects(&thin, |m| m.glass.is_some());
+    let (mut thin_changed, mut solid_vs_thin) = (0, 0);
+    for i in 0..with_glass.hdr.len() {
+        if changed(&with_glass.hdr[i], &without.hdr[i]) {
+            assert!(sphere[i], "thin shell changed pixel {i} outside the sphere");
+            thin_changed += 1;
+        }
+        if changed(&with_glass.hdr[i], &solid.hdr[i]) {
+            assert!(
+                sphere[i],
+                "solid and thin shell differ outside the sphere at {i}"
+            );
+            solid_vs_thin += 1;
+        }
+    }
+    let area = sphere.iter().filter(|&&m| m).count();
+    assert!(
+        thin_changed > area / 4,
+        "thin shell changed {thin_changed} of {area} pixels"
+    );
+    // A solid ball bends the view through its whole depth, a shell only by its thickness.
+    assert!(
+        solid_vs_thin > area / 4,
+        "solid and thin shell differ in {solid_vs_thin} of {area}"
+    );
+}
