@@ -316,31 +316,32 @@ fn run(
             continue;
         }
         frame += 1;
+        // Publish everything a client might read next before any reply goes out, so that a
+        // reply's frame is already the latest frame and its LUT the LUT in use.
+        let mut lut_reply = None;
         if let Some(mut pending) = applied {
             let latency_ms = end.saturating_duration_since(pending.origin).as_secs_f64() * 1e3;
             lut_id = pending.meta.id.clone();
             let source = pending.meta.source;
-            live.stats.reload(source, latency_ms);
-            live.events.send(Event::Lut {
-                id: pending.meta.id.clone(),
-                source,
-                frame,
-                latency_ms,
-                path: pending.meta.path.clone(),
-            });
-            tracing::info!(id = %lut_id, source = source.name(), frame, latency_ms, "LUT applied");
-            if let Some(reply) = pending.reply.take() {
-                let _ = reply.send(Outcome::Applied { frame, latency_ms });
-            }
+            let path = pending.meta.path.clone();
+            lut_reply = pending.reply.take().map(|r| (r, latency_ms));
             live.set_current(Current {
                 lut: pending.lut,
                 meta: pending.meta,
                 frame,
             });
+            live.stats.reload(source, latency_ms);
+            live.events.send(Event::Lut {
+                id: lut_id.clone(),
+                source,
+                frame,
+                latency_ms,
+                path,
+            });
+            tracing::info!(id = %lut_id, source = source.name(), frame, latency_ms, "LUT applied");
         }
-        if let Some((c, reply)) = camera {
-            live.set_camera(c);
-            let _ = reply.send(frame);
+        if let Some((c, _)) = &camera {
+            live.set_camera(*c);
         }
         live.stats.frame(ms, end);
         frames_tx.send_replace(FrameInfo {
@@ -353,6 +354,12 @@ fn run(
             ms,
             lut: lut_id.clone(),
         });
+        if let Some((reply, latency_ms)) = lut_reply {
+            let _ = reply.send(Outcome::Applied { frame, latency_ms });
+        }
+        if let Some((_, reply)) = camera {
+            let _ = reply.send(frame);
+        }
     }
 }
 

@@ -1,0 +1,139 @@
+//! A real server on port 0 over loopback: a PUT LUT reaches the frame (checked against
+//! lut-tools' CPU apply of the HDR frame), concurrent PUTs end with exactly one of them, events
+//! announce it, the camera moves, and shutdown ends open event streams.
+
+mod common;
+
+use std::collections::HashMap;
+use std::sync::{Arc, Barrier};
+use std::time::Duration;
+
+use common::{cube_bytes, final_vs_cpu, request, scaled_lut, TestServer, FRAME_TOLERANCE};
+use server::serve::ingest::lut_id;
+
+#[test]
+fn a_put_lut_reaches_the_frame_and_the_event_stream() {
+    let server = TestServer::start(TestServer::small());
+    let mut events = server.events();
+    let lut = scaled_lut(0.7, 17);
+    let id = lut_id(&lut);
+    let reply = server.put("/api/lut", &cube_bytes(&lut));
+    assert_eq!(reply.status, 200, "{}", reply.text());
+    let json = reply.json();
+    assert_eq!(json["applied"], true);
+    assert_eq!(json["id"], id.as_str());
+    assert_eq!(json["source"], "http");
+    let frame = json["frame"].as_u64().expect("frame");
+    assert!(json["latency_ms"].as_f64().expect("latency") > 0.0);
+
+    let event = events
+        .wait_for("lut", Duration::from_secs(10))
+        .expect("a lut event");
+    assert_eq!(event.data["id"], id.as_str());
+    assert_eq!(event.data["source"], "http");
+    assert_eq!(event.data["frame"].as_u64(), Some(frame));
+    assert!(events.wait_for("frame", Duration::from_secs(10)).is_some());
+
+    let (worst, frame_lut) = final_vs_cpu(&server, &lut);
+    assert_eq!(
+        frame_lut, id,
+        "the frame read back was not rendered with the new LUT"
+    );
+    assert!(
+        worst <= FRAME_TOLERANCE,
+        "final frame vs CPU apply of the HDR frame: {worst} ({} codes)",
+        worst * 255.0
+    );
+    let stats = server.stats();
+    assert_eq!(stats["lut"]["id"], id.as_str());
+    assert_eq!(stats["reload_ms"]["http"]["count"], 1);
+}
+
+#[test]
+fn of_concurrent_puts_the_final_lut_is_exactly_one_and_every_reply_is_true() {
+    let server = TestServer::start(TestServer::small());
+    let n = 8;
+    let luts: Vec<_> = (0..n)
+        .map(|i| scaled_lut(0.5 + 0.05 * i as f32, 9))
+        .collect();
+    let ids: Vec<String> = luts.iter().map(lut_id).collect();
+    let barrier = Arc::new(Barrier::new(n));
+    let addr = server.addr;
+    let threads: Vec<_> = luts
+        .iter()
+        .map(|lut| {
+            let body = cube_bytes(lut);
+            let barrier = barrier.clone();
+            std::thread::spawn(move || {
+                barrier.wait();
+                request(addr, "PUT", "/api/lut", &[], &body).json()
+            })
+        })
+        .collect();
+    let replies: Vec<serde_json::Value> = threads
+        .into_iter()
+        .map(|t| t.join().expect("client thread"))
+        .collect();
+
+    let mut applied: HashMap<String, u64> = HashMap::new();
+    for r in &replies {
+        let id = r["id"].as_str().expect("id").to_string();
+        assert!(ids.contains(&id), "{r}");
+        if r["applied"] == true {
+            applied.insert(id, r["frame"].as_u64().expect("frame"));
+            assert!(r["superseded_by"].is_null(), "{r}");
+        } else {
+            assert!(r["frame"].is_null(), "{r}");
+            let by = r["superseded_by"].as_str().expect("superseded_by");
+            assert!(ids.iter().any(|i| i == by), "{r}");
+        }
+    }
+    assert!(!applied.is_empty(), "none applied: {replies:?}");
+    // Each frame shows at most one new LUT.
+    let mut frames: Vec<u64> = applied.values().copied().collect();
+    frames.sort_unstable();
+    frames.dedup();
+    assert_eq!(
+        frames.len(),
+        applied.len(),
+        "two LUTs claim one frame: {applied:?}"
+    );
+    // The LUT in use is the one applied last, and the frame shows exactly it.
+    let (last, _) = applied
+        .iter()
+        .max_by_key(|(_, f)| **f)
+        .expect("one applied");
+    let stats = server.stats();
+    assert_eq!(stats["lut"]["id"], last.as_str());
+    let index = ids.iter().position(|i| i == last).expect("known");
+    let (worst, frame_lut) = final_vs_cpu(&server, &luts[index]);
+    assert_eq!(&frame_lut, last);
+    assert!(worst <= FRAME_TOLERANCE, "{worst}");
+    assert_eq!(
+        stats["superseded"].as_u64(),
+        Some((n - applied.len()) as u64)
+    );
+}
+
+#[test]
+fn the_camera_moves_and_shutdown_ends_event_streams() {
+    let server = TestServer::start(TestServer::small());
+    let before = server.get("/api/camera").json();
+    let reply = server.put(
+        "/api/camera",
+        br#"{"position": [3, 2, 6], "target": [0, 0.5, 0], "fov": 40}"#,
+    );
+    assert_eq!(reply.status, 200, "{}", reply.text());
+    let json = reply.json();
+    assert!(json["frame"].as_u64().is_some());
+    let after = server.get("/api/camera").json();
+    assert_eq!(
+        after["camera"]["position"],
+        serde_json::json!([3.0, 2.0, 6.0])
+    );
+    assert_eq!(after["camera"]["fov_degrees"], 40.0);
+    assert_eq!(after["camera"]["near"], before["camera"]["near"]);
+    // An open event stream must not hold shutdown up (Drop waits at most 20 s, and panics).
+    let _events = server.events();
+    drop(server);
+}
