@@ -17,50 +17,18 @@ impl GBufferPass {
             "gbuffer",
             &[uniform_entry(0), storage_entry(1), storage_entry(2)],
         );
-        let pipeline_layout = gpu
-            .device
-            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("gbuffer"),
-                bind_group_layouts: &[Some(&layout0)],
-                immediate_size: 0,
-            });
-        let targets = [Some(wgpu::ColorTargetState {
-            format: GBUFFER_FORMAT,
-            blend: None,
-            write_mask: wgpu::ColorWrites::ALL,
-        })];
-        let pipeline = gpu
-            .device
-            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("gbuffer"),
-                layout: Some(&pipeline_layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(vertex_layout())],
-                },
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs_main"),
-                    compilation_options: Default::default(),
-                    targets: &targets,
-                }),
-                primitive: wgpu::PrimitiveState {
-                    cull_mode: Some(wgpu::Face::Back),
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: Default::default(),
-                multiview_mask: None,
-                cache: None,
-            });
+        let pipeline = pipeline(
+            gpu,
+            PipelineSpec {
+                label: "gbuffer",
+                layouts: &[&layout0],
+                module: &module,
+                meshes: true,
+                cull: Some(wgpu::Face::Back),
+                fragment: Some(("fs_main", target(GBUFFER_FORMAT))),
+                depth: Some(depth_test(true, Default::default())),
+            },
+        );
         let bind_group = bind_group(
             gpu,
             "gbuffer",
@@ -96,14 +64,7 @@ impl GBufferPass {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("gbuffer"),
             color_attachments: &attachments,
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: depth,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            }),
+            depth_stencil_attachment: depth_attachment(depth, wgpu::LoadOp::Clear(1.0)),
             timestamp_writes: timestamps,
             ..Default::default()
         });

@@ -32,51 +32,27 @@ impl GlassPass {
                 sampler_entry(6, wgpu::SamplerBindingType::Filtering),
             ],
         );
-        let layouts = [Some(&layout0), shadow_layout];
-        let count = if shadow_layout.is_some() { 2 } else { 1 };
-        let pipeline_layout = gpu
-            .device
-            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("glass"),
-                bind_group_layouts: &layouts[..count],
-                immediate_size: 0,
-            });
+        let mut layouts = vec![&layout0];
+        layouts.extend(shadow_layout);
         let pipeline = |entry: &str, blend: Option<wgpu::BlendState>, depth_write: bool| {
-            gpu.device
-                .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                    label: Some(entry),
-                    layout: Some(&pipeline_layout),
-                    vertex: wgpu::VertexState {
-                        module: &module,
-                        entry_point: Some("vs_main"),
-                        compilation_options: Default::default(),
-                        buffers: &[Some(vertex_layout())],
-                    },
-                    fragment: Some(wgpu::FragmentState {
-                        module: &module,
-                        entry_point: Some(entry),
-                        compilation_options: Default::default(),
-                        targets: &[Some(wgpu::ColorTargetState {
-                            format: HDR_FORMAT,
+            pipeline(
+                gpu,
+                PipelineSpec {
+                    label: entry,
+                    layouts: &layouts,
+                    module: &module,
+                    meshes: true,
+                    cull: Some(wgpu::Face::Back),
+                    fragment: Some((
+                        entry,
+                        wgpu::ColorTargetState {
                             blend,
-                            write_mask: wgpu::ColorWrites::ALL,
-                        })],
-                    }),
-                    primitive: wgpu::PrimitiveState {
-                        cull_mode: Some(wgpu::Face::Back),
-                        ..Default::default()
-                    },
-                    depth_stencil: Some(wgpu::DepthStencilState {
-                        format: DEPTH_FORMAT,
-                        depth_write_enabled: Some(depth_write),
-                        depth_compare: Some(wgpu::CompareFunction::Less),
-                        stencil: Default::default(),
-                        bias: Default::default(),
-                    }),
-                    multisample: Default::default(),
-                    multiview_mask: None,
-                    cache: None,
-                })
+                            ..target(HDR_FORMAT)
+                        },
+                    )),
+                    depth: Some(depth_test(depth_write, Default::default())),
+                },
+            )
         };
         // Premultiplied: src + dst × (tint × transparency), the constant set per window.
         let window_blend = wgpu::BlendState {
@@ -153,14 +129,7 @@ impl GlassPass {
                 "refraction"
             }),
             color_attachments: &attachments,
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: depth,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Load,
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            }),
+            depth_stencil_attachment: depth_attachment(depth, wgpu::LoadOp::Load),
             timestamp_writes: timestamps,
             ..Default::default()
         });

@@ -28,42 +28,20 @@ impl LightingPass {
                 sampler_entry(5, wgpu::SamplerBindingType::Filtering),
             ],
         );
-        let layouts = [Some(&layout0), shadow_layout];
-        let count = if shadow_layout.is_some() { 2 } else { 1 };
-        let pipeline_layout = gpu
-            .device
-            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("lighting"),
-                bind_group_layouts: &layouts[..count],
-                immediate_size: 0,
-            });
-        let pipeline = gpu
-            .device
-            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("lighting"),
-                layout: Some(&pipeline_layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs_main"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: HDR_FORMAT,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                primitive: Default::default(),
-                depth_stencil: None,
-                multisample: Default::default(),
-                multiview_mask: None,
-                cache: None,
-            });
+        let mut layouts = vec![&layout0];
+        layouts.extend(shadow_layout);
+        let pipeline = pipeline(
+            gpu,
+            PipelineSpec {
+                label: "lighting",
+                layouts: &layouts,
+                module: &module,
+                meshes: false,
+                cull: None,
+                fragment: Some(("fs_main", target(HDR_FORMAT))),
+                depth: None,
+            },
+        );
         Self {
             pipeline,
             layout: layout0,

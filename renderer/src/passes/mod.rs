@@ -150,3 +150,92 @@ pub fn color_attachment(
         },
     })
 }
+
+/// What differs between the frame's render pipelines.
+pub struct PipelineSpec<'a> {
+    pub label: &'a str,
+    pub layouts: &'a [&'a wgpu::BindGroupLayout],
+    pub module: &'a wgpu::ShaderModule,
+    /// Draws scene meshes (`vs_main` takes the vertex buffer) rather than a full-screen triangle.
+    pub meshes: bool,
+    pub cull: Option<wgpu::Face>,
+    /// Fragment entry point and its one colour target; none for depth-only passes.
+    pub fragment: Option<(&'a str, wgpu::ColorTargetState)>,
+    pub depth: Option<wgpu::DepthStencilState>,
+}
+
+pub fn pipeline(gpu: &Gpu, spec: PipelineSpec) -> wgpu::RenderPipeline {
+    let layouts: Vec<Option<&wgpu::BindGroupLayout>> =
+        spec.layouts.iter().map(|l| Some(*l)).collect();
+    let pipeline_layout = gpu
+        .device
+        .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(spec.label),
+            bind_group_layouts: &layouts,
+            immediate_size: 0,
+        });
+    let buffers = [Some(vertex_layout())];
+    let targets = [spec.fragment.as_ref().map(|(_, target)| target.clone())];
+    gpu.device
+        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(spec.label),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: spec.module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: if spec.meshes { &buffers } else { &[] },
+            },
+            fragment: spec
+                .fragment
+                .as_ref()
+                .map(|(entry, _)| wgpu::FragmentState {
+                    module: spec.module,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    targets: &targets,
+                }),
+            primitive: wgpu::PrimitiveState {
+                cull_mode: spec.cull,
+                ..Default::default()
+            },
+            depth_stencil: spec.depth,
+            multisample: Default::default(),
+            multiview_mask: None,
+            cache: None,
+        })
+}
+
+/// A colour target without blending.
+pub fn target(format: wgpu::TextureFormat) -> wgpu::ColorTargetState {
+    wgpu::ColorTargetState {
+        format,
+        blend: None,
+        write_mask: wgpu::ColorWrites::ALL,
+    }
+}
+
+/// Depth-tested against `Less`, written or not, with `bias`.
+pub fn depth_test(write: bool, bias: wgpu::DepthBiasState) -> wgpu::DepthStencilState {
+    wgpu::DepthStencilState {
+        format: DEPTH_FORMAT,
+        depth_write_enabled: Some(write),
+        depth_compare: Some(wgpu::CompareFunction::Less),
+        stencil: Default::default(),
+        bias,
+    }
+}
+
+pub fn depth_attachment(
+    view: &wgpu::TextureView,
+    load: wgpu::LoadOp<f32>,
+) -> Option<wgpu::RenderPassDepthStencilAttachment<'_>> {
+    Some(wgpu::RenderPassDepthStencilAttachment {
+        view,
+        depth_ops: Some(wgpu::Operations {
+            load,
+            store: wgpu::StoreOp::Store,
+        }),
+        stencil_ops: None,
+    })
+}

@@ -16,42 +16,26 @@ impl ShadowPass {
     pub fn new(gpu: &Gpu, scene: &GpuScene, resolution: u32) -> Self {
         let module = shader(gpu, Program::Shadow, FeatureSet::default());
         let layout0 = layout(gpu, "shadow", &[uniform_entry(0), storage_entry(1)]);
-        let pipeline_layout = gpu
-            .device
-            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("shadow"),
-                bind_group_layouts: &[Some(&layout0)],
-                immediate_size: 0,
-            });
-        let pipeline = gpu
-            .device
-            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("shadow"),
-                layout: Some(&pipeline_layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(vertex_layout())],
-                },
-                fragment: None,
+        let pipeline = pipeline(
+            gpu,
+            PipelineSpec {
+                label: "shadow",
+                layouts: &[&layout0],
+                module: &module,
+                meshes: true,
                 // No culling: planes and open meshes cast from both sides.
-                primitive: wgpu::PrimitiveState::default(),
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
-                    stencil: Default::default(),
-                    bias: wgpu::DepthBiasState {
+                cull: None,
+                fragment: None,
+                depth: Some(depth_test(
+                    true,
+                    wgpu::DepthBiasState {
                         constant: 2,
                         slope_scale: 1.5,
                         clamp: 0.0,
                     },
-                }),
-                multisample: Default::default(),
-                multiview_mask: None,
-                cache: None,
-            });
+                )),
+            },
+        );
         let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("shadow map"),
             size: wgpu::Extent3d {
@@ -111,14 +95,7 @@ impl ShadowPass {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("shadow"),
             color_attachments: &[],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &self.map,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            }),
+            depth_stencil_attachment: depth_attachment(&self.map, wgpu::LoadOp::Clear(1.0)),
             timestamp_writes: timestamps,
             ..Default::default()
         });
