@@ -14,13 +14,10 @@ all: build
 build:
 	$(CARGO) build --release --workspace
 
-# Until the server exists: bake the default LUT (the uncharted2-blog preset, 0–2 sRGB input),
-# check it against its unbaked recipe, and describe it.
-run: build
-	@mkdir -p $(OUT)
-	$(LUT) bake --preset uncharted2-blog -o $(OUT)/default.cube
-	$(LUT) check $(OUT)/default.cube --against lut-tools/recipes/uncharted2-blog.json --max-delta-e 0.5
-	$(LUT) info $(OUT)/default.cube
+# The live server: installs lavapipe when there is no Vulkan adapter, builds in release, and
+# serves the default scene with the uncharted2-blog LUT on http://127.0.0.1:8080/.
+run: gpu-driver build
+	target/release/kiln serve
 
 # Every test: formatting, lints, the Rust tests (release build, shared with the reference
 # checks; the renderer's on lavapipe), then the reference checks against OpenColorIO and colour-science in a pinned venv.
