@@ -142,6 +142,13 @@ impl GpuScene {
             vertices.extend_from_slice(&mesh.vertices);
             indices.extend_from_slice(&mesh.indices);
         }
+        // Small objects first and big ones (the ground) last: the depth test then rejects the
+        // hidden part of the big surfaces before their fragment shader runs, which is what a
+        // software rasteriser spends its time on.
+        draws.sort_by(|a, b| {
+            let size = |d: &Draw| (d.bounds.1 - d.bounds.0).length();
+            size(a).total_cmp(&size(b))
+        });
         let materials: Vec<MaterialData> = scene.materials.values().map(material_data).collect();
 
         let buffer = |label, contents: &[u8], usage| {
