@@ -1,0 +1,163 @@
+//! Bounded load test (not a test): 16 clients pull frames and 4 push LUTs over loopback against
+//! an in-process `kiln serve` for `--duration` seconds; reports the frame rate beside the idle
+//! rate, and every request that did not succeed.
+//!
+//!   cargo bench -p server --bench load -- [--size 960x540] [--duration 30] [--pullers 16] [--pushers 4]
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use common::{cube_bytes, scaled_lut, try_request, TestServer};
+use server::render::parse_size;
+use server::serve::ServeArgs;
+
+fn arg<T: std::str::FromStr>(name: &str, default: T) -> T {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+#[derive(Default)]
+struct Tally {
+    ok: u64,
+    superseded: u64,
+    failed: Vec<String>,
+    ms: Vec<f64>,
+}
+
+fn pct(values: &mut [f64], p: f64) -> f64 {
+    values.sort_by(f64::total_cmp);
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((values.len() as f64 * p).ceil() as usize).clamp(1, values.len()) - 1;
+    values[i]
+}
+
+fn main() {
+    let size_text: String = arg("--size", "960x540".to_string());
+    let size = parse_size(&size_text).expect("--size WxH");
+    let duration: f64 = arg("--duration", 30.0);
+    let pullers: usize = arg("--pullers", 16);
+    let pushers: usize = arg("--pushers", 4);
+    let server = TestServer::start(ServeArgs::local(size));
+    println!("kiln serve at {size_text} on {}", server.addr);
+    let bodies: Arc<Vec<Vec<u8>>> = Arc::new(
+        (0..16)
+            .map(|i| cube_bytes(&scaled_lut(0.6 + 0.02 * i as f32, 33)))
+            .collect(),
+    );
+
+    std::thread::sleep(Duration::from_secs(2));
+    let a = server.stats();
+    let t0 = Instant::now();
+    std::thread::sleep(Duration::from_secs(5));
+    let b = server.stats();
+    let idle_fps = (b["frames"].as_u64().unwrap_or(0) - a["frames"].as_u64().unwrap_or(0)) as f64
+        / t0.elapsed().as_secs_f64();
+    println!(
+        "idle: {idle_fps:.1} frames/s (frame p50 {} ms)",
+        b["frame_ms"]["p50"]
+    );
+
+    let stop = Arc::new(AtomicBool::new(false));
+    let pulls = Arc::new(Mutex::new(Tally::default()));
+    let pushes = Arc::new(Mutex::new(Tally::default()));
+    let addr = server.addr;
+    let mut threads = Vec::new();
+    for k in 0..pullers {
+        let (stop, tally) = (stop.clone(), pulls.clone());
+        threads.push(std::thread::spawn(move || {
+            let format = if k % 2 == 0 { "png" } else { "jpeg" };
+            let path = format!("/api/frame?format={format}");
+            while !stop.load(Ordering::Relaxed) {
+                let start = Instant::now();
+                let reply = try_request(addr, "GET", &path, &[], b"");
+                let ms = start.elapsed().as_secs_f64() * 1e3;
+                let mut t = tally.lock().unwrap_or_else(|e| e.into_inner());
+                match reply {
+                    Ok(r) if r.status == 200 => {
+                        t.ok += 1;
+                        t.ms.push(ms);
+                    }
+                    Ok(r) => t.failed.push(format!("GET {}: {}", r.status, r.text())),
+                    Err(e) => t.failed.push(format!("GET: {e}")),
+                }
+            }
+        }));
+    }
+    for k in 0..pushers {
+        let (stop, tally, bodies) = (stop.clone(), pushes.clone(), bodies.clone());
+        threads.push(std::thread::spawn(move || {
+            let mut i = k * 3;
+            while !stop.load(Ordering::Relaxed) {
+                let start = Instant::now();
+                let reply = try_request(addr, "PUT", "/api/lut", &[], &bodies[i % bodies.len()]);
+                i += 1;
+                let ms = start.elapsed().as_secs_f64() * 1e3;
+                let mut t = tally.lock().unwrap_or_else(|e| e.into_inner());
+                match reply {
+                    Ok(r) if r.status == 200 => {
+                        t.ms.push(ms);
+                        if r.json()["applied"] == true {
+                            t.ok += 1;
+                        } else {
+                            t.superseded += 1;
+                        }
+                    }
+                    Ok(r) => t.failed.push(format!("PUT {}: {}", r.status, r.text())),
+                    Err(e) => t.failed.push(format!("PUT: {e}")),
+                }
+            }
+        }));
+    }
+    let before = server.stats();
+    let start = Instant::now();
+    std::thread::sleep(Duration::from_secs_f64(duration));
+    let after = server.stats();
+    let secs = start.elapsed().as_secs_f64();
+    stop.store(true, Ordering::Relaxed);
+    for t in threads {
+        t.join().expect("client");
+    }
+    let frames = after["frames"].as_u64().unwrap_or(0) - before["frames"].as_u64().unwrap_or(0);
+    let fps = frames as f64 / secs;
+    let pulls = std::mem::take(&mut *pulls.lock().unwrap_or_else(|e| e.into_inner()));
+    let pushes = std::mem::take(&mut *pushes.lock().unwrap_or_else(|e| e.into_inner()));
+    let (mut pull_ms, mut push_ms) = (pulls.ms.clone(), pushes.ms.clone());
+    println!(
+        "\n{pullers} frame pullers (png/jpeg) + {pushers} LUT pushers (33³ .cube) for {secs:.1} s:"
+    );
+    println!(
+        "  frames {fps:.1}/s under load vs {idle_fps:.1}/s idle ({:+.0}%), failed frames {}",
+        (fps / idle_fps - 1.0) * 100.0,
+        after["failed_frames"]
+    );
+    println!(
+        "  GET /api/frame: {} ok ({:.1}/s), p50 {:.1} ms p99 {:.1} ms, {} failed",
+        pulls.ok,
+        pulls.ok as f64 / secs,
+        pct(&mut pull_ms, 0.5),
+        pct(&mut pull_ms, 0.99),
+        pulls.failed.len()
+    );
+    println!(
+        "  PUT /api/lut: {} shown + {} superseded ({:.1}/s accepted), p50 {:.1} ms p99 {:.1} ms, {} failed",
+        pushes.ok,
+        pushes.superseded,
+        (pushes.ok + pushes.superseded) as f64 / secs,
+        pct(&mut push_ms, 0.5),
+        pct(&mut push_ms, 0.99),
+        pushes.failed.len()
+    );
+    for f in pulls.failed.iter().chain(&pushes.failed).take(10) {
+        println!("  failure: {f}");
+    }
+}
