@@ -13,6 +13,7 @@ pub mod routes;
 pub mod state;
 pub mod static_files;
 pub mod stats;
+pub mod ui_routes;
 pub mod watch;
 
 use std::net::SocketAddr;
@@ -109,6 +110,9 @@ pub fn router(state: AppState) -> Router {
                 .post(routes::put_recipe),
         )
         .route("/api/frame", get(routes::get_frame))
+        .route("/api/frame/before", get(ui_routes::get_frame_before))
+        .route("/api/frame/next", get(ui_routes::get_frame_next))
+        .route("/api/identity", get(ui_routes::get_identity))
         .route("/api/events", get(events::sse))
         .route(
             "/api/camera",

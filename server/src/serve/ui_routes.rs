@@ -1,0 +1,182 @@
+//! Read-only routes the web UI needs: the frame before the LUT (for its before/after split), the
+//! next frame as soon as it is finished (a long poll), and the identity lattice image (to grade
+//! in an external tool and upload back).
+
+use std::time::Duration;
+
+use axum::extract::{RawQuery, State};
+use axum::http::{header, HeaderValue};
+use axum::response::{IntoResponse, Response};
+use lut_tools::color::srgb;
+use lut_tools::formats::{Format, WriteOptions};
+use lut_tools::{Cube, Lut};
+
+use super::errors::ApiError;
+use super::frames::{self, Encoding};
+use super::render_loop::{Pixels, Snapshot, Stage};
+use super::routes::query_param;
+use super::state::AppState;
+
+/// `GET /api/frame/before?format=jpeg|png`: the latest frame without the LUT, i.e. the HDR frame
+/// through an identity LUT: sRGB-encoded and clamped to [0, 1], as 8-bit display values.
+pub async fn get_frame_before(
+    State(state): State<AppState>,
+    RawQuery(query): RawQuery,
+) -> Result<Response, ApiError> {
+    let name = query_param(&query, "format").unwrap_or("jpeg");
+    let encoding = Encoding::from_name(name)
+        .filter(|e| *e != Encoding::Exr)
+        .ok_or_else(|| {
+            ApiError::bad_query(format!(
+                "format `{name}`: png or jpeg (the linear frame is /api/frame?stage=hdr)"
+            ))
+        })?;
+    let hdr = state
+        .engine
+        .read(Stage::Hdr)
+        .await
+        .map_err(ApiError::unavailable)?;
+    let encoded = tokio::task::spawn_blocking(move || {
+        let Pixels::Hdr(pixels) = &*hdr.pixels else {
+            return Err(ApiError::internal("the read-back was not the HDR frame"));
+        };
+        let code = |v: f32| {
+            let v = if v > 0.0 { f64::from(v).min(1.0) } else { 0.0 };
+            (srgb::encode(v) * 255.0).round() as u8
+        };
+        let display: Vec<[u8; 4]> = pixels
+            .iter()
+            .map(|p| [code(p[0]), code(p[1]), code(p[2]), 255])
+            .collect();
+        let snapshot = Snapshot {
+            pixels: std::sync::Arc::new(Pixels::Final(display)),
+            ..hdr
+        };
+        frames::encode(&snapshot, encoding)
+    })
+    .await
+    .map_err(|e| ApiError::internal(e.to_string()))??;
+    let mut response = encoded.bytes.into_response();
+    let h = response.headers_mut();
+    h.insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static(encoding.content_type()),
+    );
+    h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
+    h.insert("x-kiln-frame", HeaderValue::from(encoded.frame));
+    Ok(response)
+}
+
+/// `GET /api/identity?size=33&format=png|exr&max=2`: the identity lattice as an image strip, as
+/// `lut identity` writes it (EXR holds the input values, PNG a fraction of the domain).
+pub async fn get_identity(RawQuery(query): RawQuery) -> Result<Response, ApiError> {
+    let size = match query_param(&query, "size") {
+        None => lut_tools::bake::DEFAULT_SIZE,
+        Some(s) => s
+            .parse::<usize>()
+            .ok()
+            .filter(|n| (2..=lut_tools::lut::MAX_BAKE_SIZE).contains(n))
+            .ok_or_else(|| {
+                ApiError::bad_query(format!(
+                    "size `{s}` is not an integer in 2..={}",
+                    lut_tools::lut::MAX_BAKE_SIZE
+                ))
+            })?,
+    };
+    let max = match query_param(&query, "max") {
+        None => 2.0f32,
+        Some(s) => s
+            .parse::<f32>()
+            .ok()
+            .filter(|m| m.is_finite() && *m > 0.0 && *m <= 16.0)
+            .ok_or_else(|| ApiError::bad_query(format!("max `{s}` is not in (0, 16]")))?,
+    };
+    let format = match query_param(&query, "format").unwrap_or("png") {
+        "png" => Format::Png,
+        "exr" => Format::Exr,
+        other => return Err(ApiError::bad_query(format!("format `{other}`: png or exr"))),
+    };
+    let bytes = tokio::task::spawn_blocking(move || {
+        let mut cube = Cube::identity(size, [0.0; 3], [max; 3])?;
+        if format == Format::Png {
+            let data = cube.data().iter().map(|v| v.map(|c| c / max)).collect();
+            cube = Cube::new(size, [0.0; 3], [max; 3], data)?;
+        }
+        format.write(&Lut::new(cube), WriteOptions::default())
+    })
+    .await
+    .map_err(|e| ApiError::internal(e.to_string()))?
+    .map_err(|e| ApiError::from_lut(&e))?;
+    let content_type = if format == Format::Png {
+        "image/png"
+    } else {
+        "image/x-exr"
+    };
+    let mut response = bytes.into_response();
+    let h = response.headers_mut();
+    h.insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
+    if let Ok(v) = HeaderValue::from_str(&format!(
+        "attachment; filename=\"kiln-identity-{size}.{}\"",
+        format.name()
+    )) {
+        h.insert(header::CONTENT_DISPOSITION, v);
+    }
+    Ok(response)
+}
+
+/// How long `GET /api/frame/next` waits for a newer frame.
+const NEXT_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// `GET /api/frame/next?after=N&format=jpeg|png`: the first finished frame newer than `N`. The
+/// read-back is queued at once, so the render loop answers it as soon as the frame in progress
+/// ends (the frame that a LUT sent just before shows up in), instead of one frame later; the page
+/// asks for one only while it waits for a change, so this is a long poll, never a polling loop.
+pub async fn get_frame_next(
+    State(state): State<AppState>,
+    RawQuery(query): RawQuery,
+) -> Result<Response, ApiError> {
+    let after = match query_param(&query, "after") {
+        None => 0,
+        Some(s) => s
+            .parse::<u64>()
+            .map_err(|_| ApiError::bad_query(format!("after `{s}` is not a frame number")))?,
+    };
+    let name = query_param(&query, "format").unwrap_or("jpeg");
+    let encoding = Encoding::from_name(name)
+        .filter(|e| *e != Encoding::Exr)
+        .ok_or_else(|| ApiError::bad_query(format!("format `{name}`: png or jpeg")))?;
+    let deadline = tokio::time::Instant::now() + NEXT_TIMEOUT;
+    let mut frames = state.engine.frames();
+    let snapshot = loop {
+        frames.borrow_and_update();
+        let snapshot = state
+            .engine
+            .read(Stage::Final)
+            .await
+            .map_err(ApiError::unavailable)?;
+        if snapshot.frame > after {
+            break snapshot;
+        }
+        match tokio::time::timeout_at(deadline, frames.changed()).await {
+            Ok(Ok(())) => {}
+            Ok(Err(_)) => return Err(ApiError::unavailable("the render loop stopped")),
+            Err(_) => return Err(ApiError::unavailable("no new frame in time")),
+        }
+    };
+    let lut_id = snapshot.lut_id.clone();
+    let encoded = tokio::task::spawn_blocking(move || frames::encode(&snapshot, encoding))
+        .await
+        .map_err(|e| ApiError::internal(e.to_string()))??;
+    let mut response = encoded.bytes.into_response();
+    let h = response.headers_mut();
+    h.insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static(encoding.content_type()),
+    );
+    h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
+    h.insert("x-kiln-frame", HeaderValue::from(encoded.frame));
+    if let Ok(v) = HeaderValue::from_str(&lut_id) {
+        h.insert("x-kiln-lut-id", v);
+    }
+    Ok(response)
+}

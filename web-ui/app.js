@@ -1,0 +1,562 @@
+// Kiln's grading page: the live frame (before/after split, orbit camera), the tonemap curve
+// editor, the grade controls and the LUT panel. Plain ES modules, no build step.
+//
+// Data flow: every control edits `state`; `changed()` rebuilds the recipe, validates it here
+// (recipe.js mirrors lut-tools' checks) and, when valid, `sender` PUTs it to /api/recipe. Sends
+// are coalesced: at most two requests in flight and one per `minInterval`, the newest recipe
+// always wins (the server also replaces a LUT still waiting for a frame with a newer one), so a
+// drag never queues stale bakes. The frame is fetched with /api/frame/next (a long poll that the
+// render loop answers as soon as the frame in progress ends) only while a change is on its way;
+// the events stream (/api/events) drives the status bar and tells the page about LUTs from
+// elsewhere (HTTP, file watch).
+
+import { HABLE_PRESETS, PIECEWISE_PRESETS, HABLE_FIELDS, PIECEWISE_FIELDS, presetNames, compileRecipe, resolveTonemap, srgbDecode, srgbEncode, displayEncode } from "./recipe.js";
+
+const $ = (id) => document.getElementById(id);
+const FORMATS = ["cube", "spi3d", "3dl", "csp", "clf", "exr", "png"];
+
+// ---------------------------------------------------------------- state and the recipe
+const GRADE_DEFAULTS = () => ({
+  exposure: 0,
+  cdl: { slope: [1, 1, 1], offset: [0, 0, 0], power: [1, 1, 1], saturation: 1 },
+  multiply: [1, 1, 1],
+  multiplyAfter: false,
+  saturation: 1,
+  contrast: { amount: 1, pivot: 0.18 },
+  lgg: { lift: [0, 0, 0], gamma: [1, 1, 1], gain: [1, 1, 1] },
+});
+const state = {
+  ...GRADE_DEFAULTS(),
+  tonemap: { curve: "hable", preset: "uncharted2-blog", params: { ...HABLE_PRESETS["uncharted2-blog"] } },
+  domainMax: 2,
+  size: 33,
+};
+
+const same = (a, b) => JSON.stringify(a) === JSON.stringify(b);
+
+/** The recipe for `state`: grade ops in a fixed order, then the tonemap. Identity ops are left out. */
+export function buildRecipe(s = state) {
+  const ops = [];
+  if (s.exposure !== 0) ops.push({ op: "exposure", stops: s.exposure });
+  const cdl = s.cdl;
+  if (!same(cdl, GRADE_DEFAULTS().cdl)) ops.push({ op: "cdl", slope: [...cdl.slope], offset: [...cdl.offset], power: [...cdl.power], saturation: cdl.saturation });
+  const multiply = !same(s.multiply, [1, 1, 1]) ? { op: "multiply", rgb: [...s.multiply] } : null;
+  if (multiply && !s.multiplyAfter) ops.push(multiply);
+  if (s.saturation !== 1) ops.push({ op: "saturation", amount: s.saturation });
+  if (s.contrast.amount !== 1) ops.push({ op: "contrast", amount: s.contrast.amount, pivot: s.contrast.pivot });
+  if (!same(s.lgg, GRADE_DEFAULTS().lgg)) ops.push({ op: "lift_gamma_gain", lift: [...s.lgg.lift], gamma: [...s.lgg.gamma], gain: [...s.lgg.gain] });
+  const t = s.tonemap;
+  const tonemap = { op: "tonemap", curve: t.curve };
+  if (t.preset) tonemap.preset = t.preset;
+  for (const f of t.curve === "hable" ? HABLE_FIELDS : PIECEWISE_FIELDS) tonemap[f] = t.params[f];
+  ops.push(tonemap);
+  if (multiply && s.multiplyAfter) ops.push(multiply);
+  return { domain: { shaper: "srgb", max: s.domainMax }, ops, output: "srgb" };
+}
+
+/** Takes what the page can show from a recipe the server already uses. */
+function importRecipe(recipe) {
+  Object.assign(state, GRADE_DEFAULTS());
+  if (recipe.domain?.max) state.domainMax = recipe.domain.max;
+  let seenTonemap = false;
+  for (const op of recipe.ops || []) {
+    switch (op.op) {
+      case "exposure": state.exposure = op.stops; break;
+      case "cdl": state.cdl = { slope: op.slope ?? [1, 1, 1], offset: op.offset ?? [0, 0, 0], power: op.power ?? [1, 1, 1], saturation: op.saturation ?? 1 }; break;
+      case "multiply": state.multiply = [...op.rgb]; state.multiplyAfter = seenTonemap; break;
+      case "saturation": state.saturation = op.amount; break;
+      case "contrast": state.contrast = { amount: op.amount, pivot: op.pivot ?? 0.18 }; break;
+      case "lift_gamma_gain": state.lgg = { lift: op.lift ?? [0, 0, 0], gamma: op.gamma ?? [1, 1, 1], gain: op.gain ?? [1, 1, 1] }; break;
+      case "tonemap": {
+        seenTonemap = true;
+        const r = resolveTonemap(op);
+        if (r.curve) {
+          state.tonemap = { curve: r.family, preset: op.preset ?? "", params: { ...r.curve.params } };
+        }
+        break;
+      }
+      default: break; // white_balance and others: not on this page; the next change drops them
+    }
+  }
+}
+
+// ---------------------------------------------------------------- controls
+/** A labelled slider with a number field, both editing `get()`/`set(v)`. */
+function control(parent, { id, label, min, max, step, get, set, title }) {
+  const row = document.createElement("div");
+  row.className = "ctl";
+  row.innerHTML = `<label for="${id}"></label><input type="range" id="${id}"><input type="number" id="${id}-n">`;
+  row.querySelector("label").textContent = label;
+  if (title) row.title = title;
+  const range = row.children[1], number = row.children[2];
+  range.min = min; range.max = max; range.step = step ?? (max - min) / 1000;
+  number.step = "any";
+  number.setAttribute("aria-label", `${label} (value)`);
+  const show = () => { const v = get(); range.value = v; number.value = +(+v).toPrecision(6); };
+  range.addEventListener("input", (e) => { set(+range.value); number.value = +(+range.value).toPrecision(6); changed(e); });
+  number.addEventListener("input", (e) => { const v = number.value === "" ? NaN : +number.value; set(v); if (Number.isFinite(v)) range.value = v; changed(e); });
+  row.show = show;
+  show();
+  parent.appendChild(row);
+  controls.push(row);
+  return row;
+}
+const controls = [];
+const refreshControls = () => { controls.forEach((c) => c.show()); $("multiply-after").checked = state.multiplyAfter; };
+
+const RGB = ["R", "G", "B"];
+function buildGrade() {
+  const root = $("grade-controls");
+  const heading = (t) => { const h = document.createElement("h3"); h.textContent = t; root.appendChild(h); };
+  heading("Exposure");
+  control(root, { id: "exposure", label: "exposure (stops)", min: -4, max: 4, step: 0.01, get: () => state.exposure, set: (v) => (state.exposure = v) });
+  heading("CDL");
+  for (const [key, lo, hi] of [["slope", 0, 2], ["offset", -0.2, 0.2], ["power", 0.2, 3]]) {
+    RGB.forEach((ch, i) => control(root, { id: `cdl-${key}-${i}`, label: `${key} ${ch}`, min: lo, max: hi, get: () => state.cdl[key][i], set: (v) => (state.cdl[key][i] = v) }));
+  }
+  control(root, { id: "cdl-saturation", label: "saturation", min: 0, max: 2, get: () => state.cdl.saturation, set: (v) => (state.cdl.saturation = v) });
+  heading("Multiply (tint)");
+  RGB.forEach((ch, i) => control(root, { id: `multiply-${i}`, label: `multiply ${ch}`, min: 0, max: 2, get: () => state.multiply[i], set: (v) => (state.multiply[i] = v) }));
+  heading("Saturation and contrast");
+  control(root, { id: "saturation", label: "saturation", min: 0, max: 2, get: () => state.saturation, set: (v) => (state.saturation = v) });
+  control(root, { id: "contrast", label: "contrast", min: 0.25, max: 3, get: () => state.contrast.amount, set: (v) => (state.contrast.amount = v) });
+  control(root, { id: "pivot", label: "contrast pivot", min: 0.01, max: 1, get: () => state.contrast.pivot, set: (v) => (state.contrast.pivot = v) });
+  heading("Lift / gamma / gain");
+  for (const [key, lo, hi] of [["lift", -0.5, 0.5], ["gamma", 0.2, 3], ["gain", 0, 2]]) {
+    RGB.forEach((ch, i) => control(root, { id: `lgg-${key}-${i}`, label: `${key} ${ch}`, min: lo, max: hi, get: () => state.lgg[key][i], set: (v) => (state.lgg[key][i] = v) }));
+  }
+  const tint = $("tint");
+  tint.addEventListener("input", (e) => {
+    const hex = tint.value;
+    state.multiply = [1, 3, 5].map((k) => +srgbDecode(parseInt(hex.slice(k, k + 2), 16) / 255).toFixed(4));
+    refreshControls();
+    changed(e);
+  });
+  $("cyan").addEventListener("click", (e) => {
+    // lut-tools/recipes/uncharted4-talk-cyan.json: multiply [0.85, 1, 1] after the curve.
+    state.multiply = [0.85, 1, 1];
+    state.multiplyAfter = true;
+    refreshControls();
+    changed(e);
+  });
+  $("multiply-after").addEventListener("change", (e) => { state.multiplyAfter = $("multiply-after").checked; changed(e); });
+  $("reset-grade").addEventListener("click", (e) => { Object.assign(state, GRADE_DEFAULTS()); refreshControls(); changed(e); });
+}
+
+const HABLE_RANGES = { shoulder_strength: [0, 1], linear_strength: [0, 1], linear_angle: [0, 1], toe_strength: [0, 1], toe_numerator: [0, 0.1], toe_denominator: [0, 1], white_point: [0, 20], exposure_bias: [-4, 4] };
+const PIECEWISE_RANGES = { toe_strength: [0, 1], toe_length: [0, 1], shoulder_strength: [0, 16], shoulder_length: [0.00001, 1], shoulder_angle: [0, 1], gamma: [0.1, 3], exposure_bias: [-4, 4] };
+const HABLE_LABELS = { shoulder_strength: "shoulder A", linear_strength: "linear B", linear_angle: "linear angle C", toe_strength: "toe D", toe_numerator: "toe num. E", toe_denominator: "toe denom. F", white_point: "white point W", exposure_bias: "bias (stops)" };
+
+function buildTonemapParams() {
+  const root = $("tonemap-params");
+  root.replaceChildren();
+  controls.splice(0, controls.length, ...controls.filter((c) => !c.dataset.tonemap));
+  const t = state.tonemap;
+  const hable = t.curve === "hable";
+  for (const f of hable ? HABLE_FIELDS : PIECEWISE_FIELDS) {
+    let [lo, hi] = (hable ? HABLE_RANGES : PIECEWISE_RANGES)[f];
+    const v = t.params[f];
+    if (v < lo || v > hi) { lo = Math.min(lo, v - Math.abs(v)); hi = Math.max(hi, v + Math.abs(v)); }
+    const row = control(root, { id: `tm-${f}`, label: hable ? HABLE_LABELS[f] : f.replace(/_/g, " "), title: f, min: lo, max: hi, get: () => state.tonemap.params[f], set: (x) => (state.tonemap.params[f] = x) });
+    row.dataset.tonemap = f;
+  }
+  const presets = $("preset");
+  presets.replaceChildren(...presetNames().filter(([, fam]) => fam === t.curve).map(([n]) => new Option(n, n)), new Option("(custom)", ""));
+  presets.value = t.preset && presetNames().some(([n]) => n === t.preset) ? t.preset : "";
+  $("curve-family").value = t.curve;
+}
+
+function setPreset(name) {
+  const fam = presetNames().find(([n]) => n === name)?.[1] ?? state.tonemap.curve;
+  const base = fam === "hable" ? HABLE_PRESETS[name] : PIECEWISE_PRESETS[name];
+  state.tonemap = { curve: fam, preset: name, params: { ...(base ?? state.tonemap.params) } };
+  buildTonemapParams();
+}
+
+// ---------------------------------------------------------------- validation and the curve
+let compiled = null;
+
+function showValidation(result) {
+  const tmErr = $("tonemap-error"), grErr = $("grade-error"), warn = $("tonemap-warning");
+  document.querySelectorAll("[aria-invalid=true]").forEach((el) => el.removeAttribute("aria-invalid"));
+  tmErr.hidden = grErr.hidden = true;
+  if (!result.ok) {
+    const box = result.op === "tonemap" ? tmErr : grErr;
+    box.textContent = `${result.field}: ${result.message} — not sent`;
+    box.hidden = false;
+    const f = result.opField && result.opField.replace(/\[\d\]$/, "");
+    if (result.op === "tonemap" && f) {
+      for (const id of [`tm-${f}`, `tm-${f}-n`]) $(id)?.setAttribute("aria-invalid", "true");
+    }
+    return;
+  }
+  warn.hidden = result.warnings.length === 0;
+  warn.textContent = result.warnings.join("; ");
+}
+
+function drawCurve() {
+  const cv = $("curve"), g = cv.getContext("2d");
+  const W = cv.width, H = cv.height, pad = 22;
+  const max = state.domainMax;
+  g.fillStyle = "#0a0a0a"; g.fillRect(0, 0, W, H);
+  const X = (u) => pad + (u / max) * (W - pad - 6), Y = (y) => H - pad - y * (H - pad - 8);
+  g.strokeStyle = "#2a2a2a"; g.lineWidth = 1; g.font = "10px system-ui"; g.fillStyle = "#777";
+  for (let u = 0; u <= max + 1e-9; u += 0.5) { g.beginPath(); g.moveTo(X(u), Y(0)); g.lineTo(X(u), Y(1)); g.stroke(); g.fillText(u.toFixed(1), X(u) - 7, H - 8); }
+  for (const y of [0, 0.5, 1]) { g.beginPath(); g.moveTo(X(0), Y(y)); g.lineTo(X(max), Y(y)); g.stroke(); g.fillText(y.toFixed(1), 2, Y(y) + 3); }
+  const legend = $("curve-legend");
+  const r = resolveTonemap(buildRecipe().ops.find((o) => o.op === "tonemap"));
+  if (r.error) { legend.textContent = "the curve is invalid"; return; }
+  const curve = r.curve;
+  const N = 240;
+  // The whole recipe on the grey axis, per channel (thin), when the grade is not neutral.
+  if (compiled?.ok && buildRecipe().ops.length > 1) {
+    ["#f66", "#6f6", "#69f"].forEach((col, c) => {
+      g.strokeStyle = col; g.globalAlpha = 0.6; g.beginPath();
+      for (let i = 0; i <= N; i++) { const u = (i / N) * max; const y = compiled.eval([u, u, u])[c]; i ? g.lineTo(X(u), Y(y)) : g.moveTo(X(u), Y(y)); }
+      g.stroke(); g.globalAlpha = 1;
+    });
+  }
+  // The tonemap alone: display sRGB out against the sRGB-encoded LUT input.
+  g.strokeStyle = "#eee"; g.lineWidth = 2; g.beginPath();
+  for (let i = 0; i <= N; i++) {
+    const u = (i / N) * max;
+    const y = displayEncode(curve.eval(srgbDecode(u)));
+    i ? g.lineTo(X(u), Y(Number.isFinite(y) ? y : 0)) : g.moveTo(X(u), Y(y));
+  }
+  g.stroke(); g.lineWidth = 1;
+  const wp = curve.whitePoint();
+  if (wp === null) {
+    legend.textContent = "white point: W = 0, unnormalised curve";
+  } else {
+    const uw = srgbEncode(wp);
+    const inside = uw <= max;
+    g.strokeStyle = "#fc6"; g.setLineDash([3, 3]); g.beginPath(); g.moveTo(X(Math.min(uw, max)), Y(0)); g.lineTo(X(Math.min(uw, max)), Y(1)); g.stroke(); g.setLineDash([]);
+    g.fillStyle = "#fc6"; g.fillText(inside ? "W" : "W →", X(Math.min(uw, max)) - (inside ? 3 : 22), 12);
+    legend.textContent = `white point: linear ${wp.toFixed(3)} = input ${uw.toFixed(3)} sRGB${inside ? "" : " (beyond the domain, at the right edge)"} · x: LUT input (sRGB-encoded, 0–${max}) · y: display sRGB`;
+  }
+}
+
+// ---------------------------------------------------------------- sending (coalesced)
+const sender = { inFlight: 0, dirty: false, lastSent: 0, minInterval: 30, timer: 0, seq: 0, sentSeq: 0 };
+const ourIds = new Set();
+const latency = { inputs: [], applied: [], paints: [], samples: [] };
+
+function changed(event) {
+  const t = event?.timeStamp ?? performance.now();
+  compiled = compileRecipe(buildRecipe());
+  showValidation(compiled);
+  drawCurve();
+  if (!compiled.ok) {
+    sender.dirty = false; // nothing is sent for an invalid curve
+    latency.inputs = [];
+    return;
+  }
+  latency.inputs.push({ seq: ++sender.seq, t });
+  sender.dirty = true;
+  pump();
+}
+
+function pump() {
+  if (!sender.dirty || sender.inFlight >= 2) return;
+  const wait = sender.lastSent + sender.minInterval - performance.now();
+  if (wait > 0) { if (!sender.timer) sender.timer = setTimeout(() => { sender.timer = 0; pump(); }, wait); return; }
+  sender.dirty = false;
+  sendRecipe(buildRecipe(), sender.seq);
+}
+
+async function sendRecipe(recipe, seq) {
+  sender.inFlight++;
+  sender.lastSent = performance.now();
+  watchFrames();
+  try {
+    const res = await fetch(`/api/recipe?size=${state.size}`, { method: "PUT", headers: { "content-type": "application/json" }, body: JSON.stringify(recipe) });
+    const body = await res.json().catch(() => ({}));
+    if (!res.ok) {
+      showError(`${res.status} ${body.error ?? ""}: ${body.detail ?? res.statusText}`);
+      latency.inputs = latency.inputs.filter((i) => i.seq > seq);
+      return;
+    }
+    ourIds.add(body.id);
+    if ($("st-lut").textContent === body.id) showLut(body.id, body.source);
+    if (body.bake_ms) sender.minInterval = Math.max(30, body.bake_ms * 1.5);
+    if (body.applied) {
+      clearError("ui");
+      $("st-reload").textContent = `${body.latency_ms.toFixed(0)} ms server`;
+      latency.applied.push({ seq, frame: body.frame });
+      resolveLatencies();
+    }
+  } catch (e) {
+    showError(`sending the recipe failed: ${e.message}`);
+  } finally {
+    sender.inFlight--;
+    pump();
+  }
+}
+
+// Input → painted: an input is on screen once a frame at or after the one that first showed a
+// recipe sent after it has been painted.
+function resolveLatencies() {
+  for (const a of latency.applied) {
+    const p = latency.paints.find((q) => q.frame >= a.frame);
+    if (!p) continue;
+    a.done = true;
+    const shown = latency.inputs.filter((i) => i.seq <= a.seq);
+    latency.inputs = latency.inputs.filter((i) => i.seq > a.seq);
+    for (const i of shown) latency.samples.push(p.t - i.t);
+    if (shown.length) {
+      const ms = p.t - shown[shown.length - 1].t;
+      $("st-reload").textContent = `${ms.toFixed(0)} ms input→paint`;
+    }
+  }
+  latency.applied = latency.applied.filter((a) => !a.done);
+  if (latency.paints.length > 64) latency.paints.splice(0, latency.paints.length - 64);
+}
+
+// ---------------------------------------------------------------- frames
+const view = { painted: 0, lut: null, polling: false, again: false, width: 0, height: 0 };
+
+/** Keeps one /api/frame/next request outstanding while something is on its way. */
+function watchFrames() {
+  if (view.polling) { view.again = true; return; }
+  pollFrame();
+}
+
+async function pollFrame() {
+  view.polling = true;
+  view.again = false;
+  try {
+    const res = await fetch(`/api/frame/next?format=jpeg&after=${view.painted}`, { cache: "no-store" });
+    if (!res.ok) throw new Error(`${res.status}`);
+    const frame = +res.headers.get("x-kiln-frame");
+    const lut = res.headers.get("x-kiln-lut-id");
+    const bitmap = await createImageBitmap(await res.blob());
+    if (frame > view.painted) {
+      paint($("after"), bitmap);
+      view.painted = frame;
+      view.lut = lut;
+      await afterPaint();
+      latency.paints.push({ frame, t: performance.now() });
+      window.__kiln.painted = { frame, lut };
+      resolveLatencies();
+    }
+    bitmap.close();
+  } catch (e) {
+    if (e.name !== "AbortError") await new Promise((r) => setTimeout(r, 200));
+  } finally {
+    view.polling = false;
+  }
+  const waiting = sender.inFlight > 0 || sender.dirty || latency.applied.length > 0 || camera.inFlight || view.again || (frameEvents.lut && frameEvents.lut !== view.lut);
+  if (waiting) pollFrame();
+}
+
+function paint(canvas, bitmap) {
+  if (canvas.width !== bitmap.width || canvas.height !== bitmap.height) { canvas.width = bitmap.width; canvas.height = bitmap.height; }
+  canvas.getContext("2d").drawImage(bitmap, 0, 0);
+  $("noframe").hidden = true;
+}
+
+// Resolves once the frame holding the last canvas change has been painted.
+const afterPaint = () => new Promise((r) => requestAnimationFrame(() => { const ch = new MessageChannel(); ch.port1.onmessage = () => r(); ch.port2.postMessage(0); }));
+
+let beforeLoading = false;
+async function loadBefore() {
+  if (!$("compare").checked || beforeLoading) return;
+  beforeLoading = true;
+  try {
+    const res = await fetch("/api/frame/before?format=jpeg", { cache: "no-store" });
+    if (res.ok) paint($("before"), await createImageBitmap(await res.blob()));
+  } finally { beforeLoading = false; }
+}
+
+function layoutSplit() {
+  const on = $("compare").checked;
+  const before = $("before"), line = $("split-line"), stage = $("stage"), after = $("after");
+  before.hidden = line.hidden = !on;
+  $("split").disabled = !on;
+  if (!on) return;
+  // The drawn image's box inside the stage (object-fit: contain).
+  const sw = stage.clientWidth, sh = stage.clientHeight;
+  const scale = Math.min(sw / after.width, sh / after.height);
+  const w = after.width * scale, left = (sw - w) / 2;
+  const x = left + (w * $("split").value) / 100;
+  before.style.clipPath = `inset(0 ${sw - x}px 0 0)`;
+  line.style.left = `${x - 1}px`;
+}
+
+// ---------------------------------------------------------------- camera orbit
+const camera = { cam: null, yaw: 0, pitch: 0, radius: 1, inFlight: false, dirty: false };
+
+async function loadCamera() {
+  const res = await fetch("/api/camera");
+  if (!res.ok) return;
+  camera.cam = (await res.json()).camera;
+  const [px, py, pz] = camera.cam.position, [tx, ty, tz] = camera.cam.target;
+  const d = [px - tx, py - ty, pz - tz];
+  camera.radius = Math.hypot(...d);
+  camera.yaw = Math.atan2(d[0], d[2]);
+  camera.pitch = Math.asin(d[1] / camera.radius);
+}
+
+function orbit(dYaw, dPitch) {
+  if (!camera.cam) return;
+  camera.yaw += dYaw;
+  camera.pitch = Math.max(-1.45, Math.min(1.45, camera.pitch + dPitch));
+  camera.dirty = true;
+  sendCamera();
+}
+
+async function sendCamera() {
+  if (camera.inFlight || !camera.dirty) return;
+  camera.dirty = false;
+  camera.inFlight = true;
+  const [tx, ty, tz] = camera.cam.target, r = camera.radius;
+  const position = [tx + r * Math.cos(camera.pitch) * Math.sin(camera.yaw), ty + r * Math.sin(camera.pitch), tz + r * Math.cos(camera.pitch) * Math.cos(camera.yaw)];
+  watchFrames();
+  try {
+    const res = await fetch("/api/camera", { method: "PUT", headers: { "content-type": "application/json" }, body: JSON.stringify({ position }) });
+    if (!res.ok) { const b = await res.json().catch(() => ({})); showError(`camera: ${b.detail ?? res.status}`); }
+  } finally {
+    camera.inFlight = false;
+    if (camera.dirty) sendCamera(); else { loadBefore(); watchFrames(); }
+  }
+}
+
+function setupStage() {
+  const stage = $("stage");
+  let drag = null;
+  stage.addEventListener("pointerdown", (e) => { drag = { x: e.clientX, y: e.clientY }; stage.setPointerCapture(e.pointerId); stage.classList.add("dragging"); });
+  stage.addEventListener("pointermove", (e) => {
+    if (!drag) return;
+    const dx = e.clientX - drag.x, dy = e.clientY - drag.y;
+    drag = { x: e.clientX, y: e.clientY };
+    orbit(-dx * 0.008, dy * 0.008);
+  });
+  const end = () => { drag = null; stage.classList.remove("dragging"); };
+  stage.addEventListener("pointerup", end);
+  stage.addEventListener("pointercancel", end);
+  stage.addEventListener("keydown", (e) => {
+    const step = e.shiftKey ? 0.2 : 0.05;
+    const moves = { ArrowLeft: [step, 0], ArrowRight: [-step, 0], ArrowUp: [0, -step], ArrowDown: [0, step] };
+    if (moves[e.key]) { e.preventDefault(); orbit(...moves[e.key]); }
+  });
+  $("compare").addEventListener("change", () => { layoutSplit(); loadBefore(); });
+  $("split").addEventListener("input", layoutSplit);
+  new ResizeObserver(layoutSplit).observe(stage);
+}
+
+// ---------------------------------------------------------------- LUT panel
+function setupLutPanel() {
+  $("cube-size").addEventListener("change", (e) => { state.size = +$("cube-size").value; changed(e); });
+  $("downloads").append(...FORMATS.map((f) => { const a = document.createElement("a"); a.href = `/api/lut?format=${f}`; a.textContent = `.${f}`; a.download = ""; return a; }));
+  const identity = $("identity");
+  for (const f of ["png", "exr"]) {
+    const a = document.createElement("a");
+    a.textContent = `.${f}`;
+    a.download = "";
+    a.id = `identity-${f}`;
+    identity.append(a);
+  }
+  const setIdentity = () => { for (const f of ["png", "exr"]) $(`identity-${f}`).href = `/api/identity?size=${state.size}&format=${f}&max=${state.domainMax}`; };
+  setIdentity();
+  $("cube-size").addEventListener("change", setIdentity);
+  const drop = $("drop"), file = $("lut-file");
+  drop.addEventListener("dragover", (e) => { e.preventDefault(); drop.classList.add("over"); });
+  drop.addEventListener("dragleave", () => drop.classList.remove("over"));
+  drop.addEventListener("drop", (e) => { e.preventDefault(); drop.classList.remove("over"); if (e.dataTransfer.files[0]) upload(e.dataTransfer.files[0]); });
+  drop.addEventListener("keydown", (e) => { if (e.key === "Enter" || e.key === " ") { e.preventDefault(); file.click(); } });
+  file.addEventListener("change", () => { if (file.files[0]) upload(file.files[0]); file.value = ""; });
+}
+
+async function upload(f) {
+  const ext = f.name.split(".").pop().toLowerCase();
+  const query = FORMATS.includes(ext) ? `?format=${ext}` : "";
+  watchFrames();
+  try {
+    const res = await fetch(`/api/lut${query}`, { method: "PUT", body: f });
+    const body = await res.json().catch(() => ({}));
+    if (!res.ok) { showError(`${f.name}: ${body.detail ?? res.statusText}`); return; }
+    ourIds.add(body.id);
+    if ($("st-lut").textContent === body.id) showLut(body.id, body.source);
+    clearError("ui");
+  } catch (e) {
+    showError(`${f.name}: upload failed: ${e.message}`);
+  }
+}
+
+// ---------------------------------------------------------------- status bar and events
+const frameEvents = { lut: null };
+function showError(message) { $("st-error").textContent = message; }
+function clearError() { $("st-error").textContent = ""; }
+
+function showLut(id, source) {
+  $("st-lut").textContent = id;
+  const names = { http: "HTTP", watch: "file watch", startup: "start-up" };
+  $("st-source").textContent = ourIds.has(id) ? "(UI)" : `(${names[source] ?? source})`;
+}
+
+function setupEvents() {
+  const events = new EventSource("/api/events");
+  events.addEventListener("frame", (e) => {
+    const d = JSON.parse(e.data);
+    $("st-frame").textContent = d.frame;
+    $("st-frame-ms").textContent = `${d.ms.toFixed(1)} ms`;
+    frameEvents.lut = d.lut;
+    if (d.lut !== view.lut && !view.polling) watchFrames();
+  });
+  events.addEventListener("lut", (e) => {
+    const d = JSON.parse(e.data);
+    showLut(d.id, d.source);
+    if (!ourIds.has(d.id)) $("st-reload").textContent = `${d.latency_ms.toFixed(0)} ms ${d.source}`;
+    clearError();
+    watchFrames();
+  });
+  events.addEventListener("error", (e) => {
+    if (!e.data) return; // the connection's own error; EventSource reconnects by itself
+    const d = JSON.parse(e.data);
+    showError(`${d.source}${d.path ? ` ${d.path}` : ""}: ${d.message}`);
+  });
+  events.addEventListener("watch", (e) => {
+    const d = JSON.parse(e.data);
+    if (d.change === "removed") showError(`watch: ${d.path} was removed; the LUT in use stays`);
+  });
+}
+
+// ---------------------------------------------------------------- start
+async function start() {
+  window.__kiln = {
+    state, buildRecipe, latency, sender, painted: null, ready: false,
+    /** Nothing pending: no input waiting, no request in flight, and the LUT last applied is painted. */
+    settled: () => !sender.dirty && sender.inFlight === 0 && latency.inputs.length === 0 && latency.applied.length === 0 &&
+      !camera.inFlight && !view.polling && view.painted > 0 && (!frameEvents.lut || frameEvents.lut === view.lut),
+  };
+  try {
+    const res = await fetch("/api/recipe");
+    if (res.ok) importRecipe(await res.json());
+  } catch { /* a LUT that did not come from a recipe: keep the defaults */ }
+  const stats = await fetch("/api/stats").then((r) => (r.ok ? r.json() : null)).catch(() => null);
+  if (stats?.lut) { showLut(stats.lut.id, stats.lut.source); if (stats.lut.size) { state.size = stats.lut.size; if ([...$("cube-size").options].some((o) => +o.value === stats.lut.size)) $("cube-size").value = stats.lut.size; } }
+  buildGrade();
+  buildTonemapParams();
+  $("multiply-after").checked = state.multiplyAfter;
+  $("curve-family").addEventListener("change", (e) => {
+    const fam = $("curve-family").value;
+    setPreset(fam === "hable" ? "uncharted2-blog" : "piecewise-default");
+    changed(e);
+  });
+  $("preset").addEventListener("change", (e) => {
+    if ($("preset").value) setPreset($("preset").value);
+    else state.tonemap.preset = "";
+    changed(e);
+  });
+  setupLutPanel();
+  setupStage();
+  setupEvents();
+  compiled = compileRecipe(buildRecipe());
+  showValidation(compiled);
+  drawCurve();
+  await loadCamera().catch(() => {});
+  watchFrames();
+  window.__kiln.ready = true;
+}
+
+start();
