@@ -176,7 +176,7 @@ function setPreset(name) {
 // ---------------------------------------------------------------- validation and the curve
 let compiled = null;
 
-function showValidation(result) {
+function showValidation(result, source) {
   const tmErr = $("tonemap-error"), grErr = $("grade-error"), warn = $("tonemap-warning");
   document.querySelectorAll("[aria-invalid=true]").forEach((el) => el.removeAttribute("aria-invalid"));
   tmErr.hidden = grErr.hidden = true;
@@ -188,6 +188,8 @@ function showValidation(result) {
     if (result.op === "tonemap" && f) {
       for (const id of [`tm-${f}`, `tm-${f}-n`]) $(id)?.setAttribute("aria-invalid", "true");
     }
+    // The control being edited too (a pole is reported on shoulder_strength, as lut-tools does).
+    if (source?.target?.closest?.(".ctl")) source.target.setAttribute("aria-invalid", "true");
     return;
   }
   warn.hidden = result.warnings.length === 0;
@@ -244,7 +246,7 @@ const latency = { inputs: [], applied: [], paints: [], samples: [] };
 function changed(event) {
   const t = event?.timeStamp ?? performance.now();
   compiled = compileRecipe(buildRecipe());
-  showValidation(compiled);
+  showValidation(compiled, event);
   drawCurve();
   if (!compiled.ok) {
     sender.dirty = false; // nothing is sent for an invalid curve

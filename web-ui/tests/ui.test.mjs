@@ -1,0 +1,194 @@
+// The grading page in a real browser (headless Debian Chromium) against a real `kiln serve` at
+// 480×270. Screenshots of the main states go to out/web-ui/.
+import { test, before, after } from "node:test";
+import assert from "node:assert/strict";
+import { mkdtempSync, writeFileSync } from "node:fs";
+import os from "node:os";
+import path from "node:path";
+import { startServer, launch, openPage, settle, canvasMean, diffAgainst, luma, ARTIFACTS } from "./harness.mjs";
+
+const dir = mkdtempSync(path.join(os.tmpdir(), "kiln-web-ui-"));
+const watched = path.join(dir, "watched.cube");
+let server, browser, page, errors;
+const shot = (name) => page.screenshot({ path: path.join(ARTIFACTS, `${name}.png`) });
+const putCount = () => { let n = 0; const on = (r) => { if (r.method() === "PUT" && r.url().includes("/api/recipe")) n++; }; page.on("request", on); return { get: () => n, stop: () => page.off("request", on) }; };
+
+/** A 2³ .cube over 0–2 whose output is a quarter of its input: a much darker frame. */
+function darkCube() {
+  let s = "TITLE \"dark\"\nLUT_3D_SIZE 2\nDOMAIN_MIN 0 0 0\nDOMAIN_MAX 2 2 2\n";
+  for (let b = 0; b < 2; b++) for (let g = 0; g < 2; g++) for (let r = 0; r < 2; r++) s += `${r * 0.25} ${g * 0.25} ${b * 0.25}\n`;
+  return s;
+}
+
+before(async () => {
+  server = await startServer({ args: ["--watch", watched, "--watch-timeout-ms", "300", "--debounce-ms", "20"] });
+  browser = await launch();
+  ({ page, errors } = await openPage(browser, server.url));
+  await settle(page);
+});
+
+after(async () => {
+  try { if (browser) await browser.close(); } finally { if (server) await server.stop(); }
+});
+
+test("the page loads with no console errors, every control labelled", async () => {
+  await shot("01-loaded");
+  assert.deepEqual(errors, []);
+  const unlabelled = await page.evaluate(() => [...document.querySelectorAll("input, select, button")]
+    .filter((el) => el.type !== "file" && !(el.labels?.length || el.getAttribute("aria-label") || el.textContent.trim()))
+    .map((el) => el.id));
+  assert.deepEqual(unlabelled, []);
+  assert.match(await page.textContent("#st-lut"), /^[0-9a-f]{16}$/);
+  assert.match(await page.textContent("#st-source"), /start-up/);
+});
+
+test("moving the exposure slider gives a brighter frame", async () => {
+  const before = luma(await canvasMean(page));
+  const framesBefore = (await page.evaluate(() => window.__kiln.painted)).frame;
+  await page.locator("#exposure").fill("1.5");
+  await settle(page);
+  const now = await page.evaluate(() => window.__kiln.painted);
+  const brighter = luma(await canvasMean(page));
+  assert.ok(now.frame > framesBefore, "a new frame was painted");
+  assert.ok(brighter > before + 10, `brighter: ${before.toFixed(1)} → ${brighter.toFixed(1)}`);
+  assert.equal(await page.textContent("#st-lut"), now.lut);
+  assert.equal(await page.textContent("#st-source"), "(UI)");
+  await shot("02-exposure");
+  await page.click("#reset-grade");
+  await settle(page);
+});
+
+test("picking a preset gives the frame the server renders for that recipe", async () => {
+  await page.selectOption("#preset", "uncharted2-gdc");
+  await settle(page);
+  const ui = await page.evaluate(() => window.__kiln.painted);
+  await shot("03-preset-gdc");
+  // The server's own bake of the plain preset is the same LUT (the id is a content hash)...
+  const res = await fetch(`${server.url}/api/recipe`, { method: "PUT", body: JSON.stringify({ ops: [{ op: "tonemap", preset: "uncharted2-gdc" }] }) });
+  assert.equal(res.status, 200);
+  const applied = await res.json();
+  assert.equal(applied.id, ui.lut, "the page sent the preset's recipe");
+  // ...and its render matches the painted frame (PNG against the page's JPEG: within 2 codes).
+  await settle(page);
+  const diff = await diffAgainst(page, "/api/frame?format=png");
+  assert.ok(diff < 2, `mean abs difference ${diff.toFixed(2)} codes`);
+  const talk = luma(await canvasMean(page));
+  await page.selectOption("#preset", "uncharted4-talk");
+  await settle(page);
+  assert.notEqual(luma(await canvasMean(page)).toFixed(2), talk.toFixed(2), "another preset changes the frame");
+  await page.selectOption("#curve-family", "hable-piecewise");
+  await settle(page);
+  assert.equal(await page.inputValue("#preset"), "piecewise-default");
+  await shot("04-piecewise");
+  await page.selectOption("#curve-family", "hable");
+  await settle(page);
+});
+
+test("an invalid curve parameter shows the error and sends nothing", async () => {
+  let puts = putCount();
+  await page.locator("#tm-toe_denominator-n").fill("0");
+  await page.waitForSelector("#tonemap-error:not([hidden])");
+  assert.match(await page.textContent("#tonemap-error"), /toe_denominator.*must not be 0/);
+  await page.waitForTimeout(500);
+  assert.equal(puts.get(), 0, "no recipe was sent for F = 0");
+  puts.stop();
+  await page.locator("#tm-toe_denominator-n").fill("0.3");
+  await settle(page);
+  puts = putCount();
+  await page.locator("#tm-toe_strength-n").fill("-1");
+  assert.match(await page.textContent("#tonemap-error"), /pole/);
+  assert.equal(await page.getAttribute("#tm-toe_strength-n", "aria-invalid"), "true", "the edited field is marked");
+  assert.equal(await page.getAttribute("#tm-shoulder_strength-n", "aria-invalid"), "true", "the field lut-tools names is marked");
+  await shot("05-invalid");
+  await page.waitForTimeout(500);
+  assert.equal(puts.get(), 0, "no recipe was sent for a pole");
+  puts.stop();
+  await page.locator("#tm-toe_strength-n").fill("0.2");
+  await settle(page);
+  assert.equal(await page.isHidden("#tonemap-error"), true);
+});
+
+test("a recipe the server refuses (422) is shown in the status bar", async () => {
+  const isRecipe = (u) => u.pathname === "/api/recipe";
+  // The page would never send this; swap the body on the way so that the server's own check runs.
+  const bad = JSON.stringify({ ops: [{ op: "tonemap", preset: "uncharted2-blog", toe_denominator: 0 }] });
+  await page.route(isRecipe, async (route) => route.fulfill({ response: await route.fetch({ postData: bad }) }));
+  await page.locator("#exposure").fill("0.25");
+  await page.waitForFunction(() => /422/.test(document.getElementById("st-error").textContent)).catch(async (e) => {
+    throw new Error(`${e.message}; status bar: ${await page.textContent("#status")}`);
+  });
+  assert.match(await page.textContent("#st-error"), /toe_denominator/);
+  await page.unroute(isRecipe);
+  await page.locator("#exposure").fill("0");
+  await settle(page);
+  assert.equal(await page.textContent("#st-error"), "");
+});
+
+test("uploading a .cube changes the frame", async () => {
+  const before = luma(await canvasMean(page));
+  await page.setInputFiles("#lut-file", { name: "dark.cube", mimeType: "text/plain", buffer: Buffer.from(darkCube()) });
+  await page.waitForFunction((old) => window.__kiln.painted.lut !== old, (await page.evaluate(() => window.__kiln.painted.lut)));
+  await settle(page);
+  const dark = luma(await canvasMean(page));
+  assert.ok(dark < before * 0.6, `darker: ${before.toFixed(1)} → ${dark.toFixed(1)}`);
+  assert.equal(await page.textContent("#st-source"), "(UI)");
+  await shot("06-uploaded-cube");
+});
+
+test("breaking the watched file shows the error in the status bar within a second", async () => {
+  writeFileSync(watched, darkCube().replace("0.25 0 0", "0.5 0 0"));
+  await page.waitForFunction(() => /file watch/.test(document.getElementById("st-source").textContent), null, { timeout: 10_000 });
+  await settle(page);
+  const t0 = Date.now();
+  writeFileSync(watched, "LUT_3D_SIZE 2\n0 0 0\nnot a number\n");
+  await page.waitForFunction(() => /watch/.test(document.getElementById("st-error").textContent), null, { timeout: 5_000 });
+  const ms = Date.now() - t0;
+  await shot("07-watch-error");
+  assert.ok(ms < 1000, `the error took ${ms} ms`);
+  writeFileSync(path.join(ARTIFACTS, "watch-error-ms.txt"), `${ms}\n`);
+});
+
+test("dragging the frame orbits the camera", async () => {
+  const cam0 = await (await fetch(`${server.url}/api/camera`)).json();
+  const box = await page.locator("#stage").boundingBox();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.down();
+  for (let i = 1; i <= 10; i++) await page.mouse.move(box.x + box.width / 2 + i * 12, box.y + box.height / 2);
+  await page.mouse.up();
+  await settle(page);
+  const cam1 = await (await fetch(`${server.url}/api/camera`)).json();
+  assert.notDeepEqual(cam1.camera.position, cam0.camera.position);
+  await page.focus("#stage");
+  await page.keyboard.press("ArrowLeft");
+  await settle(page);
+  const cam2 = await (await fetch(`${server.url}/api/camera`)).json();
+  assert.notDeepEqual(cam2.camera.position, cam1.camera.position, "the arrow keys orbit too");
+  await page.check("#compare");
+  await page.waitForFunction(() => !document.getElementById("before").hidden);
+  await page.waitForTimeout(500);
+  // The before half is the frame without the LUT: it differs from the after half.
+  const [b, a] = [await canvasMean(page, "before"), await canvasMean(page, "after")];
+  assert.ok(Math.abs(luma(a) - luma(b)) > 1, `before ${luma(b).toFixed(1)} vs after ${luma(a).toFixed(1)}`);
+  await shot("08-before-after");
+});
+
+for (const [w, h] of [[1280, 720], [1920, 1080]]) {
+  test(`at ${w}×${h} the whole frame is on screen without scrolling`, async () => {
+    await page.setViewportSize({ width: w, height: h });
+    await page.waitForTimeout(200);
+    const fit = await page.evaluate(() => {
+      const r = document.getElementById("after").getBoundingClientRect();
+      const s = document.getElementById("status").getBoundingClientRect();
+      return { bottom: r.bottom, right: r.right, top: r.top, width: r.width, statusBottom: s.bottom, scroll: document.documentElement.scrollHeight, inner: innerHeight, innerW: innerWidth, scrollW: document.documentElement.scrollWidth };
+    });
+    assert.ok(fit.top >= 0 && fit.bottom <= fit.inner && fit.right <= fit.innerW, JSON.stringify(fit));
+    assert.ok(fit.width >= w * 0.6, `the frame is ${fit.width}px wide`);
+    assert.ok(fit.scroll <= fit.inner && fit.scrollW <= fit.innerW, "the page does not scroll");
+    assert.ok(fit.statusBottom <= fit.inner, "the status bar is visible");
+    await shot(`09-${w}x${h}`);
+  });
+}
+
+test("no console errors over the whole session", () => {
+  assert.deepEqual(errors.filter((e) => !/422|Unprocessable/.test(e)), []);
+});
