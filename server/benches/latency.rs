@@ -1,13 +1,13 @@
 //! Latency benchmark (not a test): drives an in-process `kiln serve` over loopback.
 //!
-//!   cargo bench -p server --bench latency -- [--size 960x540] [--updates 100] [--sustain 10]
+//!   cargo bench -p server --bench latency -- [--size 960x540] [--updates 100] [--sustain 10] [--rate 20]
 //!
 //! 1. PUT a new LUT, wait for the reply, repeat: request → frame-with-new-LUT (server-side, from
 //!    the reply) and request → reply (client-side).
 //! 2. Rewrite a watched file (temp file + rename), wait for its `lut` event, repeat:
 //!    file modification → frame (server-side, from the event) and write → event (client-side).
-//! 3. Four clients PUT as fast as replies come for `--sustain` seconds: updates/s accepted and
-//!    shown, and the frame rate beside the idle frame rate.
+//! 3. Four clients PUT at `--rate` updates/s in all (default 20; 0: back to back) for
+//!    `--sustain` seconds: updates/s accepted and shown, and the frame rate beside the idle rate.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -54,6 +54,7 @@ fn main() {
     let size = parse_size(&size_text).expect("--size WxH");
     let updates: usize = arg("--updates", 100);
     let sustain: f64 = arg("--sustain", 10.0);
+    let rate: f64 = arg("--rate", 20.0);
     let dir = tempfile::tempdir().expect("tempdir");
     let watched = dir.path().join("grade.cube");
 
@@ -147,7 +148,18 @@ fn main() {
             let addr = server.addr;
             std::thread::spawn(move || {
                 let mut i = k * 5;
+                // Each of the four offers rate/4 updates a second (0: back to back).
+                let period = if rate > 0.0 {
+                    Duration::from_secs_f64(4.0 / rate)
+                } else {
+                    Duration::ZERO
+                };
+                let mut next = Instant::now() + period.mul_f64(k as f64 / 4.0);
                 while !stop.load(Ordering::Relaxed) {
+                    if let Some(wait) = next.checked_duration_since(Instant::now()) {
+                        std::thread::sleep(wait);
+                    }
+                    next += period;
                     let reply = request(addr, "PUT", "/api/lut", &[], &bodies[i % bodies.len()].1);
                     i += 1;
                     if reply.status == 200 {
@@ -171,7 +183,7 @@ fn main() {
     let after = server.stats();
     let frames = after["frames"].as_u64().unwrap_or(0) - before["frames"].as_u64().unwrap_or(0);
     let fps = frames as f64 / secs;
-    println!("\nsustained, 4 clients PUT back to back for {secs:.1} s:");
+    println!("\nsustained, 4 clients offering {rate} updates/s in all (0: back to back) for {secs:.1} s:");
     println!(
         "  accepted {:.1} updates/s, shown by a frame {:.1}/s (the rest superseded by a newer LUT before the next frame), failed {}",
         accepted.load(Ordering::Relaxed) as f64 / secs,

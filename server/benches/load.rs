@@ -2,7 +2,9 @@
 //! an in-process `kiln serve` for `--duration` seconds; reports the frame rate beside the idle
 //! rate, and every request that did not succeed.
 //!
-//!   cargo bench -p server --bench load -- [--size 960x540] [--duration 30] [--pullers 16] [--pushers 4]
+//!   cargo bench -p server --bench load -- [--size 960x540] [--duration 30] [--pullers 16] [--pushers 4] [--push-rate 5]
+//!
+//! Pullers ask back to back; each pusher offers `--push-rate` LUTs a second (0: back to back).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -47,6 +49,7 @@ fn main() {
     let duration: f64 = arg("--duration", 30.0);
     let pullers: usize = arg("--pullers", 16);
     let pushers: usize = arg("--pushers", 4);
+    let push_rate: f64 = arg("--push-rate", 5.0);
     let server = TestServer::start(ServeArgs::local(size));
     println!("kiln serve at {size_text} on {}", server.addr);
     let bodies: Arc<Vec<Vec<u8>>> = Arc::new(
@@ -97,7 +100,17 @@ fn main() {
         let (stop, tally, bodies) = (stop.clone(), pushes.clone(), bodies.clone());
         threads.push(std::thread::spawn(move || {
             let mut i = k * 3;
+            let period = if push_rate > 0.0 {
+                Duration::from_secs_f64(1.0 / push_rate)
+            } else {
+                Duration::ZERO
+            };
+            let mut next = Instant::now() + period.mul_f64(k as f64 / pushers as f64);
             while !stop.load(Ordering::Relaxed) {
+                if let Some(wait) = next.checked_duration_since(Instant::now()) {
+                    std::thread::sleep(wait);
+                }
+                next += period;
                 let start = Instant::now();
                 let reply = try_request(addr, "PUT", "/api/lut", &[], &bodies[i % bodies.len()]);
                 i += 1;

@@ -460,7 +460,13 @@ async fn documents_and_probes() {
         "{text}"
     );
     let page = send(serve::router(state.clone()), req("GET", "/", "")).await;
-    assert!(String::from_utf8_lossy(&page.body).contains("/api/frame"));
+    assert_eq!(page.status, StatusCode::OK);
+    assert_eq!(
+        page.headers
+            .get(header::CONTENT_TYPE)
+            .and_then(|v| v.to_str().ok()),
+        Some("text/html; charset=utf-8")
+    );
     // CORS is off unless asked for.
     let cross = Request::builder()
         .uri("/api/stats")

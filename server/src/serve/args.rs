@@ -48,7 +48,7 @@ pub struct ServeArgs {
     #[arg(long, default_value_t = 2000)]
     pub watch_timeout_ms: u64,
     /// Quiet time after a watched file's last change before it is read, in milliseconds.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = 15)]
     pub debounce_ms: u64,
 }
 
@@ -67,7 +67,7 @@ impl ServeArgs {
             cors: Vec::new(),
             web_ui: None,
             watch_timeout_ms: 2000,
-            debounce_ms: 30,
+            debounce_ms: 15,
         }
     }
 

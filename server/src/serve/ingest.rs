@@ -131,6 +131,23 @@ pub fn known() -> String {
     format!("known: {}", names.join(", "))
 }
 
+/// One parse or bake at a time: on a small machine a burst of uploads must queue here rather
+/// than take the cores from the render loop (newer uploads supersede queued ones anyway).
+static PARSING: tokio::sync::Semaphore = tokio::sync::Semaphore::const_new(1);
+
+/// Runs `work` (a parse or a bake) on a blocking thread, one at a time.
+pub async fn off_loop<T: Send + 'static>(
+    work: impl FnOnce() -> Result<T, ApiError> + Send + 'static,
+) -> Result<T, ApiError> {
+    let _permit = PARSING
+        .acquire()
+        .await
+        .map_err(|e| ApiError::internal(e.to_string()))?;
+    tokio::task::spawn_blocking(work)
+        .await
+        .map_err(|e| ApiError::internal(e.to_string()))?
+}
+
 /// Parses `bytes` as a LUT for the GPU pass.
 pub fn parse(
     bytes: &[u8],

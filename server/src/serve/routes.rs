@@ -137,9 +137,7 @@ pub async fn put_lut(
         .get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok());
     let hint = ingest::format_hint(query_param(&query, "format"), content_type)?;
-    let (lut, format) = tokio::task::spawn_blocking(move || ingest::parse(&bytes, hint, "<body>"))
-        .await
-        .map_err(|e| ApiError::internal(e.to_string()))??;
+    let (lut, format) = ingest::off_loop(move || ingest::parse(&bytes, hint, "<body>")).await?;
     let meta = LutMeta::of(&lut, format.name(), Source::Http);
     Ok(Json(apply(&state, lut, meta, origin).await?))
 }
@@ -168,16 +166,15 @@ pub async fn put_recipe(
     let bytes = read_body(&headers, body).await?;
     let text = String::from_utf8(bytes)
         .map_err(|e| ApiError::malformed(format!("the recipe is not UTF-8: {e}")))?;
-    let (lut, warnings, bake_ms, text) = tokio::task::spawn_blocking(move || {
+    let (lut, warnings, bake_ms, text) = ingest::off_loop(move || {
         let recipe = Recipe::from_json(&text, "<body>").map_err(|e| ApiError::from_lut(&e))?;
         let start = Instant::now();
         let baked = bake(&recipe, size).map_err(|e| ApiError::from_lut(&e))?;
         let bake_ms = start.elapsed().as_secs_f64() * 1e3;
         ingest::check_for_gpu(&baked.lut)?;
-        Ok::<_, ApiError>((baked.lut, baked.warnings, bake_ms, text))
+        Ok((baked.lut, baked.warnings, bake_ms, text))
     })
-    .await
-    .map_err(|e| ApiError::internal(e.to_string()))??;
+    .await?;
     let mut meta = LutMeta::of(&lut, "recipe", Source::Http);
     meta.recipe = Some(Arc::new(text));
     let mut response = apply(&state, lut, meta, origin).await?;

@@ -87,19 +87,49 @@ struct Due {
     failing_since: Option<Instant>,
 }
 
+/// Starts watching. When the folder exists it is watched before this returns, so no change
+/// made after start-up is missed.
 pub fn spawn(state: AppState, config: WatchConfig) -> JoinHandle<()> {
-    tokio::spawn(run(state, config))
+    let target = Target::of(&config.path);
+    let (tx, rx) = mpsc::unbounded_channel::<PathBuf>();
+    let watcher = target
+        .dir()
+        .is_dir()
+        .then(|| attach(&target, tx.clone()).ok())
+        .flatten();
+    tokio::spawn(run(state, config, target, (tx, rx), watcher))
 }
 
-async fn run(state: AppState, config: WatchConfig) {
-    let target = Target::of(&config.path);
+async fn run(
+    state: AppState,
+    config: WatchConfig,
+    target: Target,
+    (tx, mut rx): (
+        mpsc::UnboundedSender<PathBuf>,
+        mpsc::UnboundedReceiver<PathBuf>,
+    ),
+    mut watcher: Option<notify::RecommendedWatcher>,
+) {
     let shown = config.path.display().to_string();
     let mut shutdown = state.shutdown.subscribe();
-    let (tx, mut rx) = mpsc::unbounded_channel::<PathBuf>();
     let mut due: HashMap<PathBuf, Due> = HashMap::new();
     let mut last: HashMap<PathBuf, (String, Option<SystemTime>)> = HashMap::new();
-    let mut watcher: Option<notify::RecommendedWatcher> = None;
     let mut announced_wait = false;
+    if watcher.is_some() {
+        tracing::info!(path = %shown, "watching");
+        if let Target::File { dir, name } = &target {
+            let file = dir.join(name);
+            if file.is_file() {
+                due.insert(
+                    file,
+                    Due {
+                        at: Instant::now(),
+                        failing_since: None,
+                    },
+                );
+            }
+        }
+    }
     loop {
         if *shutdown.borrow() {
             return;
@@ -225,16 +255,16 @@ async fn load(
     };
     let mtime = meta.modified().ok();
     let owned = path.to_path_buf();
-    let parsed = tokio::task::spawn_blocking(move || {
-        let bytes = std::fs::read(&owned).map_err(|e| format!("{}: {e}", owned.display()))?;
+    let parsed = ingest::off_loop(move || {
+        let bytes = std::fs::read(&owned)
+            .map_err(|e| super::errors::ApiError::internal(format!("{}: {e}", owned.display())))?;
         let hint = Format::from_path(&owned).ok();
-        ingest::parse(&bytes, hint, &owned.display().to_string()).map_err(|e| e.detail)
+        ingest::parse(&bytes, hint, &owned.display().to_string())
     })
     .await;
     let (lut, format) = match parsed {
-        Ok(Ok(v)) => v,
-        Ok(Err(message)) => return Loaded::NotYet(message),
-        Err(e) => return Loaded::NotYet(e.to_string()),
+        Ok(v) => v,
+        Err(e) => return Loaded::NotYet(e.detail),
     };
     let mut meta = LutMeta::of(&lut, format.name(), Source::Watch);
     meta.path = Some(shown.clone());
