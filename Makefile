@@ -7,7 +7,7 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 # Mesa's device-select layer prints a harmless warning without this.
 export NODEVICE_SELECT := 1
 
-.PHONY: all build run test lint rust-test reference bench report clean gpu-driver
+.PHONY: all build run test lint rust-test reference bench report clean gpu-driver web-ui-test chromium node
 
 all: build
 
@@ -21,7 +21,7 @@ run: gpu-driver build
 
 # Every test: formatting, lints, the Rust tests (release build, shared with the reference
 # checks; the renderer's on lavapipe), then the reference checks against OpenColorIO and colour-science in a pinned venv.
-test: lint rust-test reference
+test: lint rust-test reference web-ui-test
 
 lint:
 	$(CARGO) fmt --all -- --check
@@ -36,6 +36,25 @@ gpu-driver:
 		echo "installing mesa-vulkan-drivers (lavapipe)"; \
 		$(SUDO) apt-get update -q && \
 		$(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q mesa-vulkan-drivers; }
+
+# The web UI in a real browser: Debian's chromium, headless, driven by the pinned playwright-core
+# (web-ui/package-lock.json) against real `kiln serve` instances on free ports. Screenshots and the
+# input-to-paint latency go to out/web-ui/.
+web-ui-test: build gpu-driver chromium node
+	@cd web-ui && { [ node_modules/.package-lock.json -nt package-lock.json ] || npm ci --no-audit --no-fund; }
+	cd web-ui && timeout 600 node --test --test-concurrency=1 tests/
+
+chromium:
+	@[ -x /usr/bin/chromium ] || { \
+		echo "installing chromium"; \
+		$(SUDO) apt-get update -q && \
+		$(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium; }
+
+node:
+	@command -v node >/dev/null && command -v npm >/dev/null || { \
+		echo "installing nodejs and npm"; \
+		$(SUDO) apt-get update -q && \
+		$(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q nodejs npm; }
 
 reference: build
 	tests/reference/run.sh
