@@ -146,7 +146,7 @@ fn main() {
     let pushes = std::mem::take(&mut *pushes.lock().unwrap_or_else(|e| e.into_inner()));
     let (mut pull_ms, mut push_ms) = (pulls.ms.clone(), pushes.ms.clone());
     println!(
-        "\n{pullers} frame pullers (png/jpeg) + {pushers} LUT pushers (33³ .cube) for {secs:.1} s:"
+        "\n{pullers} frame pullers (png/jpeg, back to back) + {pushers} LUT pushers (33³ .cube, {push_rate}/s each) for {secs:.1} s:"
     );
     println!(
         "  frames {fps:.1}/s under load vs {idle_fps:.1}/s idle ({:+.0}%), failed frames {}",
