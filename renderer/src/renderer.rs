@@ -482,6 +482,16 @@ impl Renderer {
         self.wait()
     }
 
+    /// Re-runs only the LUT pass over the HDR frame last rendered: what a new LUT costs when the
+    /// camera and scene have not moved. Needs a frame rendered before.
+    pub fn render_lut_only(&mut self) -> Result<(), RenderError> {
+        let lut = self.passes.len() - 1;
+        let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+        self.encode_pass(&mut encoder, lut, false)?;
+        self.gpu.queue.submit([encoder.finish()]);
+        self.wait()
+    }
+
     /// Renders a frame and returns each pass's GPU time: timestamp queries where the adapter
     /// has them, otherwise each pass submitted on its own and timed on the CPU.
     pub fn render_timed(&mut self) -> Result<Vec<PassTime>, RenderError> {

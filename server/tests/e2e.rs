@@ -137,3 +137,30 @@ fn the_camera_moves_and_shutdown_ends_event_streams() {
     let _events = server.events();
     drop(server);
 }
+
+#[test]
+fn a_lut_between_scheduled_frames_reruns_only_the_lut_pass() {
+    // One scene frame a second: a PUT lands between two of them.
+    let mut args = TestServer::small();
+    args.fps = 1;
+    let server = TestServer::start(args);
+    let mut events = server.events();
+    assert!(events.wait_for("frame", Duration::from_secs(10)).is_some());
+    let lut = scaled_lut(0.6, 17);
+    let reply = server.put("/api/lut", &cube_bytes(&lut));
+    assert_eq!(reply.status, 200, "{}", reply.text());
+    let json = reply.json();
+    assert_eq!(json["applied"], true);
+    // Well inside the second the next scene frame would have waited for.
+    let latency = json["latency_ms"].as_f64().expect("latency");
+    assert!(latency < 500.0, "latency {latency} ms");
+    let stats = server.stats();
+    assert!(
+        stats["lut_only_frames"].as_u64().is_some_and(|n| n >= 1),
+        "{stats}"
+    );
+    // The LUT-only frame is the same as a full render with that LUT.
+    let (worst, frame_lut) = final_vs_cpu(&server, &lut);
+    assert_eq!(frame_lut, lut_id(&lut));
+    assert!(worst <= FRAME_TOLERANCE, "{worst}");
+}

@@ -278,27 +278,25 @@ fn run(
         };
 
         let start = Instant::now();
+        // A new LUT between scheduled frames, with the camera where it was: the HDR frame is
+        // still valid, so only the LUT pass runs again (a tenth of a frame on lavapipe), and
+        // every LUT gets a frame of its own.
+        let lut_only = camera.is_none() && frame > 0 && start < next;
         if let Some((c, _)) = &camera {
             renderer.set_camera(*c);
         }
         let mut applied: Option<PendingLut> = None;
-        let result = renderer.render_then_lut(|r| {
-            let Some(mut pending) = lock(inbox).lut.take() else {
-                return;
-            };
-            match r.set_lut(&pending.lut) {
-                Ok(()) => applied = Some(pending),
-                Err(e) => {
-                    tracing::warn!(id = %pending.meta.id, error = %e, "the GPU refused a LUT");
-                    if let Some(reply) = pending.reply.take() {
-                        let _ = reply.send(Outcome::Failed(e.to_string()));
-                    }
-                }
-            }
-        });
+        let result = if lut_only {
+            take_lut(renderer, inbox, &mut applied);
+            renderer.render_lut_only()
+        } else {
+            renderer.render_then_lut(|r| take_lut(r, inbox, &mut applied))
+        };
         let end = Instant::now();
         let ms = end.duration_since(start).as_secs_f64() * 1e3;
-        next = start + interval;
+        if !lut_only {
+            next = start + interval;
+        }
         if let Err(e) = result {
             tracing::error!(error = %e, "frame failed");
             live.stats.failed_frame();
@@ -343,7 +341,11 @@ fn run(
         if let Some((c, _)) = &camera {
             live.set_camera(*c);
         }
-        live.stats.frame(ms, end);
+        if lut_only {
+            live.stats.lut_only_frame();
+        } else {
+            live.stats.frame(ms, end);
+        }
         frames_tx.send_replace(FrameInfo {
             frame,
             ms,
@@ -359,6 +361,22 @@ fn run(
         }
         if let Some((_, reply)) = camera {
             let _ = reply.send(frame);
+        }
+    }
+}
+
+/// Swaps in the newest pending LUT, if any; `applied` gets it when the GPU took it.
+fn take_lut(renderer: &mut Renderer, inbox: &Shared, applied: &mut Option<PendingLut>) {
+    let Some(mut pending) = lock(inbox).lut.take() else {
+        return;
+    };
+    match renderer.set_lut(&pending.lut) {
+        Ok(()) => *applied = Some(pending),
+        Err(e) => {
+            tracing::warn!(id = %pending.meta.id, error = %e, "the GPU refused a LUT");
+            if let Some(reply) = pending.reply.take() {
+                let _ = reply.send(Outcome::Failed(e.to_string()));
+            }
         }
     }
 }

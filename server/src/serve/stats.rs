@@ -67,6 +67,7 @@ struct Inner {
     reloads: [Ring; 3],
     superseded: u64,
     failed_frames: u64,
+    lut_only_frames: u64,
     watch_errors: u64,
     last_watch_error: Option<String>,
     http_errors: u64,
@@ -95,6 +96,8 @@ pub struct Snapshot {
     /// LUTs that were replaced by a newer one before any frame showed them.
     pub superseded: u64,
     pub failed_frames: u64,
+    /// Frames that re-ran only the LUT pass for a new LUT (not counted in `frames`).
+    pub lut_only_frames: u64,
     pub watch_errors: u64,
     pub last_watch_error: Option<String>,
     pub http_errors: u64,
@@ -123,6 +126,12 @@ impl Stats {
         {
             s.frame_ends.pop_front();
         }
+    }
+
+    /// A frame that re-ran only the LUT pass (a new LUT, the camera unmoved); not in the
+    /// frame-time figures, which are the scene's.
+    pub fn lut_only_frame(&self) {
+        self.lock().lut_only_frames += 1;
     }
 
     pub fn failed_frame(&self) {
@@ -168,6 +177,7 @@ impl Stats {
             },
             superseded: s.superseded,
             failed_frames: s.failed_frames,
+            lut_only_frames: s.lut_only_frames,
             watch_errors: s.watch_errors,
             last_watch_error: s.last_watch_error.clone(),
             http_errors: s.http_errors,
@@ -198,7 +208,7 @@ impl Stats {
         summary(
             &mut out,
             "kiln_frame_ms",
-            "Wall time of a frame (scene and LUT pass), ms.",
+            "Wall time of a scene frame (every pass), ms.",
             "",
             &s.frame_ms,
         );
@@ -222,6 +232,11 @@ impl Stats {
                 "kiln_failed_frames_total",
                 "Frames that failed to render.",
                 s.failed_frames,
+            ),
+            (
+                "kiln_lut_only_frames_total",
+                "Frames that re-ran only the LUT pass for a new LUT.",
+                s.lut_only_frames,
             ),
             (
                 "kiln_watch_errors_total",
