@@ -239,7 +239,7 @@ function drawCurve() {
 }
 
 // ---------------------------------------------------------------- sending (coalesced)
-const sender = { inFlight: 0, dirty: false, lastSent: 0, minInterval: 30, timer: 0, seq: 0, sentSeq: 0 };
+const sender = { inFlight: 0, dirty: false, lastSent: 0, minInterval: 30, timer: 0, seq: 0, maxInFlight: 2, floor: 30, frameShare: 0, paced: false, margin: 25 };
 const ourIds = new Set();
 const latency = { inputs: [], applied: [], paints: [], samples: [] };
 
@@ -258,10 +258,26 @@ function changed(event) {
   pump();
 }
 
+// Optionally frame-paced (`paced`, off: on this 2-core machine it measured no better than a
+// plain 30 ms floor, and it is fragile when frame times jump). The render loop takes the newest LUT just before each frame's LUT pass, so a
+// second request in the same frame only helps if it goes out close to that moment. The first
+// change in a frame goes at once; later ones are held and sent once, `margin` ms before the frame
+// is expected to end (its start, from the last `frame` event, plus the recent frame time).
 function pump() {
-  if (!sender.dirty || sender.inFlight >= 2) return;
-  const wait = sender.lastSent + sender.minInterval - performance.now();
-  if (wait > 0) { if (!sender.timer) sender.timer = setTimeout(() => { sender.timer = 0; pump(); }, wait); return; }
+  if (!sender.dirty || sender.inFlight >= sender.maxInFlight) return;
+  const now = performance.now();
+  let at = sender.lastSent + sender.minInterval;
+  if (sender.paced && frameEvents.at && sender.lastSent > frameEvents.at) {
+    const deadline = frameEvents.at + frameEvents.period - sender.margin;
+    // Past the deadline: the next `frame` event calls pump() again.
+    at = Math.max(at, deadline > now ? deadline : frameEvents.at + 2 * frameEvents.period - sender.margin);
+  }
+  const wait = at - now;
+  if (wait > 0) {
+    clearTimeout(sender.timer);
+    sender.timer = setTimeout(() => { sender.timer = 0; pump(); }, wait);
+    return;
+  }
   sender.dirty = false;
   sendRecipe(buildRecipe(), sender.seq);
 }
@@ -280,7 +296,7 @@ async function sendRecipe(recipe, seq) {
     }
     ourIds.add(body.id);
     if ($("st-lut").textContent === body.id) showLut(body.id, body.source);
-    if (body.bake_ms) sender.minInterval = Math.max(30, body.bake_ms * 1.5);
+    sender.minInterval = Math.max(sender.floor, (body.bake_ms ?? 0) * 1.5, sender.frameShare * frameEvents.ms);
     if (body.applied) {
       clearError("ui");
       $("st-reload").textContent = `${body.latency_ms.toFixed(0)} ms server`;
@@ -315,29 +331,33 @@ function resolveLatencies() {
 }
 
 // ---------------------------------------------------------------- frames
-const view = { painted: 0, lut: null, polling: false, again: false, width: 0, height: 0 };
+const view = { painted: 0, lut: null, polling: false, need: 0 };
 
 /** Keeps one /api/frame/next request outstanding while something is on its way. */
-function watchFrames() {
-  if (view.polling) { view.again = true; return; }
-  pollFrame();
+function watchFrames(need = 0) {
+  view.need = Math.max(view.need, need);
+  if (!view.polling) pollFrame();
 }
 
 async function pollFrame() {
   view.polling = true;
-  view.again = false;
+  const tStart = performance.now();
   try {
     const res = await fetch(`/api/frame/next?format=jpeg&after=${view.painted}`, { cache: "no-store" });
     if (!res.ok) throw new Error(`${res.status}`);
+    const tHeaders = performance.now();
     const frame = +res.headers.get("x-kiln-frame");
     const lut = res.headers.get("x-kiln-lut-id");
-    const bitmap = await createImageBitmap(await res.blob());
+    const blob = await res.blob();
+    const tBody = performance.now();
+    const bitmap = await createImageBitmap(blob);
+    const tDecoded = performance.now();
     if (frame > view.painted) {
       paint($("after"), bitmap);
       view.painted = frame;
       view.lut = lut;
       await afterPaint();
-      latency.paints.push({ frame, t: performance.now() });
+      latency.paints.push({ frame, t: performance.now(), tStart, tHeaders, tBody, tDecoded });
       window.__kiln.painted = { frame, lut };
       resolveLatencies();
     }
@@ -347,7 +367,8 @@ async function pollFrame() {
   } finally {
     view.polling = false;
   }
-  const waiting = sender.inFlight > 0 || sender.dirty || latency.applied.length > 0 || camera.inFlight || view.again || (frameEvents.lut && frameEvents.lut !== view.lut);
+  const waiting = sender.inFlight > 0 || sender.dirty || latency.applied.length > 0 || camera.inFlight || camera.dirty ||
+    view.painted < view.need || (frameEvents.lut && frameEvents.lut !== view.lut);
   if (waiting) pollFrame();
 }
 
@@ -416,10 +437,12 @@ async function sendCamera() {
   watchFrames();
   try {
     const res = await fetch("/api/camera", { method: "PUT", headers: { "content-type": "application/json" }, body: JSON.stringify({ position }) });
-    if (!res.ok) { const b = await res.json().catch(() => ({})); showError(`camera: ${b.detail ?? res.status}`); }
+    const b = await res.json().catch(() => ({}));
+    if (!res.ok) showError(`camera: ${b.detail ?? res.status}`);
+    else if (b.frame) view.need = Math.max(view.need, b.frame);
   } finally {
     camera.inFlight = false;
-    if (camera.dirty) sendCamera(); else { loadBefore(); watchFrames(); }
+    if (camera.dirty) sendCamera(); else { loadBefore(); watchFrames(view.need); }
   }
 }
 
@@ -486,7 +509,7 @@ async function upload(f) {
 }
 
 // ---------------------------------------------------------------- status bar and events
-const frameEvents = { lut: null };
+const frameEvents = { lut: null, ms: 0, at: 0, period: 100 };
 function showError(message) { $("st-error").textContent = message; }
 function clearError() { $("st-error").textContent = ""; }
 
@@ -503,14 +526,20 @@ function setupEvents() {
     $("st-frame").textContent = d.frame;
     $("st-frame-ms").textContent = `${d.ms.toFixed(1)} ms`;
     frameEvents.lut = d.lut;
-    if (d.lut !== view.lut && !view.polling) watchFrames();
+    frameEvents.ms = d.ms;
+    const now = performance.now();
+    // The time between frames (the loop renders back to back when frames are slower than --fps).
+    if (frameEvents.at) frameEvents.period = 0.7 * frameEvents.period + 0.3 * Math.min(1000, now - frameEvents.at);
+    frameEvents.at = now;
+    pump();
+    if (d.lut !== view.lut) watchFrames();
   });
   events.addEventListener("lut", (e) => {
     const d = JSON.parse(e.data);
     showLut(d.id, d.source);
     if (!ourIds.has(d.id)) $("st-reload").textContent = `${d.latency_ms.toFixed(0)} ms ${d.source}`;
     clearError();
-    watchFrames();
+    watchFrames(d.frame);
   });
   events.addEventListener("error", (e) => {
     if (!e.data) return; // the connection's own error; EventSource reconnects by itself
@@ -529,7 +558,7 @@ async function start() {
     state, buildRecipe, latency, sender, painted: null, ready: false,
     /** Nothing pending: no input waiting, no request in flight, and the LUT last applied is painted. */
     settled: () => !sender.dirty && sender.inFlight === 0 && latency.inputs.length === 0 && latency.applied.length === 0 &&
-      !camera.inFlight && !view.polling && view.painted > 0 && (!frameEvents.lut || frameEvents.lut === view.lut),
+      !camera.inFlight && !view.polling && view.painted > 0 && view.painted >= view.need && (!frameEvents.lut || frameEvents.lut === view.lut),
   };
   try {
     const res = await fetch("/api/recipe");

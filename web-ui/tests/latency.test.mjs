@@ -11,6 +11,7 @@ import { startServer, launch, openPage, settle, ARTIFACTS } from "./harness.mjs"
 const STEPS = 50;
 const INTERVAL_MS = 20;
 const SIZE = process.env.KILN_UI_LATENCY_SIZE ?? "960x540";
+const FPS = process.env.KILN_UI_LATENCY_FPS ?? "30"; // kiln serve's default
 let server, browser;
 
 after(async () => {
@@ -20,13 +21,15 @@ after(async () => {
 const pct = (sorted, p) => sorted[Math.min(sorted.length - 1, Math.ceil((p / 100) * sorted.length) - 1)];
 
 test(`slider → painted frame at ${SIZE}: p50 and p99 over a ${STEPS}-step drag`, async () => {
-  server = await startServer({ size: SIZE });
+  server = await startServer({ size: SIZE, args: ["--fps", FPS] });
   browser = await launch();
   const { page, errors } = await openPage(browser, server.url);
   await settle(page);
   // One warm-up change (first bake, first read-back path), not counted.
   await page.locator("#exposure").fill("0.1");
   await settle(page);
+  const policy = process.env.KILN_UI_POLICY ? JSON.parse(process.env.KILN_UI_POLICY) : null;
+  if (policy) await page.evaluate((p) => Object.assign(window.__kiln.sender, p), policy);
   const run = await page.evaluate(async ({ steps, interval }) => {
     const k = window.__kiln;
     k.latency.samples.length = 0;
@@ -48,7 +51,7 @@ test(`slider → painted frame at ${SIZE}: p50 and p99 over a ${STEPS}-step drag
   await page.screenshot({ path: path.join(ARTIFACTS, "10-after-drag-960x540.png") });
   const sorted = [...run.samples].sort((a, b) => a - b);
   const result = {
-    size: SIZE, steps: STEPS, interval_ms: INTERVAL_MS, samples: sorted.length,
+    size: SIZE, fps: +FPS, steps: STEPS, interval_ms: INTERVAL_MS, samples: sorted.length,
     p50_ms: +pct(sorted, 50).toFixed(1), p99_ms: +pct(sorted, 99).toFixed(1), max_ms: +sorted.at(-1).toFixed(1),
     frames_painted_during_drag: run.paintsDuring, server_frame_ms: stats.frame_ms ?? null, server_reload_ms: stats.reload_ms ?? null,
     date: new Date().toISOString(),

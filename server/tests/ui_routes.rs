@@ -1,0 +1,66 @@
+//! The routes the web UI adds: the frame before the LUT, the next frame (long poll), and the
+//! identity lattice strip.
+
+mod common;
+
+use common::TestServer;
+use lut_tools::formats::Format;
+
+#[test]
+fn before_next_and_identity() {
+    let server = TestServer::start(TestServer::small());
+
+    // The next frame after N is newer than N, and names its frame and LUT.
+    let first = server.get("/api/frame/next?after=0&format=png");
+    assert_eq!(first.status, 200);
+    assert_eq!(first.header("content-type"), Some("image/png"));
+    let n: u64 = first
+        .header("x-kiln-frame")
+        .expect("frame")
+        .parse()
+        .expect("number");
+    assert!(n >= 1);
+    let next = server.get(&format!("/api/frame/next?after={n}"));
+    assert_eq!(next.status, 200);
+    assert_eq!(next.header("content-type"), Some("image/jpeg"));
+    let m: u64 = next
+        .header("x-kiln-frame")
+        .expect("frame")
+        .parse()
+        .expect("number");
+    assert!(m > n, "{m} after {n}");
+    assert_eq!(server.get("/api/frame/next?after=x").status, 400);
+    assert_eq!(server.get("/api/frame/next?format=exr").status, 400);
+
+    // Before the LUT: an image of the frame's size.
+    let before = server.get("/api/frame/before?format=png");
+    assert_eq!(before.status, 200);
+    assert_eq!(before.header("content-type"), Some("image/png"));
+    assert_eq!(server.get("/api/frame/before?format=exr").status, 400);
+
+    // The identity strip over 0–max, as `lut identity` writes it.
+    for (format, max) in [
+        (Format::Exr, 2.0f32),
+        (Format::Png, 2.0),
+        (Format::Exr, 4.0),
+    ] {
+        let reply = server.get(&format!(
+            "/api/identity?size=5&format={}&max={max}",
+            format.name()
+        ));
+        assert_eq!(reply.status, 200, "{}", reply.text());
+        let lut = format.read(&reply.body, "identity").expect("reads back");
+        assert_eq!(lut.cube.size(), 5);
+        let (_, hi) = lut.input_domain();
+        assert_eq!(hi, [max; 3]);
+        // PNG holds 0–1: the lattice coordinate as a fraction of the domain (as `lut identity`).
+        let top = if format == Format::Png { 1.0 } else { max };
+        let corner = lut.cube.at(4, 2, 0);
+        for (got, want) in corner.iter().zip([top, top / 2.0, 0.0]) {
+            assert!((got - want).abs() < 1e-4, "{corner:?} at max {max}");
+        }
+    }
+    assert_eq!(server.get("/api/identity?size=1").status, 400);
+    assert_eq!(server.get("/api/identity?format=cube").status, 400);
+    assert_eq!(server.get("/api/identity?max=0").status, 400);
+}
