@@ -239,9 +239,11 @@ function drawCurve() {
 }
 
 // ---------------------------------------------------------------- sending (coalesced)
-const sender = { inFlight: 0, dirty: false, lastSent: 0, minInterval: 30, timer: 0, seq: 0, maxInFlight: 2, floor: 30, frameShare: 0, paced: false, margin: 25 };
+// Measured on the 2-core machine at 960×540 (web-ui/tests/latency.test.mjs): two in flight with a
+// 30 ms floor beat one in flight (p50 +70 ms) and sending once per frame just before its end.
+const sender = { inFlight: 0, dirty: false, lastSent: 0, minInterval: 30, timer: 0, seq: 0, maxInFlight: 2, floor: 30 };
 const ourIds = new Set();
-const latency = { inputs: [], applied: [], paints: [], samples: [] };
+const latency = { inputs: [], applied: [], paints: [], samples: [], log: [] };
 
 function changed(event) {
   const t = event?.timeStamp ?? performance.now();
@@ -258,24 +260,11 @@ function changed(event) {
   pump();
 }
 
-// Optionally frame-paced (`paced`, off: on this 2-core machine it measured no better than a
-// plain 30 ms floor, and it is fragile when frame times jump). The render loop takes the newest LUT just before each frame's LUT pass, so a
-// second request in the same frame only helps if it goes out close to that moment. The first
-// change in a frame goes at once; later ones are held and sent once, `margin` ms before the frame
-// is expected to end (its start, from the last `frame` event, plus the recent frame time).
 function pump() {
   if (!sender.dirty || sender.inFlight >= sender.maxInFlight) return;
-  const now = performance.now();
-  let at = sender.lastSent + sender.minInterval;
-  if (sender.paced && frameEvents.at && sender.lastSent > frameEvents.at) {
-    const deadline = frameEvents.at + frameEvents.period - sender.margin;
-    // Past the deadline: the next `frame` event calls pump() again.
-    at = Math.max(at, deadline > now ? deadline : frameEvents.at + 2 * frameEvents.period - sender.margin);
-  }
-  const wait = at - now;
+  const wait = sender.lastSent + sender.minInterval - performance.now();
   if (wait > 0) {
-    clearTimeout(sender.timer);
-    sender.timer = setTimeout(() => { sender.timer = 0; pump(); }, wait);
+    if (!sender.timer) sender.timer = setTimeout(() => { sender.timer = 0; pump(); }, wait);
     return;
   }
   sender.dirty = false;
@@ -285,6 +274,7 @@ function pump() {
 async function sendRecipe(recipe, seq) {
   sender.inFlight++;
   sender.lastSent = performance.now();
+  const sentAt = sender.lastSent;
   watchFrames();
   try {
     const res = await fetch(`/api/recipe?size=${state.size}`, { method: "PUT", headers: { "content-type": "application/json" }, body: JSON.stringify(recipe) });
@@ -296,11 +286,13 @@ async function sendRecipe(recipe, seq) {
     }
     ourIds.add(body.id);
     if ($("st-lut").textContent === body.id) showLut(body.id, body.source);
-    sender.minInterval = Math.max(sender.floor, (body.bake_ms ?? 0) * 1.5, sender.frameShare * frameEvents.ms);
+    sender.minInterval = Math.max(sender.floor, (body.bake_ms ?? 0) * 1.5);
     if (body.applied) {
       clearError("ui");
       $("st-reload").textContent = `${body.latency_ms.toFixed(0)} ms server`;
       latency.applied.push({ seq, frame: body.frame });
+      latency.log.push({ seq, frame: body.frame, sent: sentAt, answered: performance.now(), server_ms: body.latency_ms });
+      if (latency.log.length > 200) latency.log.splice(0, latency.log.length - 200);
       resolveLatencies();
     }
   } catch (e) {
@@ -327,27 +319,36 @@ function resolveLatencies() {
     }
   }
   latency.applied = latency.applied.filter((a) => !a.done);
+  if (latency.samples.length > 1000) latency.samples.splice(0, latency.samples.length - 1000);
   if (latency.paints.length > 64) latency.paints.splice(0, latency.paints.length - 64);
 }
 
 // ---------------------------------------------------------------- frames
-const view = { painted: 0, lut: null, polling: false, need: 0 };
+const view = { painted: 0, fetched: 0, lut: null, polls: 0, need: 0 };
 
-/** Keeps one /api/frame/next request outstanding while something is on its way. */
+const waitingForFrame = () => sender.inFlight > 0 || sender.dirty || latency.applied.length > 0 || camera.inFlight || camera.dirty ||
+  view.painted < view.need || (frameEvents.lut && frameEvents.lut !== view.lut);
+
+/** Keeps a /api/frame/next request outstanding while something is on its way. */
 function watchFrames(need = 0) {
   view.need = Math.max(view.need, need);
-  if (!view.polling) pollFrame();
+  if (view.polls === 0) pollFrame();
 }
 
+// Two polls overlap: as soon as one frame's headers arrive the next request goes out, so the
+// server's wait for the following frame runs while this one is decoded and painted.
 async function pollFrame() {
-  view.polling = true;
+  view.polls++;
+  let chained = false;
   const tStart = performance.now();
   try {
-    const res = await fetch(`/api/frame/next?format=jpeg&after=${view.painted}`, { cache: "no-store" });
+    const res = await fetch(`/api/frame/next?format=jpeg&after=${Math.max(view.painted, view.fetched)}`, { cache: "no-store" });
     if (!res.ok) throw new Error(`${res.status}`);
     const tHeaders = performance.now();
     const frame = +res.headers.get("x-kiln-frame");
     const lut = res.headers.get("x-kiln-lut-id");
+    view.fetched = Math.max(view.fetched, frame);
+    if (view.polls < 2 && waitingForFrame()) { chained = true; pollFrame(); }
     const blob = await res.blob();
     const tBody = performance.now();
     const bitmap = await createImageBitmap(blob);
@@ -365,11 +366,9 @@ async function pollFrame() {
   } catch (e) {
     if (e.name !== "AbortError") await new Promise((r) => setTimeout(r, 200));
   } finally {
-    view.polling = false;
+    view.polls--;
   }
-  const waiting = sender.inFlight > 0 || sender.dirty || latency.applied.length > 0 || camera.inFlight || camera.dirty ||
-    view.painted < view.need || (frameEvents.lut && frameEvents.lut !== view.lut);
-  if (waiting) pollFrame();
+  if (!chained && view.polls === 0 && waitingForFrame()) pollFrame();
 }
 
 function paint(canvas, bitmap) {
@@ -509,7 +508,7 @@ async function upload(f) {
 }
 
 // ---------------------------------------------------------------- status bar and events
-const frameEvents = { lut: null, ms: 0, at: 0, period: 100 };
+const frameEvents = { lut: null };
 function showError(message) { $("st-error").textContent = message; }
 function clearError() { $("st-error").textContent = ""; }
 
@@ -526,12 +525,6 @@ function setupEvents() {
     $("st-frame").textContent = d.frame;
     $("st-frame-ms").textContent = `${d.ms.toFixed(1)} ms`;
     frameEvents.lut = d.lut;
-    frameEvents.ms = d.ms;
-    const now = performance.now();
-    // The time between frames (the loop renders back to back when frames are slower than --fps).
-    if (frameEvents.at) frameEvents.period = 0.7 * frameEvents.period + 0.3 * Math.min(1000, now - frameEvents.at);
-    frameEvents.at = now;
-    pump();
     if (d.lut !== view.lut) watchFrames();
   });
   events.addEventListener("lut", (e) => {
@@ -558,7 +551,7 @@ async function start() {
     state, buildRecipe, latency, sender, painted: null, ready: false,
     /** Nothing pending: no input waiting, no request in flight, and the LUT last applied is painted. */
     settled: () => !sender.dirty && sender.inFlight === 0 && latency.inputs.length === 0 && latency.applied.length === 0 &&
-      !camera.inFlight && !view.polling && view.painted > 0 && view.painted >= view.need && (!frameEvents.lut || frameEvents.lut === view.lut),
+      !camera.inFlight && view.polls === 0 && view.painted > 0 && view.painted >= view.need && (!frameEvents.lut || frameEvents.lut === view.lut),
   };
   try {
     const res = await fetch("/api/recipe");
