@@ -509,8 +509,8 @@ async function upload(f) {
 
 // ---------------------------------------------------------------- status bar and events
 const frameEvents = { lut: null };
-function showError(message) { $("st-error").textContent = message; }
-function clearError() { $("st-error").textContent = ""; }
+function showError(message) { $("st-error").textContent = message; $("st-error").title = message; }
+function clearError() { $("st-error").textContent = ""; $("st-error").title = ""; }
 
 function showLut(id, source) {
   $("st-lut").textContent = id;
@@ -537,7 +537,7 @@ function setupEvents() {
   events.addEventListener("error", (e) => {
     if (!e.data) return; // the connection's own error; EventSource reconnects by itself
     const d = JSON.parse(e.data);
-    showError(`${d.source}${d.path ? ` ${d.path}` : ""}: ${d.message}`);
+    showError(`${d.source}${d.path && !d.message.includes(d.path) ? ` ${d.path}` : ""}: ${d.message}`);
   });
   events.addEventListener("watch", (e) => {
     const d = JSON.parse(e.data);
