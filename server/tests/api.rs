@@ -281,6 +281,10 @@ async fn every_bad_request_gets_its_status_and_the_lut_stays() {
         "/.git/config",
         "//etc/passwd",
         "/index.html/../../Cargo.toml",
+        // Only the page's own top-level files: not its packages or tests.
+        "/node_modules/playwright-core/package.json",
+        "/tests/ui.test.mjs",
+        "/package.json/",
     ] {
         expect_error(state, req("GET", path, ""), StatusCode::NOT_FOUND).await;
     }
@@ -449,6 +453,9 @@ async fn documents_and_probes() {
         "/api/camera",
         "/api/stats",
         "/metrics",
+        "/api/frame/before",
+        "/api/frame/next",
+        "/api/identity",
     ] {
         assert!(doc["paths"][path].is_object(), "{path} undocumented");
     }

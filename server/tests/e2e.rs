@@ -139,7 +139,7 @@ fn the_camera_moves_and_shutdown_ends_event_streams() {
 }
 
 #[test]
-fn a_lut_between_scheduled_frames_reruns_only_the_lut_pass() {
+fn a_lut_with_the_camera_unmoved_reruns_only_the_lut_pass() {
     // One scene frame a second: a PUT lands between two of them.
     let mut args = TestServer::small();
     args.fps = 1;

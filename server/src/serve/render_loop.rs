@@ -278,10 +278,10 @@ fn run(
         };
 
         let start = Instant::now();
-        // A new LUT between scheduled frames, with the camera where it was: the HDR frame is
-        // still valid, so only the LUT pass runs again (a tenth of a frame on lavapipe), and
-        // every LUT gets a frame of its own.
-        let lut_only = camera.is_none() && frame > 0 && start < next;
+        // A new LUT with the camera where it was: the HDR frame is still valid, so only the LUT
+        // pass runs again (a tenth of a frame on lavapipe), ahead of a scene frame that is due,
+        // and every LUT gets a frame of its own.
+        let lut_only = camera.is_none() && frame > 0 && lock(inbox).lut.is_some();
         if let Some((c, _)) = &camera {
             renderer.set_camera(*c);
         }

@@ -1,5 +1,7 @@
-//! Static files from the web-ui folder only: every path segment must be a plain name (no `..`,
-//! no `.`-files, no escapes), and the resolved file must still sit inside the folder.
+//! Static files from the web-ui folder only: the page's own files at its top level (a plain
+//! name: no folders, so not `node_modules/` or `tests/`; no `..`, no `.`-files, no escapes), and
+//! the resolved file must still sit inside the folder. The page is also compiled in, for a
+//! binary run far from its sources.
 
 use std::path::{Path, PathBuf};
 
@@ -10,9 +12,14 @@ use axum::response::{IntoResponse, Response};
 use super::errors::ApiError;
 use super::state::AppState;
 
-/// The page served when the folder has no `index.html` (e.g. a binary run far from its
-/// sources).
-const FALLBACK_INDEX: &str = include_str!("../../../web-ui/index.html");
+/// The page as built, served when the folder does not have the file (a binary run far from
+/// its sources).
+const BUILT_IN: [(&str, &str); 4] = [
+    ("index.html", include_str!("../../../web-ui/index.html")),
+    ("app.js", include_str!("../../../web-ui/app.js")),
+    ("recipe.js", include_str!("../../../web-ui/recipe.js")),
+    ("style.css", include_str!("../../../web-ui/style.css")),
+];
 
 fn content_type(path: &Path) -> &'static str {
     match path.extension().and_then(|e| e.to_str()).unwrap_or("") {
@@ -37,9 +44,8 @@ pub fn resolve(root: &Path, url_path: &str) -> Option<PathBuf> {
     } else {
         rel.to_string()
     };
-    let plain = rel.split('/').all(|seg| {
-        !seg.is_empty() && !seg.starts_with('.') && !seg.contains(['\\', '%', ':', '\0'])
-    });
+    let plain =
+        !rel.is_empty() && !rel.starts_with('.') && !rel.contains(['/', '\\', '%', ':', '\0']);
     if !plain {
         return None;
     }
@@ -60,11 +66,20 @@ pub async fn serve(State(state): State<AppState>, uri: Uri) -> Result<Response, 
                 .map_err(|_| ApiError::not_found(format!("{path}: not found")))?;
             Ok(([(header::CONTENT_TYPE, content_type(&file))], bytes).into_response())
         }
-        None if path == "/" || path == "/index.html" => Ok((
-            [(header::CONTENT_TYPE, "text/html; charset=utf-8")],
-            FALLBACK_INDEX,
-        )
-            .into_response()),
-        None => Err(ApiError::not_found(format!("{path}: not found"))),
+        None => {
+            let name = match path.trim_start_matches('/') {
+                "" => "index.html",
+                name => name,
+            };
+            let (name, text) = BUILT_IN
+                .iter()
+                .find(|(n, _)| *n == name)
+                .ok_or_else(|| ApiError::not_found(format!("{path}: not found")))?;
+            Ok((
+                [(header::CONTENT_TYPE, content_type(Path::new(name)))],
+                *text,
+            )
+                .into_response())
+        }
     }
 }
