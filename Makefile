@@ -55,14 +55,18 @@ node:
 		echo "installing nodejs and npm"; \
 		$(SUDO) apt-get update -q && \
 		$(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q nodejs npm; }
+	@node -e 'process.exit(+process.versions.node.split(".")[0] >= 20 ? 0 : 1)' || { \
+		echo "playwright-core needs Node.js 20 or newer; this is $$(node --version)"; exit 1; }
 
 reference: build
 	tests/reference/run.sh
 
-# Benchmarks (not tests): Kiln beside OpenColorIO in one run, and the error/run-time report.
-bench: build
+# Benchmarks (not tests): Kiln beside OpenColorIO in one run, the renderer's frame and pass
+# times, and the error/run-time report. The server's: cargo bench -p server (see the README).
+bench: build gpu-driver
 	tests/reference/setup.sh
 	tests/reference/.venv/bin/python tests/reference/bench_vs_ocio.py
+	$(CARGO) bench -p renderer --bench frame
 
 report: build
 	$(LUT) report --out $(OUT)/report
