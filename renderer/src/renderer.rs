@@ -50,8 +50,10 @@ struct Targets {
     gbuffer: wgpu::Texture,
     gbuffer_view: wgpu::TextureView,
     depth: wgpu::TextureView,
-    hdr: wgpu::Texture,
-    hdr_view: wgpu::TextureView,
+    /// Two HDR frames: the scene passes draw into one while the other holds the last complete
+    /// frame, which a LUT-only frame can re-grade in the meantime.
+    hdr: [wgpu::Texture; 2],
+    hdr_views: [wgpu::TextureView; 2],
     /// What refraction samples: the lit frame copied before the glass is drawn.
     scene_copy: wgpu::Texture,
     scene_copy_view: wgpu::TextureView,
@@ -87,7 +89,7 @@ impl Targets {
             U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
             size,
         );
-        let hdr = texture("hdr", HDR_FORMAT, attachment, size);
+        let hdr = [0, 1].map(|_| texture("hdr", HDR_FORMAT, attachment, size));
         let copy_size = if refraction { size } else { (1, 1) };
         let scene_copy = texture(
             "scene copy",
@@ -105,7 +107,7 @@ impl Targets {
             gbuffer_view: gbuffer.create_view(&Default::default()),
             gbuffer,
             depth: depth.create_view(&Default::default()),
-            hdr_view: hdr.create_view(&Default::default()),
+            hdr_views: [0, 1].map(|i| hdr[i].create_view(&Default::default())),
             hdr,
             scene_copy_view: scene_copy.create_view(&Default::default()),
             scene_copy,
@@ -189,6 +191,8 @@ pub struct Renderer {
     fog_extra: [f32; 4],
     casters: (Vec3, Vec3),
     timer: Option<Timer>,
+    /// Which of the two HDR targets holds the last complete frame.
+    front: usize,
 }
 
 impl Renderer {
@@ -234,7 +238,7 @@ impl Renderer {
             glass
         });
         let mut lut = LutPass::new(&gpu, FINAL_FORMAT);
-        lut.set_input(&gpu, &targets.hdr_view);
+        lut.set_inputs(&gpu, &[&targets.hdr_views[0], &targets.hdr_views[1]]);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(RenderError::Gpu(format!(
                 "building the frame's pipelines: {e}"
@@ -281,6 +285,7 @@ impl Renderer {
             fog_extra,
             casters,
             timer,
+            front: 0,
         })
     }
 
@@ -370,11 +375,13 @@ impl Renderer {
     }
 
     /// Records one pass.
+    /// Records pass `index`; the scene passes draw into HDR target `hdr`, the LUT pass reads it.
     fn encode_pass(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         index: usize,
         timestamps: bool,
+        hdr: usize,
     ) -> Result<(), RenderError> {
         let t = self
             .timer
@@ -396,10 +403,12 @@ impl Renderer {
                 &targets.depth,
                 t,
             ),
-            Pass::Lighting => self.lighting.encode(encoder, &targets.hdr_view, shadow, t),
+            Pass::Lighting => self
+                .lighting
+                .encode(encoder, &targets.hdr_views[hdr], shadow, t),
             Pass::Refraction => {
                 encoder.copy_texture_to_texture(
-                    targets.hdr.as_image_copy(),
+                    targets.hdr[hdr].as_image_copy(),
                     targets.scene_copy.as_image_copy(),
                     wgpu::Extent3d {
                         width: self.width,
@@ -412,7 +421,7 @@ impl Renderer {
                         encoder,
                         &self.scene,
                         DrawKind::Refractive,
-                        &targets.hdr_view,
+                        &targets.hdr_views[hdr],
                         &targets.depth,
                         shadow,
                         t,
@@ -425,16 +434,17 @@ impl Renderer {
                         encoder,
                         &self.scene,
                         DrawKind::Window,
-                        &targets.hdr_view,
+                        &targets.hdr_views[hdr],
                         &targets.depth,
                         shadow,
                         t,
                     );
                 }
             }
-            Pass::Lut => self
-                .lut
-                .encode_bound(encoder, &targets.final_view, self.lut_mode, t)?,
+            Pass::Lut => {
+                self.lut
+                    .encode_bound(encoder, hdr, &targets.final_view, self.lut_mode, t)?
+            }
         }
         Ok(())
     }
@@ -450,44 +460,48 @@ impl Renderer {
     /// Renders a frame and waits for it.
     pub fn render(&mut self) -> Result<(), RenderError> {
         self.write_uniforms();
+        let back = 1 - self.front;
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
         for i in 0..self.passes.len() {
-            self.encode_pass(&mut encoder, i, false)?;
-        }
-        self.gpu.queue.submit([encoder.finish()]);
-        self.wait()
-    }
-
-    /// Renders a frame in two submissions: every pass before the LUT pass, then `before_lut`
-    /// (which may swap in a newer LUT with [`Renderer::set_lut`]), then the LUT pass. A live
-    /// service uses it so that a LUT arriving while the scene renders still reaches this frame.
-    pub fn render_then_lut(
-        &mut self,
-        before_lut: impl FnOnce(&mut Self),
-    ) -> Result<(), RenderError> {
-        self.write_uniforms();
-        let last = self.passes.len().saturating_sub(1);
-        let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
-        for i in 0..last {
-            self.encode_pass(&mut encoder, i, false)?;
+            self.encode_pass(&mut encoder, i, false, back)?;
         }
         self.gpu.queue.submit([encoder.finish()]);
         self.wait()?;
-        before_lut(self);
-        let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
-        for i in last..self.passes.len() {
-            self.encode_pass(&mut encoder, i, false)?;
+        self.front = back;
+        Ok(())
+    }
+
+    /// Renders a frame with each scene pass submitted on its own. After each, `between` may
+    /// swap in a LUT and call [`Renderer::render_lut_only`], which re-grades the last complete
+    /// frame while this one is unfinished; so a LUT waits at most one pass, not one frame. Then
+    /// the LUT pass finishes the new frame with the LUT in use by then.
+    pub fn render_interleaved(
+        &mut self,
+        mut between: impl FnMut(&mut Self),
+    ) -> Result<(), RenderError> {
+        self.write_uniforms();
+        let back = 1 - self.front;
+        let lut = self.passes.len() - 1;
+        for i in 0..lut {
+            let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+            self.encode_pass(&mut encoder, i, false, back)?;
+            self.gpu.queue.submit([encoder.finish()]);
+            self.wait()?;
+            between(self);
         }
+        self.front = back;
+        let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+        self.encode_pass(&mut encoder, lut, false, back)?;
         self.gpu.queue.submit([encoder.finish()]);
         self.wait()
     }
 
-    /// Re-runs only the LUT pass over the HDR frame last rendered: what a new LUT costs when the
-    /// camera and scene have not moved. Needs a frame rendered before.
+    /// Re-runs only the LUT pass over the last complete HDR frame: what a new LUT costs when
+    /// the camera and scene have not moved. Needs a frame rendered before.
     pub fn render_lut_only(&mut self) -> Result<(), RenderError> {
         let lut = self.passes.len() - 1;
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
-        self.encode_pass(&mut encoder, lut, false)?;
+        self.encode_pass(&mut encoder, lut, false, self.front)?;
         self.gpu.queue.submit([encoder.finish()]);
         self.wait()
     }
@@ -496,10 +510,12 @@ impl Renderer {
     /// has them, otherwise each pass submitted on its own and timed on the CPU.
     pub fn render_timed(&mut self) -> Result<Vec<PassTime>, RenderError> {
         self.write_uniforms();
+        let back = 1 - self.front;
+        self.front = back;
         if let Some(timer) = &self.timer {
             let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
             for i in 0..self.passes.len() {
-                self.encode_pass(&mut encoder, i, true)?;
+                self.encode_pass(&mut encoder, i, true, back)?;
             }
             encoder.resolve_query_set(&timer.set, 0..timer.count, &timer.resolve, 0);
             encoder.copy_buffer_to_buffer(
@@ -535,7 +551,7 @@ impl Renderer {
         for i in 0..self.passes.len() {
             let start = Instant::now();
             let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
-            self.encode_pass(&mut encoder, i, false)?;
+            self.encode_pass(&mut encoder, i, false, back)?;
             self.gpu.queue.submit([encoder.finish()]);
             self.wait()?;
             times.push(PassTime {
@@ -600,7 +616,7 @@ impl Renderer {
 
     /// The HDR linear frame before the LUT (exposure applied).
     pub fn read_hdr(&self) -> Result<Vec<[f32; 4]>, RenderError> {
-        let bytes = self.read_texture(&self.targets.hdr, 8)?;
+        let bytes = self.read_texture(&self.targets.hdr[self.front], 8)?;
         let halves: &[half::f16] = bytemuck::cast_slice(&bytes);
         Ok(halves
             .chunks_exact(4)

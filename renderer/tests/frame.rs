@@ -399,3 +399,69 @@ fn thin_shell_and_solid_glass_bend_the_background_differently() {
         "solid and thin shell differ in {solid_vs_thin} of {area}"
     );
 }
+
+/// Largest channel difference between a final frame and the CPU apply of `lut` to `hdr`.
+fn final_vs_cpu(final_: &[[u8; 4]], hdr: &[[f32; 4]], lut: &Lut) -> f32 {
+    let mut rgb: Vec<[f32; 3]> = hdr.iter().map(|p| [p[0], p[1], p[2]]).collect();
+    let options = ApplyOptions {
+        interpolation: Interpolation::Tetrahedral,
+        encode_input_srgb: true,
+        threads: 1,
+    };
+    apply_pixels(lut, &mut rgb, WIDTH as usize, options, &|_| {}).expect("cpu apply");
+    final_
+        .iter()
+        .zip(&rgb)
+        .flat_map(|(g, c)| (0..3).map(move |k| (f32::from(g[k]) / 255.0 - c[k]).abs()))
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn a_lut_only_frame_regrades_the_last_complete_frame_even_mid_frame() {
+    let scene = Scene::load("minimal").expect("scene");
+    let gpu = Gpu::new().expect("adapter");
+    let options = RenderOptions {
+        width: WIDTH,
+        height: HEIGHT,
+        ..Default::default()
+    };
+    let mut r = Renderer::new(gpu, &scene, options).expect("renderer");
+    let a = preset_lut();
+    let b = bake(&Recipe::from_preset("uncharted2-gdc"), 33)
+        .expect("bake")
+        .lut;
+    r.set_lut(&a).expect("lut");
+    r.render().expect("frame");
+    let first_hdr = r.read_hdr().expect("hdr");
+    let limit = 0.5 / 255.0 + 2e-4;
+
+    r.set_lut(&b).expect("swap");
+    r.render_lut_only().expect("lut-only frame");
+    let worst = final_vs_cpu(&r.read_final().expect("final"), &first_hdr, &b);
+    assert!(worst <= limit, "LUT-only frame vs CPU: {worst}");
+
+    // A new frame from another camera; between its passes the last complete frame (the first
+    // camera's) is re-graded, not the half-drawn new one.
+    let mut camera = r.camera();
+    camera.position[0] += 1.5;
+    r.set_camera(camera);
+    let mut mid_frames = Vec::new();
+    r.render_interleaved(|r| {
+        r.set_lut(&a).expect("swap");
+        r.render_lut_only().expect("mid-frame LUT-only frame");
+        mid_frames.push(r.read_final().expect("final"));
+    })
+    .expect("frame");
+    assert_eq!(mid_frames.len(), r.passes().len() - 1);
+    for (i, mid) in mid_frames.iter().enumerate() {
+        let worst = final_vs_cpu(mid, &first_hdr, &a);
+        assert!(worst <= limit, "after scene pass {i}: {worst}");
+    }
+    let new_hdr = r.read_hdr().expect("hdr");
+    assert!(
+        new_hdr.iter().zip(&first_hdr).any(|(n, o)| n != o),
+        "the camera move changed nothing"
+    );
+    let worst = final_vs_cpu(&r.read_final().expect("final"), &new_hdr, &a);
+    assert!(worst <= limit, "the new frame vs CPU: {worst}");
+}

@@ -35,10 +35,10 @@ pub struct LutPass {
     params: wgpu::Buffer,
     lut: Option<LutTexture>,
     lut_format: wgpu::TextureFormat,
-    /// The frame's HDR input and the bind group over it and the LUT, rebuilt only when the LUT
-    /// texture is replaced (a new size) or the input changes.
-    input: Option<wgpu::TextureView>,
-    bound: Option<wgpu::BindGroup>,
+    /// The frame's HDR inputs and a bind group over each and the LUT, rebuilt only when the
+    /// LUT texture is replaced (a new size) or the inputs change.
+    inputs: Vec<wgpu::TextureView>,
+    bound: Vec<wgpu::BindGroup>,
 }
 
 impl LutPass {
@@ -158,8 +158,8 @@ impl LutPass {
             params,
             lut: None,
             lut_format,
-            input: None,
-            bound: None,
+            inputs: Vec::new(),
+            bound: Vec::new(),
         }
     }
 
@@ -257,16 +257,20 @@ impl LutPass {
         self.lut.as_ref().map(|t| t.size)
     }
 
-    /// Sets the HDR frame that [`LutPass::encode_bound`] reads.
-    pub fn set_input(&mut self, gpu: &Gpu, hdr: &wgpu::TextureView) {
-        self.input = Some(hdr.clone());
+    /// Sets the HDR frames that [`LutPass::encode_bound`] reads, by index.
+    pub fn set_inputs(&mut self, gpu: &Gpu, hdr: &[&wgpu::TextureView]) {
+        self.inputs = hdr.iter().map(|v| (*v).clone()).collect();
         self.rebind(gpu);
     }
 
     fn rebind(&mut self, gpu: &Gpu) {
-        self.bound = match (&self.input, &self.lut) {
-            (Some(input), Some(lut)) => Some(self.bind_group(gpu, input, &lut.view)),
-            _ => None,
+        self.bound = match &self.lut {
+            Some(lut) => self
+                .inputs
+                .iter()
+                .map(|input| self.bind_group(gpu, input, &lut.view))
+                .collect(),
+            None => Vec::new(),
         };
     }
 
@@ -300,17 +304,18 @@ impl LutPass {
         })
     }
 
-    /// Records the pass from the input set with [`LutPass::set_input`] into `target`.
+    /// Records the pass from input `input` of [`LutPass::set_inputs`] into `target`.
     pub fn encode_bound(
         &self,
         encoder: &mut wgpu::CommandEncoder,
+        input: usize,
         target: &wgpu::TextureView,
         mode: LutMode,
         timestamps: Option<wgpu::RenderPassTimestampWrites>,
     ) -> Result<(), RenderError> {
         let bind_group = self
             .bound
-            .as_ref()
+            .get(input)
             .ok_or_else(|| RenderError::Gpu("the LUT pass has no LUT or no input yet".into()))?;
         self.record(encoder, bind_group, target, mode, timestamps);
         Ok(())

@@ -1,7 +1,8 @@
-//! The render loop: one std thread owns the `Renderer`, renders frames at up to `--fps`, and
-//! before each frame's LUT pass takes the newest pending LUT (so a LUT that arrives while the
-//! scene renders still reaches that frame). Requests hand it work through an inbox and wait on
-//! a oneshot reply; nothing the HTTP side does can block a frame for longer than a mutex swap.
+//! The render loop: one std thread owns the `Renderer` and renders frames at up to `--fps`. A
+//! new LUT with the camera unmoved gets a frame of its own at once: only the LUT pass re-runs,
+//! over the last complete HDR frame, also between the scene passes of a frame in progress, so a
+//! LUT waits at most one pass. Requests hand it work through an inbox and wait on a oneshot
+//! reply; nothing the HTTP side does can block a frame for longer than a mutex swap.
 
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
@@ -239,13 +240,15 @@ fn run(
     } else {
         Duration::from_secs_f64(1.0 / f64::from(fps))
     };
-    let mut frame = 0u64;
+    let mut published = Published {
+        frame: 0,
+        lut_id: live.current().meta.id,
+    };
     let mut next = Instant::now();
     let mut cache = ReadCache {
         final_: None,
         hdr: None,
     };
-    let mut lut_id = live.current().meta.id;
     loop {
         // Wait for the next frame's slot, a new LUT or camera, or a read-back.
         let camera = {
@@ -257,10 +260,16 @@ fn run(
                     }
                     return;
                 }
-                if frame > 0 && !guard.reads.is_empty() {
+                if published.frame > 0 && !guard.reads.is_empty() {
                     let reads = std::mem::take(&mut guard.reads);
                     drop(guard);
-                    serve_reads(renderer, reads, frame, &lut_id, &mut cache);
+                    serve_reads(
+                        renderer,
+                        reads,
+                        published.frame,
+                        &published.lut_id,
+                        &mut cache,
+                    );
                     guard = lock(inbox);
                     continue;
                 }
@@ -281,7 +290,7 @@ fn run(
         // A new LUT with the camera where it was: the HDR frame is still valid, so only the LUT
         // pass runs again (a tenth of a frame on lavapipe), ahead of a scene frame that is due,
         // and every LUT gets a frame of its own.
-        let lut_only = camera.is_none() && frame > 0 && lock(inbox).lut.is_some();
+        let lut_only = camera.is_none() && published.frame > 0 && lock(inbox).lut.is_some();
         if let Some((c, _)) = &camera {
             renderer.set_camera(*c);
         }
@@ -290,7 +299,39 @@ fn run(
             take_lut(renderer, inbox, &mut applied);
             renderer.render_lut_only()
         } else {
-            renderer.render_then_lut(|r| take_lut(r, inbox, &mut applied))
+            // Between the scene passes, a LUT that has arrived re-grades the last complete
+            // frame at once instead of waiting for this one.
+            renderer.render_interleaved(|r| {
+                if published.frame == 0 {
+                    return;
+                }
+                let mut mid = None;
+                take_lut(r, inbox, &mut mid);
+                let Some(mut pending) = mid else {
+                    return;
+                };
+                let lut_start = Instant::now();
+                match r.render_lut_only() {
+                    Ok(()) => {
+                        let end = Instant::now();
+                        let ms = end.duration_since(lut_start).as_secs_f64() * 1e3;
+                        publish(
+                            live,
+                            frames_tx,
+                            &mut published,
+                            Some(pending),
+                            ms,
+                            end,
+                            true,
+                        );
+                    }
+                    Err(e) => {
+                        if let Some(reply) = pending.reply.take() {
+                            let _ = reply.send(Outcome::Failed(format!("the frame failed: {e}")));
+                        }
+                    }
+                }
+            })
         };
         let end = Instant::now();
         let ms = end.duration_since(start).as_secs_f64() * 1e3;
@@ -313,56 +354,77 @@ fn run(
             std::thread::sleep(Duration::from_millis(100));
             continue;
         }
-        frame += 1;
-        // Publish everything a client might read next before any reply goes out, so that a
-        // reply's frame is already the latest frame and its LUT the LUT in use.
-        let mut lut_reply = None;
-        if let Some(mut pending) = applied {
-            let latency_ms = end.saturating_duration_since(pending.origin).as_secs_f64() * 1e3;
-            lut_id = pending.meta.id.clone();
-            let source = pending.meta.source;
-            let path = pending.meta.path.clone();
-            lut_reply = pending.reply.take().map(|r| (r, latency_ms));
-            live.set_current(Current {
-                lut: pending.lut,
-                meta: pending.meta,
-                frame,
-            });
-            live.stats.reload(source, latency_ms);
-            live.events.send(Event::Lut {
-                id: lut_id.clone(),
-                source,
-                frame,
-                latency_ms,
-                path,
-            });
-            tracing::info!(id = %lut_id, source = source.name(), frame, latency_ms, "LUT applied");
-        }
         if let Some((c, _)) = &camera {
             live.set_camera(*c);
         }
-        if lut_only {
-            live.stats.lut_only_frame();
-        } else {
-            live.stats.frame(ms, end);
-        }
-        frames_tx.send_replace(FrameInfo {
-            frame,
-            ms,
-            lut_id: lut_id.clone(),
-        });
-        live.events.send(Event::Frame {
-            frame,
-            ms,
-            lut: lut_id.clone(),
-        });
-        if let Some((reply, latency_ms)) = lut_reply {
-            let _ = reply.send(Outcome::Applied { frame, latency_ms });
-        }
+        let frame = publish(live, frames_tx, &mut published, applied, ms, end, lut_only);
         if let Some((_, reply)) = camera {
             let _ = reply.send(frame);
         }
     }
+}
+
+/// The last frame published and the LUT it showed.
+struct Published {
+    frame: u64,
+    lut_id: String,
+}
+
+/// Publishes a finished frame: the LUT it was the first to show (if any), then the frame, and
+/// only then the LUT's reply, so that a reply's frame is already the latest frame and its LUT
+/// the LUT in use. Returns the frame's number.
+fn publish(
+    live: &Live,
+    frames_tx: &watch::Sender<FrameInfo>,
+    published: &mut Published,
+    applied: Option<PendingLut>,
+    ms: f64,
+    end: Instant,
+    lut_only: bool,
+) -> u64 {
+    published.frame += 1;
+    let frame = published.frame;
+    let mut lut_reply = None;
+    if let Some(mut pending) = applied {
+        let latency_ms = end.saturating_duration_since(pending.origin).as_secs_f64() * 1e3;
+        published.lut_id = pending.meta.id.clone();
+        let source = pending.meta.source;
+        let path = pending.meta.path.clone();
+        lut_reply = pending.reply.take().map(|r| (r, latency_ms));
+        live.set_current(Current {
+            lut: pending.lut,
+            meta: pending.meta,
+            frame,
+        });
+        live.stats.reload(source, latency_ms);
+        live.events.send(Event::Lut {
+            id: published.lut_id.clone(),
+            source,
+            frame,
+            latency_ms,
+            path,
+        });
+        tracing::info!(id = %published.lut_id, source = source.name(), frame, latency_ms, "LUT applied");
+    }
+    if lut_only {
+        live.stats.lut_only_frame();
+    } else {
+        live.stats.frame(ms, end);
+    }
+    frames_tx.send_replace(FrameInfo {
+        frame,
+        ms,
+        lut_id: published.lut_id.clone(),
+    });
+    live.events.send(Event::Frame {
+        frame,
+        ms,
+        lut: published.lut_id.clone(),
+    });
+    if let Some((reply, latency_ms)) = lut_reply {
+        let _ = reply.send(Outcome::Applied { frame, latency_ms });
+    }
+    frame
 }
 
 /// Swaps in the newest pending LUT, if any; `applied` gets it when the GPU took it.
