@@ -15,9 +15,10 @@ build:
 	$(CARGO) build --release --workspace
 
 # The live server: installs lavapipe when there is no Vulkan adapter, builds in release, and
-# serves the default scene with the uncharted2-blog LUT on http://127.0.0.1:8080/.
+# serves the default scene with the uncharted2-blog LUT on http://127.0.0.1:8080/, rendering the
+# scene when the camera moves (a new LUT re-runs only the LUT pass).
 run: gpu-driver build
-	target/release/kiln serve
+	target/release/kiln serve --render on-change
 
 # Every test: formatting, lints, the Rust tests (release build, shared with the reference
 # checks; the renderer's on lavapipe), then the reference checks against OpenColorIO and colour-science in a pinned venv.

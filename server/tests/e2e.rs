@@ -164,3 +164,32 @@ fn a_lut_with_the_camera_unmoved_reruns_only_the_lut_pass() {
     assert_eq!(frame_lut, lut_id(&lut));
     assert!(worst <= FRAME_TOLERANCE, "{worst}");
 }
+
+#[test]
+fn on_change_renders_the_scene_only_when_the_camera_moves() {
+    let mut args = TestServer::small();
+    args.render = server::serve::RenderMode::OnChange;
+    let server = TestServer::start(args);
+    let mut events = server.events();
+    assert!(events.wait_for("frame", Duration::from_secs(10)).is_some());
+    std::thread::sleep(Duration::from_millis(400));
+    let idle = server.stats();
+    assert_eq!(
+        idle["frames"], 1,
+        "scene frames while nothing changed: {idle}"
+    );
+
+    let reply = server.put("/api/lut", &cube_bytes(&scaled_lut(0.8, 9)));
+    assert_eq!(reply.json()["applied"], true, "{}", reply.text());
+    let stats = server.stats();
+    assert_eq!(stats["frames"], 1, "a LUT re-rendered the scene: {stats}");
+    assert_eq!(stats["lut_only_frames"], 1, "{stats}");
+
+    let reply = server.put("/api/camera", br#"{"position": [2, 1.5, 5]}"#);
+    assert_eq!(reply.status, 200, "{}", reply.text());
+    assert_eq!(
+        server.stats()["frames"],
+        2,
+        "the camera move rendered no scene frame"
+    );
+}

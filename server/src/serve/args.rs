@@ -37,6 +37,11 @@ pub struct ServeArgs {
     /// change starts a frame at once.
     #[arg(long, default_value_t = 30)]
     pub fps: u32,
+    /// `continuous` renders the scene at `--fps` all the time, as a game would; `on-change` only
+    /// when the camera moves (a new LUT re-runs just the LUT pass either way), which leaves the
+    /// cores to the grading tool, the browser and the bakes.
+    #[arg(long, value_enum, default_value_t = RenderMode::Continuous)]
+    pub render: RenderMode,
     /// Allow cross-origin requests from this origin (repeatable; `*` for any). Off by default.
     #[arg(long = "cors")]
     pub cors: Vec<String>,
@@ -52,6 +57,12 @@ pub struct ServeArgs {
     pub debounce_ms: u64,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RenderMode {
+    Continuous,
+    OnChange,
+}
+
 impl ServeArgs {
     /// Defaults for in-process use (tests, benchmarks): an ephemeral loopback port.
     pub fn local(size: (u32, u32)) -> Self {
@@ -64,6 +75,7 @@ impl ServeArgs {
             size,
             token: None,
             fps: 30,
+            render: RenderMode::Continuous,
             cors: Vec::new(),
             web_ui: None,
             watch_timeout_ms: 2000,

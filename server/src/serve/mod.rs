@@ -27,7 +27,7 @@ use lut_tools::{bake, Recipe};
 use renderer::Scene;
 use tokio::task::JoinHandle;
 
-pub use args::ServeArgs;
+pub use args::{RenderMode, ServeArgs};
 use ingest::{LutMeta, Source};
 use render_loop::{Engine, EngineConfig};
 use state::{AppState, Config, Current, Inner, Live};
@@ -74,6 +74,7 @@ pub fn build_state(args: &ServeArgs) -> Result<AppState, KilnError> {
             scene,
             size: args.size,
             fps: args.fps,
+            continuous: args.render == args::RenderMode::Continuous,
         },
         live.clone(),
     )?;

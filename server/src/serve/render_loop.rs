@@ -98,6 +98,8 @@ pub struct EngineConfig {
     pub scene: Scene,
     pub size: (u32, u32),
     pub fps: u32,
+    /// Render the scene at `fps` all the time; otherwise only when the camera moves.
+    pub continuous: bool,
 }
 
 impl Engine {
@@ -121,7 +123,14 @@ impl Engine {
                     }
                 };
                 let _ = ready_tx.send(Ok(renderer.camera()));
-                run(&mut renderer, &thread_inbox, &live, &frames_tx, config.fps);
+                run(
+                    &mut renderer,
+                    &thread_inbox,
+                    &live,
+                    &frames_tx,
+                    config.fps,
+                    config.continuous,
+                );
             })
             .map_err(|e| KilnError::Gpu(format!("could not start the render thread: {e}")))?;
         let camera = ready_rx
@@ -234,6 +243,7 @@ fn run(
     live: &Live,
     frames_tx: &watch::Sender<FrameInfo>,
     fps: u32,
+    continuous: bool,
 ) {
     let interval = if fps == 0 {
         Duration::ZERO
@@ -274,12 +284,18 @@ fn run(
                     continue;
                 }
                 let now = Instant::now();
-                if now >= next || guard.lut.is_some() || guard.camera.is_some() {
+                let scheduled = continuous || published.frame == 0;
+                if (scheduled && now >= next) || guard.lut.is_some() || guard.camera.is_some() {
                     break;
                 }
+                let wait = if scheduled {
+                    next - now
+                } else {
+                    Duration::from_secs(1)
+                };
                 guard = inbox
                     .1
-                    .wait_timeout(guard, next - now)
+                    .wait_timeout(guard, wait)
                     .map(|(g, _)| g)
                     .unwrap_or_else(|e| e.into_inner().0);
             }
