@@ -471,6 +471,7 @@ function setupStage() {
 // ---------------------------------------------------------------- LUT panel
 function setupLutPanel() {
   $("cube-size").addEventListener("change", (e) => { state.size = +$("cube-size").value; changed(e); });
+  $("interp").addEventListener("change", () => sendInterpolation($("interp").value));
   $("downloads").append(...FORMATS.map((f) => { const a = document.createElement("a"); a.href = `/api/lut?format=${f}`; a.textContent = `.${f}`; a.download = ""; return a; }));
   const identity = $("identity");
   for (const f of ["png", "exr"]) {
@@ -545,6 +546,18 @@ function setupEvents() {
   });
 }
 
+/** The LUT pass's interpolation; the server re-runs the LUT pass with it. */
+async function sendInterpolation(interpolation) {
+  try {
+    const res = await fetch("/api/settings", { method: "PUT", headers: { "content-type": "application/json" }, body: JSON.stringify({ interpolation }) });
+    const body = await res.json().catch(() => ({}));
+    if (!res.ok) { showError(`${res.status} ${body.error ?? ""}: ${body.detail ?? res.statusText}`); return; }
+    watchFrames(body.frame ?? 0);
+  } catch (e) {
+    showError(`changing the interpolation failed: ${e.message}`);
+  }
+}
+
 // ---------------------------------------------------------------- start
 async function start() {
   window.__kiln = {
@@ -557,6 +570,8 @@ async function start() {
     const res = await fetch("/api/recipe");
     if (res.ok) importRecipe(await res.json());
   } catch { /* a LUT that did not come from a recipe: keep the defaults */ }
+  const settings = await fetch("/api/settings").then((r) => (r.ok ? r.json() : null)).catch(() => null);
+  if (settings?.interpolation) $("interp").value = settings.interpolation;
   const stats = await fetch("/api/stats").then((r) => (r.ok ? r.json() : null)).catch(() => null);
   if (stats?.lut) { showLut(stats.lut.id, stats.lut.source); if (stats.lut.size) { state.size = stats.lut.size; if ([...$("cube-size").options].some((o) => +o.value === stats.lut.size)) $("cube-size").value = stats.lut.size; } }
   buildGrade();

@@ -311,6 +311,7 @@ async fn with_a_token_every_mutating_route_needs_it() {
         ("POST", "/api/lut", lut.clone()),
         ("PUT", "/api/recipe", b"{}".to_vec()),
         ("PUT", "/api/camera", b"{}".to_vec()),
+        ("PUT", "/api/settings", b"{}".to_vec()),
     ] {
         let answer = send(serve::router(state.clone()), req(method, uri, body.clone())).await;
         assert_eq!(answer.status, StatusCode::UNAUTHORIZED, "{method} {uri}");
@@ -456,6 +457,7 @@ async fn documents_and_probes() {
         "/api/frame/before",
         "/api/frame/next",
         "/api/identity",
+        "/api/settings",
     ] {
         assert!(doc["paths"][path].is_object(), "{path} undocumented");
     }

@@ -8,7 +8,9 @@ use std::collections::HashMap;
 use std::sync::{Arc, Barrier};
 use std::time::Duration;
 
-use common::{cube_bytes, final_vs_cpu, request, scaled_lut, TestServer, FRAME_TOLERANCE};
+use common::{
+    cube_bytes, final_vs_cpu, final_vs_cpu_with, request, scaled_lut, TestServer, FRAME_TOLERANCE,
+};
 use server::serve::ingest::lut_id;
 
 #[test]
@@ -191,5 +193,38 @@ fn on_change_renders_the_scene_only_when_the_camera_moves() {
         server.stats()["frames"],
         2,
         "the camera move rendered no scene frame"
+    );
+}
+
+#[test]
+fn the_interpolation_setting_reaches_the_frame() {
+    let server = TestServer::start(TestServer::small());
+    let lut = scaled_lut(0.7, 9);
+    assert_eq!(server.put("/api/lut", &cube_bytes(&lut)).status, 200);
+    assert_eq!(
+        server.get("/api/settings").json()["interpolation"],
+        "tetrahedral"
+    );
+    let reply = server.put("/api/settings", br#"{"interpolation": "trilinear"}"#);
+    assert_eq!(reply.status, 200, "{}", reply.text());
+    assert!(reply.json()["frame"].as_u64().is_some());
+    assert_eq!(
+        server.get("/api/settings").json()["interpolation"],
+        "trilinear"
+    );
+    // Hardware trilinear filtering on lavapipe has full-float weights (renderer/tests/lut_pass.rs).
+    let (worst, _) = final_vs_cpu_with(&server, &lut, lut_tools::Interpolation::Trilinear);
+    assert!(worst <= FRAME_TOLERANCE, "trilinear frame vs CPU: {worst}");
+    for (body, status) in [
+        (&br#"{"interpolation": "cubic"}"#[..], 422),
+        (&br#"{"interp": "trilinear"}"#[..], 422),
+        (&b"{"[..], 400),
+    ] {
+        let reply = server.put("/api/settings", body);
+        assert_eq!(reply.status, status, "{}", reply.text());
+    }
+    assert_eq!(
+        server.get("/api/settings").json()["interpolation"],
+        "trilinear"
     );
 }

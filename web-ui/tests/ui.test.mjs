@@ -135,6 +135,17 @@ test("uploading a .cube changes the frame", async () => {
   await shot("06-uploaded-cube");
 });
 
+test("switching the interpolation re-renders the frame with it", async () => {
+  const painted = await page.evaluate(() => window.__kiln.painted.frame);
+  await page.selectOption("#interp", "trilinear");
+  await page.waitForFunction((old) => window.__kiln.painted.frame > old, painted, { timeout: 10_000 });
+  const settings = await (await fetch(`${server.url}/api/settings`)).json();
+  assert.equal(settings.interpolation, "trilinear");
+  await page.selectOption("#interp", "tetrahedral");
+  await page.waitForFunction(async (url) => (await (await fetch(url)).json()).interpolation === "tetrahedral", `${server.url}/api/settings`, { timeout: 10_000 });
+  await settle(page);
+});
+
 test("breaking the watched file shows the error in the status bar within a second", async () => {
   writeFileSync(watched, darkCube().replace("0.25 0 0", "0.5 0 0"));
   await page.waitForFunction(() => /file watch/.test(document.getElementById("st-source").textContent), null, { timeout: 10_000 });

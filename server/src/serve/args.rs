@@ -50,7 +50,7 @@ pub struct ServeArgs {
     pub web_ui: Option<PathBuf>,
     /// How long a watched file may stay unparseable (still being written) before its
     /// change is reported as an error, in milliseconds.
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 700)]
     pub watch_timeout_ms: u64,
     /// Quiet time after a watched file's last change before it is read, in milliseconds.
     #[arg(long, default_value_t = 15)]
@@ -78,7 +78,7 @@ impl ServeArgs {
             render: RenderMode::Continuous,
             cors: Vec::new(),
             web_ui: None,
-            watch_timeout_ms: 2000,
+            watch_timeout_ms: 700,
             debounce_ms: 15,
         }
     }

@@ -119,6 +119,10 @@ pub fn router(state: AppState) -> Router {
             "/api/camera",
             get(routes::get_camera).put(routes::put_camera),
         )
+        .route(
+            "/api/settings",
+            get(routes::get_settings).put(routes::put_settings),
+        )
         .route("/api/stats", get(routes::get_stats))
         .route("/metrics", get(routes::metrics))
         .route("/api/openapi.json", get(routes::openapi))

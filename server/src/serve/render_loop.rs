@@ -68,6 +68,7 @@ struct ReadRequest {
 struct Inbox {
     lut: Option<PendingLut>,
     camera: Option<(Camera, oneshot::Sender<u64>)>,
+    interpolation: Option<(LutMode, oneshot::Sender<u64>)>,
     reads: Vec<ReadRequest>,
     shutdown: bool,
 }
@@ -177,6 +178,14 @@ impl Engine {
         rx
     }
 
+    /// Queues a LUT interpolation mode for the next frame; the reply is the frame that used it.
+    pub fn submit_interpolation(&self, mode: LutMode) -> oneshot::Receiver<u64> {
+        let (tx, rx) = oneshot::channel();
+        lock(&self.inbox).interpolation = Some((mode, tx));
+        self.inbox.1.notify_all();
+        rx
+    }
+
     /// Reads back the latest finished frame.
     pub async fn read(&self, stage: Stage) -> Result<Snapshot, String> {
         let (reply, rx) = oneshot::channel();
@@ -261,7 +270,7 @@ fn run(
     };
     loop {
         // Wait for the next frame's slot, a new LUT or camera, or a read-back.
-        let camera = {
+        let (camera, interpolation) = {
             let mut guard = lock(inbox);
             loop {
                 if guard.shutdown {
@@ -285,7 +294,11 @@ fn run(
                 }
                 let now = Instant::now();
                 let scheduled = continuous || published.frame == 0;
-                if (scheduled && now >= next) || guard.lut.is_some() || guard.camera.is_some() {
+                if (scheduled && now >= next)
+                    || guard.lut.is_some()
+                    || guard.camera.is_some()
+                    || guard.interpolation.is_some()
+                {
                     break;
                 }
                 let wait = if scheduled {
@@ -299,14 +312,19 @@ fn run(
                     .map(|(g, _)| g)
                     .unwrap_or_else(|e| e.into_inner().0);
             }
-            guard.camera.take()
+            (guard.camera.take(), guard.interpolation.take())
         };
 
         let start = Instant::now();
         // A new LUT with the camera where it was: the HDR frame is still valid, so only the LUT
         // pass runs again (a tenth of a frame on lavapipe), ahead of a scene frame that is due,
         // and every LUT gets a frame of its own.
-        let lut_only = camera.is_none() && published.frame > 0 && lock(inbox).lut.is_some();
+        let lut_only = camera.is_none()
+            && published.frame > 0
+            && (interpolation.is_some() || lock(inbox).lut.is_some());
+        if let Some((mode, _)) = &interpolation {
+            renderer.set_lut_mode(*mode);
+        }
         if let Some((c, _)) = &camera {
             renderer.set_camera(*c);
         }
@@ -373,8 +391,14 @@ fn run(
         if let Some((c, _)) = &camera {
             live.set_camera(*c);
         }
+        if let Some((mode, _)) = &interpolation {
+            live.set_interpolation(*mode);
+        }
         let frame = publish(live, frames_tx, &mut published, applied, ms, end, lut_only);
         if let Some((_, reply)) = camera {
+            let _ = reply.send(frame);
+        }
+        if let Some((_, reply)) = interpolation {
             let _ = reply.send(frame);
         }
     }

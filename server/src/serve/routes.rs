@@ -13,6 +13,7 @@ use futures_util::StreamExt;
 use lut_tools::formats::{Format, WriteOptions};
 use lut_tools::{bake, Lut, Recipe};
 use renderer::scene::Camera;
+use renderer::LutMode;
 use serde::{Deserialize, Serialize};
 
 use super::errors::ApiError;
@@ -425,4 +426,63 @@ pub async fn method_not_allowed() -> ApiError {
         "method_not_allowed",
         "see /api/openapi.json",
     )
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Settings {
+    /// The LUT pass's interpolation: `tetrahedral` (exact weights) or `trilinear` (hardware).
+    pub interpolation: String,
+    /// The first frame rendered with them (PUT only).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub frame: Option<u64>,
+}
+
+fn mode_name(mode: LutMode) -> &'static str {
+    match mode {
+        LutMode::Tetrahedral => "tetrahedral",
+        LutMode::Trilinear => "trilinear",
+    }
+}
+
+pub async fn get_settings(State(state): State<AppState>) -> Json<Settings> {
+    Json(Settings {
+        interpolation: mode_name(state.live.interpolation()).into(),
+        frame: None,
+    })
+}
+
+/// `PUT /api/settings`: `{"interpolation": "tetrahedral"|"trilinear"}`; the LUT pass re-runs
+/// with it over the last frame.
+pub async fn put_settings(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    body: Body,
+) -> Result<Json<Settings>, ApiError> {
+    let bytes = read_body(&headers, body).await?;
+    let wanted: Settings = serde_json::from_slice(&bytes).map_err(|e| {
+        let error = if e.is_data() {
+            ApiError::invalid(format!("settings: {e}"))
+        } else {
+            ApiError::malformed(format!("settings: {e}"))
+        };
+        error.at_line(Some(e.line()))
+    })?;
+    let mode = match wanted.interpolation.as_str() {
+        "tetrahedral" => LutMode::Tetrahedral,
+        "trilinear" => LutMode::Trilinear,
+        other => {
+            return Err(ApiError::invalid(format!(
+                "settings: interpolation `{other}`: tetrahedral or trilinear"
+            )))
+        }
+    };
+    let frame = tokio::time::timeout(APPLY_TIMEOUT, state.engine.submit_interpolation(mode))
+        .await
+        .map_err(|_| ApiError::unavailable("no frame used the setting in time"))?
+        .ok();
+    Ok(Json(Settings {
+        interpolation: mode_name(mode).into(),
+        frame,
+    }))
 }

@@ -1,4 +1,4 @@
-//! The state every route shares: the LUT and camera in use (written only by the render loop,
+//! The state every route shares: the LUT, camera and interpolation in use (written only by the render loop,
 //! once a frame has shown them), the engine handle, events, stats, and the server's settings.
 
 use std::ops::Deref;
@@ -7,6 +7,7 @@ use std::sync::{Arc, RwLock};
 
 use lut_tools::Lut;
 use renderer::scene::Camera;
+use renderer::LutMode;
 use tokio::sync::watch;
 
 use super::events::Events;
@@ -27,6 +28,7 @@ pub struct Current {
 pub struct Live {
     current: RwLock<Current>,
     camera: RwLock<Option<Camera>>,
+    interpolation: RwLock<LutMode>,
     pub events: Events,
     pub stats: Stats,
 }
@@ -36,6 +38,7 @@ impl Live {
         Self {
             current: RwLock::new(current),
             camera: RwLock::new(None),
+            interpolation: RwLock::new(LutMode::Tetrahedral),
             events: Events::default(),
             stats: Stats::default(),
         }
@@ -58,6 +61,17 @@ impl Live {
 
     pub fn set_camera(&self, camera: Camera) {
         *self.camera.write().unwrap_or_else(|e| e.into_inner()) = Some(camera);
+    }
+
+    pub fn interpolation(&self) -> LutMode {
+        *self.interpolation.read().unwrap_or_else(|e| e.into_inner())
+    }
+
+    pub fn set_interpolation(&self, mode: LutMode) {
+        *self
+            .interpolation
+            .write()
+            .unwrap_or_else(|e| e.into_inner()) = mode;
     }
 }
 

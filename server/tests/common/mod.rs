@@ -308,6 +308,15 @@ pub fn decode_exr(bytes: &[u8]) -> lut_tools::image_io::RgbImage {
 /// The largest per-channel difference between the server's final frame and lut-tools' CPU
 /// apply of its HDR frame through `lut`, and the final frame's LUT id.
 pub fn final_vs_cpu(server: &TestServer, lut: &Lut) -> (f32, String) {
+    final_vs_cpu_with(server, lut, Interpolation::Tetrahedral)
+}
+
+/// As [`final_vs_cpu`], with the CPU apply in `interpolation`.
+pub fn final_vs_cpu_with(
+    server: &TestServer,
+    lut: &Lut,
+    interpolation: Interpolation,
+) -> (f32, String) {
     let final_ = server.get("/api/frame?format=png");
     assert_eq!(final_.status, 200, "{}", final_.text());
     let hdr = server.get("/api/frame?stage=hdr&format=exr");
@@ -315,7 +324,7 @@ pub fn final_vs_cpu(server: &TestServer, lut: &Lut) -> (f32, String) {
     let (w, _, rgb8) = decode_png(&final_.body);
     let mut pixels = decode_exr(&hdr.body).pixels;
     let options = ApplyOptions {
-        interpolation: Interpolation::Tetrahedral,
+        interpolation,
         encode_input_srgb: true,
         threads: 1,
     };
