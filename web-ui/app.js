@@ -16,7 +16,10 @@ const $ = (id) => document.getElementById(id);
 const FORMATS = ["cube", "spi3d", "3dl", "csp", "clf", "exr", "png"];
 
 // ---------------------------------------------------------------- state and the recipe
+// White balance at D65's correlated colour temperature is left out of the recipe.
+const WB_NEUTRAL = 6504;
 const GRADE_DEFAULTS = () => ({
+  whiteBalance: WB_NEUTRAL,
   exposure: 0,
   cdl: { slope: [1, 1, 1], offset: [0, 0, 0], power: [1, 1, 1], saturation: 1 },
   multiply: [1, 1, 1],
@@ -37,6 +40,7 @@ const same = (a, b) => JSON.stringify(a) === JSON.stringify(b);
 /** The recipe for `state`: grade ops in a fixed order, then the tonemap. Identity ops are left out. */
 export function buildRecipe(s = state) {
   const ops = [];
+  if (s.whiteBalance !== WB_NEUTRAL) ops.push({ op: "white_balance", temperature: s.whiteBalance });
   if (s.exposure !== 0) ops.push({ op: "exposure", stops: s.exposure });
   const cdl = s.cdl;
   if (!same(cdl, GRADE_DEFAULTS().cdl)) ops.push({ op: "cdl", slope: [...cdl.slope], offset: [...cdl.offset], power: [...cdl.power], saturation: cdl.saturation });
@@ -61,6 +65,7 @@ function importRecipe(recipe) {
   let seenTonemap = false;
   for (const op of recipe.ops || []) {
     switch (op.op) {
+      case "white_balance": state.whiteBalance = op.temperature; break;
       case "exposure": state.exposure = op.stops; break;
       case "cdl": state.cdl = { slope: op.slope ?? [1, 1, 1], offset: op.offset ?? [0, 0, 0], power: op.power ?? [1, 1, 1], saturation: op.saturation ?? 1 }; break;
       case "multiply": state.multiply = [...op.rgb]; state.multiplyAfter = seenTonemap; break;
@@ -75,7 +80,7 @@ function importRecipe(recipe) {
         }
         break;
       }
-      default: break; // white_balance and others: not on this page; the next change drops them
+      default: break; // ops this page does not know; the next change drops them
     }
   }
 }
@@ -108,6 +113,8 @@ const RGB = ["R", "G", "B"];
 function buildGrade() {
   const root = $("grade-controls");
   const heading = (t) => { const h = document.createElement("h3"); h.textContent = t; root.appendChild(h); };
+  heading("White balance");
+  control(root, { id: "white-balance", label: "white balance (K, from daylight to D65)", min: 4000, max: 25000, step: 10, get: () => state.whiteBalance, set: (v) => (state.whiteBalance = v) });
   heading("Exposure");
   control(root, { id: "exposure", label: "exposure (stops)", min: -4, max: 4, step: 0.01, get: () => state.exposure, set: (v) => (state.exposure = v) });
   heading("CDL");

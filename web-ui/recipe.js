@@ -239,6 +239,11 @@ function compileOp(op, input) {
   const satStep = (amount) => ({ apply: (v) => saturate(v, amount), linear: amount });
   let e;
   switch (op.op) {
+    case "white_balance":
+      // lut-tools' ops.rs: Bradford adaptation from CIE daylight at `temperature` to D65. The page
+      // checks only the range; the server bakes the matrix (and answers 422 if the curve then fails).
+      if ((e = checkRange("temperature", [op.temperature], (t) => t >= 4000 && t <= 25000, "in 4000..=25000 K (the CIE daylight locus)"))) return { error: e };
+      return { steps: [] };
     case "exposure":
       if ((e = checkRange("stops", [op.stops], (s) => Math.abs(s) <= 64, "within ±64"))) return { error: e };
       return { steps: [scale([0, 1, 2].map(() => Math.pow(2, op.stops)))] };

@@ -135,6 +135,20 @@ test("uploading a .cube changes the frame", async () => {
   await shot("06-uploaded-cube");
 });
 
+test("a recipe's white balance survives the page's next change", async () => {
+  const recipe = { domain: { shaper: "srgb", max: 2 }, ops: [{ op: "white_balance", temperature: 5000 }, { op: "tonemap", preset: "uncharted2-blog" }], output: "srgb" };
+  const res = await fetch(`${server.url}/api/recipe`, { method: "PUT", headers: { "content-type": "application/json" }, body: JSON.stringify(recipe) });
+  assert.equal(res.status, 200);
+  await page.reload();
+  await settle(page);
+  assert.equal(+(await page.inputValue("#white-balance-n")), 5000);
+  await page.locator("#exposure").fill("0.2");
+  await settle(page);
+  const used = await (await fetch(`${server.url}/api/recipe`)).json();
+  assert.deepEqual(used.ops[0], { op: "white_balance", temperature: 5000 });
+  assert.equal(used.ops[1].op, "exposure");
+});
+
 test("switching the interpolation re-renders the frame with it", async () => {
   const painted = await page.evaluate(() => window.__kiln.painted.frame);
   await page.selectOption("#interp", "trilinear");
