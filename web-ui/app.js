@@ -351,6 +351,7 @@ async function pollFrame() {
   try {
     const res = await fetch(`/api/frame/next?format=jpeg&after=${Math.max(view.painted, view.fetched)}`, { cache: "no-store" });
     if (!res.ok) throw new Error(`${res.status}`);
+    if (res.status === 204) return; // no newer frame yet (on-change rendering): ask again if still waiting
     const tHeaders = performance.now();
     const frame = +res.headers.get("x-kiln-frame");
     const lut = res.headers.get("x-kiln-lut-id");

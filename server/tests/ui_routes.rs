@@ -64,3 +64,19 @@ fn before_next_and_identity() {
     assert_eq!(server.get("/api/identity?format=cube").status, 400);
     assert_eq!(server.get("/api/identity?max=0").status, 400);
 }
+
+#[test]
+fn the_next_frame_poll_ends_with_204_when_nothing_renders() {
+    let mut args = TestServer::small();
+    args.render = server::serve::RenderMode::OnChange;
+    let server = TestServer::start(args);
+    let first = server.get("/api/frame/next?after=0&format=png");
+    assert_eq!(first.status, 200);
+    let n = first.header("x-kiln-frame").expect("frame").to_string();
+    let start = std::time::Instant::now();
+    let idle = server.get(&format!("/api/frame/next?after={n}&wait_ms=300"));
+    assert_eq!(idle.status, 204, "{}", idle.text());
+    assert_eq!(idle.header("x-kiln-frame"), Some(n.as_str()));
+    assert!(start.elapsed() >= std::time::Duration::from_millis(250));
+    assert_eq!(server.get("/api/frame/next?wait_ms=soon").status, 400);
+}

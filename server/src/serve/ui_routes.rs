@@ -5,7 +5,7 @@
 use std::time::Duration;
 
 use axum::extract::{RawQuery, State};
-use axum::http::{header, HeaderValue};
+use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use lut_tools::color::srgb;
 use lut_tools::formats::{Format, WriteOptions};
@@ -124,13 +124,15 @@ pub async fn get_identity(RawQuery(query): RawQuery) -> Result<Response, ApiErro
     Ok(response)
 }
 
-/// How long `GET /api/frame/next` waits for a newer frame.
+/// The longest `GET /api/frame/next` waits for a newer frame (`?wait_ms=` asks for less).
 const NEXT_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// `GET /api/frame/next?after=N&format=jpeg|png`: the first finished frame newer than `N`. The
 /// read-back is queued at once, so the render loop answers it as soon as the frame in progress
 /// ends (the frame that a LUT sent just before shows up in), instead of one frame later; the page
 /// asks for one only while it waits for a change, so this is a long poll, never a polling loop.
+/// With no newer frame within `wait_ms` (default and most 10 000) the answer is 204 No Content:
+/// with `--render on-change` nothing renders until something changes.
 pub async fn get_frame_next(
     State(state): State<AppState>,
     RawQuery(query): RawQuery,
@@ -145,7 +147,15 @@ pub async fn get_frame_next(
     let encoding = Encoding::from_name(name)
         .filter(|e| *e != Encoding::Exr)
         .ok_or_else(|| ApiError::bad_query(format!("format `{name}`: png or jpeg")))?;
-    let deadline = tokio::time::Instant::now() + NEXT_TIMEOUT;
+    let wait = match query_param(&query, "wait_ms") {
+        None => NEXT_TIMEOUT,
+        Some(s) => s
+            .parse::<u64>()
+            .ok()
+            .map(|ms| Duration::from_millis(ms).min(NEXT_TIMEOUT))
+            .ok_or_else(|| ApiError::bad_query(format!("wait_ms `{s}` is not a count of ms")))?,
+    };
+    let deadline = tokio::time::Instant::now() + wait;
     let mut frames = state.engine.frames();
     let snapshot = loop {
         frames.borrow_and_update();
@@ -160,7 +170,14 @@ pub async fn get_frame_next(
         match tokio::time::timeout_at(deadline, frames.changed()).await {
             Ok(Ok(())) => {}
             Ok(Err(_)) => return Err(ApiError::unavailable("the render loop stopped")),
-            Err(_) => return Err(ApiError::unavailable("no new frame in time")),
+            Err(_) => {
+                let mut response = StatusCode::NO_CONTENT.into_response();
+                let latest = state.engine.latest().frame;
+                response
+                    .headers_mut()
+                    .insert("x-kiln-frame", HeaderValue::from(latest));
+                return Ok(response);
+            }
         }
     };
     let lut_id = snapshot.lut_id.clone();
