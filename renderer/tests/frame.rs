@@ -60,19 +60,7 @@ fn the_final_frame_is_the_cpu_apply_of_the_hdr_frame() {
         frame.hdr.iter().all(|p| p.iter().all(|c| c.is_finite())),
         "non-finite HDR pixel"
     );
-    let mut rgb: Vec<[f32; 3]> = frame.hdr.iter().map(|p| [p[0], p[1], p[2]]).collect();
-    let options = ApplyOptions {
-        interpolation: Interpolation::Tetrahedral,
-        encode_input_srgb: true,
-        threads: 1,
-    };
-    apply_pixels(&lut, &mut rgb, WIDTH as usize, options, &|_| {}).expect("cpu apply");
-    let mut worst = 0.0f32;
-    for (gpu, cpu) in frame.final_.iter().zip(&rgb) {
-        for k in 0..3 {
-            worst = worst.max((f32::from(gpu[k]) / 255.0 - cpu[k]).abs());
-        }
-    }
+    let worst = final_vs_cpu(&frame.final_, &frame.hdr, &lut);
     // The 8-bit target rounds to the nearest code: half a step, plus the LUT pass's 2e-4.
     assert!(
         worst <= 0.5 / 255.0 + 2e-4,

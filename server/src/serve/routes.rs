@@ -151,19 +151,7 @@ pub async fn put_recipe(
     body: Body,
 ) -> Result<Json<ApplyResponse>, ApiError> {
     let origin = Instant::now();
-    let size = match query_param(&query, "size") {
-        None => lut_tools::bake::DEFAULT_SIZE,
-        Some(s) => s
-            .parse::<usize>()
-            .ok()
-            .filter(|n| (2..=lut_tools::lut::MAX_BAKE_SIZE).contains(n))
-            .ok_or_else(|| {
-                ApiError::bad_query(format!(
-                    "size `{s}` is not an integer in 2..={}",
-                    lut_tools::lut::MAX_BAKE_SIZE
-                ))
-            })?,
-    };
+    let size = bake_size(&query)?;
     let bytes = read_body(&headers, body).await?;
     let text = String::from_utf8(bytes)
         .map_err(|e| ApiError::malformed(format!("the recipe is not UTF-8: {e}")))?;
@@ -308,21 +296,48 @@ pub async fn get_camera(State(state): State<AppState>) -> Result<Json<CameraResp
     }))
 }
 
+/// A JSON request body as `T`: 400 where it is not JSON, 422 where it is JSON of the wrong shape
+/// or values, with the line; `what` names it in the message.
+async fn json_body<T: serde::de::DeserializeOwned>(
+    what: &str,
+    headers: &HeaderMap,
+    body: Body,
+) -> Result<T, ApiError> {
+    let bytes = read_body(headers, body).await?;
+    serde_json::from_slice(&bytes).map_err(|e| {
+        let error = if e.is_data() {
+            ApiError::invalid(format!("{what}: {e}"))
+        } else {
+            ApiError::malformed(format!("{what}: {e}"))
+        };
+        error.at_line(Some(e.line()))
+    })
+}
+
+/// The `?size=` of a bake: 2..=129, default 33.
+pub fn bake_size(query: &Option<String>) -> Result<usize, ApiError> {
+    match query_param(query, "size") {
+        None => Ok(lut_tools::bake::DEFAULT_SIZE),
+        Some(s) => s
+            .parse::<usize>()
+            .ok()
+            .filter(|n| (2..=lut_tools::lut::MAX_BAKE_SIZE).contains(n))
+            .ok_or_else(|| {
+                ApiError::bad_query(format!(
+                    "size `{s}` is not an integer in 2..={}",
+                    lut_tools::lut::MAX_BAKE_SIZE
+                ))
+            }),
+    }
+}
+
 /// `PUT /api/camera`: any of position, target, fov, near, far, exposure; the rest stay.
 pub async fn put_camera(
     State(state): State<AppState>,
     headers: HeaderMap,
     body: Body,
 ) -> Result<Json<CameraResponse>, ApiError> {
-    let bytes = read_body(&headers, body).await?;
-    let patch: CameraBody = serde_json::from_slice(&bytes).map_err(|e| {
-        let error = if e.is_data() {
-            ApiError::invalid(format!("camera: {e}"))
-        } else {
-            ApiError::malformed(format!("camera: {e}"))
-        };
-        error.at_line(Some(e.line()))
-    })?;
+    let patch: CameraBody = json_body("camera", &headers, body).await?;
     let mut camera = state
         .live
         .camera()
@@ -459,15 +474,7 @@ pub async fn put_settings(
     headers: HeaderMap,
     body: Body,
 ) -> Result<Json<Settings>, ApiError> {
-    let bytes = read_body(&headers, body).await?;
-    let wanted: Settings = serde_json::from_slice(&bytes).map_err(|e| {
-        let error = if e.is_data() {
-            ApiError::invalid(format!("settings: {e}"))
-        } else {
-            ApiError::malformed(format!("settings: {e}"))
-        };
-        error.at_line(Some(e.line()))
-    })?;
+    let wanted: Settings = json_body("settings", &headers, body).await?;
     let mode = match wanted.interpolation.as_str() {
         "tetrahedral" => LutMode::Tetrahedral,
         "trilinear" => LutMode::Trilinear,

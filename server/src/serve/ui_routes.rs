@@ -14,7 +14,7 @@ use lut_tools::{Cube, Lut};
 use super::errors::ApiError;
 use super::frames::{self, Encoding};
 use super::render_loop::{Pixels, Snapshot, Stage};
-use super::routes::query_param;
+use super::routes::{bake_size, query_param};
 use super::state::AppState;
 
 /// `GET /api/frame/before?format=jpeg|png`: the latest frame without the LUT, i.e. the HDR frame
@@ -70,19 +70,7 @@ pub async fn get_frame_before(
 /// `GET /api/identity?size=33&format=png|exr&max=2`: the identity lattice as an image strip, as
 /// `lut identity` writes it (EXR holds the input values, PNG a fraction of the domain).
 pub async fn get_identity(RawQuery(query): RawQuery) -> Result<Response, ApiError> {
-    let size = match query_param(&query, "size") {
-        None => lut_tools::bake::DEFAULT_SIZE,
-        Some(s) => s
-            .parse::<usize>()
-            .ok()
-            .filter(|n| (2..=lut_tools::lut::MAX_BAKE_SIZE).contains(n))
-            .ok_or_else(|| {
-                ApiError::bad_query(format!(
-                    "size `{s}` is not an integer in 2..={}",
-                    lut_tools::lut::MAX_BAKE_SIZE
-                ))
-            })?,
-    };
+    let size = bake_size(&query)?;
     let max = match query_param(&query, "max") {
         None => 2.0f32,
         Some(s) => s
