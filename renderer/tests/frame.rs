@@ -301,8 +301,8 @@ fn each_feature_changes_only_the_pixels_it_should() {
     }
 }
 
-#[test]
-fn a_lut_swapped_between_frames_takes_effect() {
+/// `minimal` at the test size, no LUT set yet.
+fn minimal_renderer() -> Renderer {
     let scene = Scene::load("minimal").expect("scene");
     let gpu = Gpu::new().expect("adapter");
     let options = RenderOptions {
@@ -310,14 +310,20 @@ fn a_lut_swapped_between_frames_takes_effect() {
         height: HEIGHT,
         ..Default::default()
     };
-    let mut r = Renderer::new(gpu, &scene, options).expect("renderer");
-    let a = preset_lut();
-    let b = bake(&Recipe::from_preset("uncharted2-gdc"), 33)
+    Renderer::new(gpu, &scene, options).expect("renderer")
+}
+
+fn gdc_lut(size: usize) -> Lut {
+    bake(&Recipe::from_preset("uncharted2-gdc"), size)
         .expect("bake")
-        .lut;
-    let c = bake(&Recipe::from_preset("uncharted2-gdc"), 17)
-        .expect("bake")
-        .lut;
+        .lut
+}
+
+#[test]
+fn a_lut_swapped_between_frames_takes_effect() {
+    let mut r = minimal_renderer();
+    let (a, b) = (preset_lut(), gdc_lut(33));
+    let c = gdc_lut(17);
     let mut frames = Vec::new();
     for lut in [&a, &b, &c, &a] {
         r.set_lut(lut).expect("swap");
@@ -406,18 +412,8 @@ fn final_vs_cpu(final_: &[[u8; 4]], hdr: &[[f32; 4]], lut: &Lut) -> f32 {
 
 #[test]
 fn a_lut_only_frame_regrades_the_last_complete_frame_even_mid_frame() {
-    let scene = Scene::load("minimal").expect("scene");
-    let gpu = Gpu::new().expect("adapter");
-    let options = RenderOptions {
-        width: WIDTH,
-        height: HEIGHT,
-        ..Default::default()
-    };
-    let mut r = Renderer::new(gpu, &scene, options).expect("renderer");
-    let a = preset_lut();
-    let b = bake(&Recipe::from_preset("uncharted2-gdc"), 33)
-        .expect("bake")
-        .lut;
+    let mut r = minimal_renderer();
+    let (a, b) = (preset_lut(), gdc_lut(33));
     r.set_lut(&a).expect("lut");
     r.render().expect("frame");
     let first_hdr = r.read_hdr().expect("hdr");
