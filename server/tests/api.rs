@@ -187,7 +187,8 @@ async fn every_bad_request_gets_its_status_and_the_lut_stays() {
         .expect("request");
     expect_error(state, declared, StatusCode::PAYLOAD_TOO_LARGE).await;
 
-    // Recipes: malformed JSON 400, a recipe that cannot be baked 422, a bad size 400.
+    // Recipes: malformed JSON 400; JSON that is not a recipe, or a recipe that cannot be baked,
+    // 422; a bad size 400.
     let json = expect_error(
         state,
         req("PUT", "/api/recipe", "{\n  \"ops\": [,]\n}"),
@@ -196,10 +197,17 @@ async fn every_bad_request_gets_its_status_and_the_lut_stays() {
     .await;
     assert!(json["line"].is_number(), "{json}");
     let wrong_type = r#"{"ops": [{"op": "exposure", "stops": "loud"}]}"#;
-    expect_error(
+    let json = expect_error(
         state,
         req("PUT", "/api/recipe", wrong_type),
-        StatusCode::BAD_REQUEST,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    assert!(json["line"].is_number(), "{json}");
+    expect_error(
+        state,
+        req("PUT", "/api/recipe", r#"{"ops": [{"op": "bloom"}]}"#),
+        StatusCode::UNPROCESSABLE_ENTITY,
     )
     .await;
     let unbakeable = r#"{"ops": [{"op": "contrast", "amount": 1.1, "pivot": -1}]}"#;
