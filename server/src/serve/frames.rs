@@ -4,6 +4,8 @@
 use std::sync::{Arc, Mutex};
 
 use axum::body::Bytes;
+use axum::http::{header, HeaderValue};
+use axum::response::{IntoResponse, Response};
 use lut_tools::image_io::{encode_exr, RgbImage};
 use tokio::sync::OnceCell;
 
@@ -42,6 +44,27 @@ pub struct Encoded {
     pub frame: u64,
     pub lut_id: String,
     pub bytes: Bytes,
+}
+
+impl Encoded {
+    /// The image as a response: its content type, not cached, `X-Kiln-Frame` and (with
+    /// `with_lut`) `X-Kiln-Lut-Id`.
+    pub fn into_image_response(self, encoding: Encoding, with_lut: bool) -> Response {
+        let mut response = self.bytes.into_response();
+        let h = response.headers_mut();
+        h.insert(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static(encoding.content_type()),
+        );
+        h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
+        h.insert("x-kiln-frame", HeaderValue::from(self.frame));
+        if with_lut {
+            if let Ok(v) = HeaderValue::from_str(&self.lut_id) {
+                h.insert("x-kiln-lut-id", v);
+            }
+        }
+        response
+    }
 }
 
 type Key = (u64, Stage, Encoding);

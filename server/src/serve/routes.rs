@@ -250,18 +250,7 @@ pub async fn get_frame(
         ));
     }
     let encoded = state.frames.get(&state.engine, stage, encoding).await?;
-    let mut response = encoded.bytes.into_response();
-    let h = response.headers_mut();
-    h.insert(
-        header::CONTENT_TYPE,
-        HeaderValue::from_static(encoding.content_type()),
-    );
-    h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
-    h.insert("x-kiln-frame", HeaderValue::from(encoded.frame));
-    if let Ok(v) = HeaderValue::from_str(&encoded.lut_id) {
-        h.insert("x-kiln-lut-id", v);
-    }
-    Ok(response)
+    Ok(encoded.into_image_response(encoding, true))
 }
 
 #[derive(Debug, Deserialize)]

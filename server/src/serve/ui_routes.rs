@@ -56,15 +56,7 @@ pub async fn get_frame_before(
     })
     .await
     .map_err(|e| ApiError::internal(e.to_string()))??;
-    let mut response = encoded.bytes.into_response();
-    let h = response.headers_mut();
-    h.insert(
-        header::CONTENT_TYPE,
-        HeaderValue::from_static(encoding.content_type()),
-    );
-    h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
-    h.insert("x-kiln-frame", HeaderValue::from(encoded.frame));
-    Ok(response)
+    Ok(encoded.into_image_response(encoding, false))
 }
 
 /// `GET /api/identity?size=33&format=png|exr&max=2`: the identity lattice as an image strip, as
@@ -168,20 +160,8 @@ pub async fn get_frame_next(
             }
         }
     };
-    let lut_id = snapshot.lut_id.clone();
     let encoded = tokio::task::spawn_blocking(move || frames::encode(&snapshot, encoding))
         .await
         .map_err(|e| ApiError::internal(e.to_string()))??;
-    let mut response = encoded.bytes.into_response();
-    let h = response.headers_mut();
-    h.insert(
-        header::CONTENT_TYPE,
-        HeaderValue::from_static(encoding.content_type()),
-    );
-    h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
-    h.insert("x-kiln-frame", HeaderValue::from(encoded.frame));
-    if let Ok(v) = HeaderValue::from_str(&lut_id) {
-        h.insert("x-kiln-lut-id", v);
-    }
-    Ok(response)
+    Ok(encoded.into_image_response(encoding, true))
 }

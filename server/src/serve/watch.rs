@@ -117,18 +117,7 @@ async fn run(
     let mut announced_wait = false;
     if watcher.is_some() {
         tracing::info!(path = %shown, "watching");
-        if let Target::File { dir, name } = &target {
-            let file = dir.join(name);
-            if file.is_file() {
-                due.insert(
-                    file,
-                    Due {
-                        at: Instant::now(),
-                        failing_since: None,
-                    },
-                );
-            }
-        }
+        mark_present(&target, &mut due);
     }
     loop {
         if *shutdown.borrow() {
@@ -145,18 +134,7 @@ async fn run(
                         announced_wait = false;
                         // Whatever is there now counts as a change (a file created while
                         // nothing watched, or the file present at start).
-                        if let Target::File { dir, name } = &target {
-                            let file = dir.join(name);
-                            if file.is_file() {
-                                due.insert(
-                                    file,
-                                    Due {
-                                        at: Instant::now(),
-                                        failing_since: None,
-                                    },
-                                );
-                            }
-                        }
+                        mark_present(&target, &mut due);
                     }
                     Err(e) => {
                         tracing::warn!(path = %shown, error = %e, "could not watch");
@@ -289,4 +267,21 @@ async fn load(
         tracing::warn!(error = %e, "could not submit the watched LUT");
     }
     Loaded::Done
+}
+
+/// A watched file that exists now is due for loading (the file present at start, or one
+/// created while nothing watched).
+fn mark_present(target: &Target, due: &mut HashMap<PathBuf, Due>) {
+    if let Target::File { dir, name } = target {
+        let file = dir.join(name);
+        if file.is_file() {
+            due.insert(
+                file,
+                Due {
+                    at: Instant::now(),
+                    failing_since: None,
+                },
+            );
+        }
+    }
 }
