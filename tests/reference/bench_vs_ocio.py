@@ -8,13 +8,15 @@ times, `lut bench --threads 1` and OCIO (ocio_bench.py: single-threaded apply of
 a 1920x1080 random image, and load+processor build from scratch), and reports the best of the
 rounds for each side and their ratio. It also applies both to the same 256x256 image (with
 out-of-domain and non-finite pixels) and reports the largest difference, and times OCIO's Baker
-against `lut bake` for a 65³ cube. A benchmark: it asserts nothing.
+against `lut bake` for a 65³ cube. Both sides take the median of RUNS timed runs per round, and
+the best round is reported. A benchmark: it asserts nothing.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -29,10 +31,12 @@ import common  # noqa: E402
 import ocio_bench  # noqa: E402
 
 RECIPE = HERE.parent.parent / "lut-tools" / "recipes" / "example-grade.json"
+# Timed runs per measurement on both sides; each side reports the median of its runs.
+RUNS = 7
 
 
 def lut_bench(size: int) -> dict:
-    out = common.run_lut("bench", "--recipe", str(RECIPE), "--size", str(size), "--threads", "1", "--json")
+    out = common.run_lut("bench", "--recipe", str(RECIPE), "--size", str(size), "--threads", "1", "--runs", str(RUNS), "--json")
     return json.loads(out.stdout)
 
 
@@ -52,8 +56,8 @@ def main(argv=None) -> int:
             for _ in range(args.rounds):
                 ours.append(lut_bench(size))
                 cpu = ocio_bench.load(str(cube), ocio_bench.INTERPS["tetrahedral"])
-                theirs_apply.append(ocio_bench.WIDTH * ocio_bench.HEIGHT / 1e6 / min(ocio_bench.time_apply(cpu, 1, 5)))
-                theirs_load.append(min(ocio_bench.time_load(str(cube), ocio_bench.INTERPS["tetrahedral"], 3)))
+                theirs_apply.append(ocio_bench.WIDTH * ocio_bench.HEIGHT / 1e6 / statistics.median(ocio_bench.time_apply(cpu, 1, RUNS)))
+                theirs_load.append(statistics.median(ocio_bench.time_load(str(cube), ocio_bench.INTERPS["tetrahedral"], RUNS)))
             image = common.make_image(7, 256, 256, -0.5, 2.5, n_special=64)
             diff = np.nanmax(np.abs(common.lut_apply(cube, image, tmp) - common.ocio_apply_file(cube, image)))
             row = {

@@ -1,5 +1,6 @@
-//! The fast path of `lut apply`: lookups (after the 1D shaper, if any), a block of pixels at a
-//! time, in two passes.
+//! The portable kernel of `lut apply`: lookups (after the 1D shaper, if any), a block of pixels
+//! at a time, in two passes. Trilinear always runs here; tetrahedral does where the CPU lacks
+//! AVX2 and FMA (see `avx2.rs`).
 //!
 //! - Pass 1 works on structure-of-arrays copies of the block: lattice cell, fractions, the
 //!   tetrahedron and its four weights, all branch-free so that the compiler turns each loop into
@@ -8,7 +9,8 @@
 //!   term. It is short, so the CPU keeps many cache misses in flight on large cubes.
 //!
 //! The same code is compiled twice: for the baseline target, and with AVX2 enabled, chosen at run
-//! time. Both give bit-identical results (no fused multiply-adds).
+//! time. Both give bit-identical results (no fused multiply-adds); the AVX2 tetrahedral kernel
+//! agrees with them within an ulp or two.
 
 use crate::lut::{Cube, Rgb, Shaper};
 
@@ -70,6 +72,17 @@ impl BlockKernel {
             size,
             min: cube.domain_min,
             scale: [0, 1, 2].map(|c| last / (cube.domain_max[c] - cube.domain_min[c])),
+        }
+    }
+
+    /// Runs only the 1D shaper, in place, exactly as [`BlockKernel::run`] does before the cube.
+    pub fn shape(&self, pixels: &mut [Rgb]) {
+        if let Some(shaper) = &self.shaper {
+            for px in pixels {
+                for c in 0..3 {
+                    px[c] = shaper.eval(c, px[c]);
+                }
+            }
         }
     }
 

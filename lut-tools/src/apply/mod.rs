@@ -3,6 +3,8 @@
 //! Out-of-domain inputs clamp to the domain and NaN maps to the domain minimum (as OpenColorIO
 //! does), so every finite LUT gives a finite output for every input, including ±Inf.
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
 mod block;
 
 use rayon::prelude::*;
@@ -18,9 +20,12 @@ pub enum Interpolation {
     Trilinear,
 }
 
-/// A LUT ready to sample: the block kernel with its padded table and axis scales.
+/// A LUT ready to sample: the portable block kernel, and the AVX2 tetrahedral kernel where the
+/// CPU has it.
 pub struct Sampler {
     block: block::BlockKernel,
+    #[cfg(target_arch = "x86_64")]
+    avx2: Option<avx2::Avx2Tetrahedral>,
 }
 
 impl Sampler {
@@ -30,18 +35,31 @@ impl Sampler {
             lut.shaper.as_ref(),
             interpolation == Interpolation::Trilinear,
         );
-        Self { block }
+        Self {
+            block,
+            #[cfg(target_arch = "x86_64")]
+            avx2: match interpolation {
+                Interpolation::Tetrahedral => avx2::Avx2Tetrahedral::new(&lut.cube),
+                Interpolation::Trilinear => None,
+            },
+        }
     }
 
     /// One lookup. For many, [`Sampler::sample_slice`] is far faster.
     pub fn sample(&self, rgb: Rgb) -> Rgb {
         let mut one = [rgb];
-        self.block.run(&mut one);
+        self.sample_slice(&mut one);
         one[0]
     }
 
     /// Samples every pixel in place.
     pub fn sample_slice(&self, pixels: &mut [Rgb]) {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(avx2) = &self.avx2 {
+            self.block.shape(pixels);
+            avx2.run(pixels);
+            return;
+        }
         self.block.run(pixels);
     }
 }
@@ -64,28 +82,48 @@ pub fn apply_pixels(
     options: ApplyOptions,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<()> {
-    let sampler = Sampler::new(lut, options.interpolation);
-    let mut run = || {
-        pixels.par_chunks_mut(row_len.max(1) * 16).for_each(|rows| {
-            if options.encode_input_srgb {
+    Sampler::new(lut, options.interpolation).apply(
+        pixels,
+        row_len,
+        options.encode_input_srgb,
+        options.threads,
+        progress,
+    )
+}
+
+impl Sampler {
+    /// [`apply_pixels`] with this sampler, for callers that apply one LUT many times.
+    pub fn apply(
+        &self,
+        pixels: &mut [Rgb],
+        row_len: usize,
+        encode_input_srgb: bool,
+        threads: usize,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Result<()> {
+        let rows_per_chunk = row_len.max(1) * 16;
+        let apply_rows = |rows: &mut [Rgb]| {
+            if encode_input_srgb {
                 for px in rows.iter_mut() {
                     *px = px.map(srgb::encode_f32);
                 }
             }
-            sampler.sample_slice(rows);
+            self.sample_slice(rows);
             progress(rows.len() / row_len.max(1));
-        })
-    };
-    if options.threads == 0 {
-        run();
-    } else {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(options.threads)
-            .build()
-            .map_err(|e| Error::Usage(format!("cannot start {} threads: {e}", options.threads)))?
-            .install(run);
+        };
+        let run = |pixels: &mut [Rgb]| pixels.par_chunks_mut(rows_per_chunk).for_each(apply_rows);
+        match threads {
+            0 => run(pixels),
+            // On the calling thread: a pool of one would move the image to another core's cache.
+            1 => pixels.chunks_mut(rows_per_chunk).for_each(apply_rows),
+            n => rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| Error::Usage(format!("cannot start {n} threads: {e}")))?
+                .install(|| run(pixels)),
+        }
+        Ok(())
     }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -145,6 +183,55 @@ mod tests {
         for c in 0..3 {
             let expected = 0.5 * (data[0][c] + data[1 + 3 + 9][c]);
             assert!((mid[c] - expected).abs() < 1e-6);
+        }
+    }
+
+    /// The AVX2 kernel (where this CPU has it) against the portable one, on random cubes with
+    /// odd domains, a shaper, lengths that are not a multiple of eight, and non-finite inputs.
+    #[test]
+    fn every_kernel_agrees_with_the_portable_one() {
+        let mut rng = fastrand::Rng::with_seed(5);
+        for (size, with_shaper, len) in [(2, false, 7), (17, true, 1001), (33, false, 4099)] {
+            let data: Vec<Rgb> = (0..size * size * size)
+                .map(|_| [rng.f32(), rng.f32() * 4.0 - 1.0, rng.f32()])
+                .collect();
+            let mut lut =
+                Lut::new(Cube::new(size, [-0.25, 0.0, 0.1], [2.0, 1.0, 1.5], data).expect("cube"));
+            if with_shaper {
+                let table = (0..64).map(|i| [(i as f32 / 63.0).sqrt(); 3]).collect();
+                lut.shaper = Some(Shaper::new([0.0; 3], [2.0; 3], table).expect("shaper"));
+            }
+            let special = [
+                f32::NAN,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                -3.0,
+                1e30,
+                1e-40,
+            ];
+            let pixels: Vec<Rgb> = (0..len)
+                .map(|i| {
+                    let mut px = [rng.f32() * 2.6 - 0.3, rng.f32() * 1.2, rng.f32() * 1.6];
+                    if i % 97 == 0 {
+                        px[i % 3] = special[(i / 97) % special.len()];
+                    }
+                    px
+                })
+                .collect();
+            let portable = block::BlockKernel::new(&lut.cube, lut.shaper.as_ref(), false);
+            let mut expected = pixels.clone();
+            portable.run(&mut expected);
+            let mut got = pixels.clone();
+            Sampler::new(&lut, Interpolation::Tetrahedral).sample_slice(&mut got);
+            for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
+                for c in 0..3 {
+                    assert!(
+                        g[c].is_finite() && (g[c] - e[c]).abs() <= 1e-6,
+                        "size {size} pixel {i} {:?}: {g:?} vs {e:?}",
+                        pixels[i]
+                    );
+                }
+            }
         }
     }
 

@@ -1,0 +1,253 @@
+//! Tetrahedral lookups with AVX2 and FMA, eight pixels per step (x86-64 only, chosen at run
+//! time by [`Avx2Tetrahedral::new`]).
+//!
+//! Per block of pixels:
+//! - Pass 1 splits eight interleaved pixels into red, green and blue vectors with two blends and
+//!   a permute each, then computes the cell, the tetrahedron's corners (Kasson, Nin & Plouffe
+//!   1995: step the axis with the largest fraction first) and its four weights in vector
+//!   registers, and stores corners and weights to small arrays.
+//! - Pass 2 loads four table entries per pixel, blends them with one multiply and three FMAs on
+//!   4-lane vectors, and writes four pixels at a time back as three interleaved vectors.
+//!
+//! Gathers are not used: on CPUs with the Gather Data Sampling mitigation they are microcoded
+//! and slower than separate loads. The table holds three floats per entry (a 65³ cube is 3.3 MB
+//! instead of 4.4 MB, so more of it stays in L2); a 4-lane load of the last entry reads one
+//! padding float.
+//!
+//! The clamps that bound every index are the ones the portable kernel applies, so both agree
+//! within an ulp or two (this one fuses multiply-adds).
+
+use std::arch::x86_64::*;
+
+use crate::lut::{Cube, Rgb};
+
+/// Floats per table entry.
+const ENTRY: usize = 3;
+/// Padding after the last entry, so that a 4-lane load of it stays in the table.
+const PAD: usize = 1;
+
+pub struct Avx2Tetrahedral {
+    table: Vec<f32>,
+    size: usize,
+    min: [f32; 3],
+    scale: [f32; 3],
+}
+
+impl Avx2Tetrahedral {
+    /// `None` unless the CPU has AVX2 and FMA.
+    pub fn new(cube: &Cube) -> Option<Self> {
+        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
+            return None;
+        }
+        let size = cube.size();
+        let last = (size - 1) as f32;
+        let mut table = Vec::with_capacity(cube.data().len() * ENTRY + PAD);
+        table.extend(cube.data().iter().flatten());
+        table.extend([0.0; PAD]);
+        Some(Self {
+            table,
+            size,
+            min: cube.domain_min,
+            scale: [0, 1, 2].map(|c| last / (cube.domain_max[c] - cube.domain_min[c])),
+        })
+    }
+
+    pub fn run(&self, pixels: &mut [Rgb]) {
+        // Small tables sit in L2 and favour short blocks (the corner arrays stay in L1); large
+        // ones wait on memory and favour long blocks (measured on a 2 MB-L2 Xeon).
+        let small = self.table.len() * 4 <= 1 << 20;
+        let mut groups = pixels.chunks_exact_mut(8);
+        // SAFETY: `new` returned `Some`, so the CPU has AVX2 and FMA.
+        #[allow(unsafe_code)]
+        unsafe {
+            if small {
+                self.run_blocks::<128>(groups.by_ref());
+            } else {
+                self.run_blocks::<1024>(groups.by_ref());
+            }
+        }
+        // The last one to seven pixels go through the same code in a padded group.
+        let tail = groups.into_remainder();
+        if !tail.is_empty() {
+            let mut padded = [[0.0f32; 3]; 8];
+            padded[..tail.len()].copy_from_slice(tail);
+            // SAFETY: as above.
+            #[allow(unsafe_code)]
+            unsafe {
+                self.run_blocks::<8>(std::iter::once(&mut padded[..]));
+            }
+            tail.copy_from_slice(&padded[..tail.len()]);
+        }
+    }
+
+    /// Runs every group of exactly eight pixels, `B / 8` groups per block.
+    #[target_feature(enable = "avx2,fma")]
+    fn run_blocks<'a, const B: usize>(&self, groups: impl Iterator<Item = &'a mut [Rgb]>) {
+        let n = self.size as i32;
+        let last = _mm256_set1_ps((self.size - 1) as f32);
+        let top = _mm256_set1_epi32(n - 2);
+        let min = self.min.map(|m| _mm256_set1_ps(m));
+        let scale = self.scale.map(|s| _mm256_set1_ps(s));
+        let stride = [1, n, n * n].map(|s| _mm256_set1_epi32(s * ENTRY as i32));
+        let stride_ps = stride.map(|s| _mm256_castsi256_ps(s));
+        let diagonal = ENTRY * (1 + self.size + self.size * self.size);
+        // Deinterleave: after the blends, lane k holds channel c of some pixel; these permutes
+        // put pixels back in order.
+        let order = [
+            _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5),
+            _mm256_setr_epi32(1, 4, 7, 2, 5, 0, 3, 6),
+            _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7),
+        ];
+        let mut corner = [[0i32; B]; 3];
+        let mut weight = [[0.0f32; B]; 4];
+        let mut block: Vec<&mut [Rgb]> = Vec::with_capacity(B / 8);
+        let mut groups = groups.peekable();
+        while groups.peek().is_some() {
+            block.clear();
+            block.extend(groups.by_ref().take(B / 8));
+            for (g, group) in block.iter().enumerate() {
+                let flat = group.as_flattened();
+                debug_assert_eq!(flat.len(), 24);
+                // SAFETY: `flat` holds exactly 24 floats (a group of eight pixels).
+                #[allow(unsafe_code)]
+                let (a, b, c) = unsafe {
+                    let p = flat.as_ptr();
+                    (
+                        _mm256_loadu_ps(p),
+                        _mm256_loadu_ps(p.add(8)),
+                        _mm256_loadu_ps(p.add(16)),
+                    )
+                };
+                let red = _mm256_permutevar8x32_ps(
+                    _mm256_blend_ps::<0b0010_0100>(_mm256_blend_ps::<0b1001_0010>(a, b), c),
+                    order[0],
+                );
+                let green = _mm256_permutevar8x32_ps(
+                    _mm256_blend_ps::<0b0100_1001>(_mm256_blend_ps::<0b0010_0100>(a, b), c),
+                    order[1],
+                );
+                let blue = _mm256_permutevar8x32_ps(
+                    _mm256_blend_ps::<0b1001_0010>(_mm256_blend_ps::<0b0100_1001>(a, b), c),
+                    order[2],
+                );
+                // Cell and fraction. `max(v, 0)` returns 0 for NaN (the second operand), so NaN
+                // goes to the domain minimum, as in the portable kernel.
+                let cell = |x: __m256, ch: usize| {
+                    let v = _mm256_mul_ps(_mm256_sub_ps(x, min[ch]), scale[ch]);
+                    let v = _mm256_min_ps(_mm256_max_ps(v, _mm256_setzero_ps()), last);
+                    let whole = _mm256_min_epi32(_mm256_cvttps_epi32(v), top);
+                    (whole, _mm256_sub_ps(v, _mm256_cvtepi32_ps(whole)))
+                };
+                let (ir, fr) = cell(red, 0);
+                let (ig, fg) = cell(green, 1);
+                let (ib, fb) = cell(blue, 2);
+                let rg = _mm256_cmp_ps::<_CMP_GT_OQ>(fr, fg);
+                let gb = _mm256_cmp_ps::<_CMP_GT_OQ>(fg, fb);
+                let rb = _mm256_cmp_ps::<_CMP_GT_OQ>(fr, fb);
+                // First step: red if it is the largest, else green if it beats blue, else blue.
+                let first = _mm256_blendv_ps(
+                    _mm256_blendv_ps(stride_ps[2], stride_ps[1], _mm256_andnot_ps(rg, gb)),
+                    stride_ps[0],
+                    _mm256_and_ps(rg, rb),
+                );
+                // Second step: red if it is the median, else green if it is, else blue.
+                let all = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+                let second = _mm256_blendv_ps(
+                    _mm256_blendv_ps(
+                        stride_ps[2],
+                        stride_ps[1],
+                        _mm256_xor_ps(_mm256_xor_ps(rg, gb), all),
+                    ),
+                    stride_ps[0],
+                    _mm256_xor_ps(rg, rb),
+                );
+                let hi = _mm256_max_ps(_mm256_max_ps(fr, fg), fb);
+                let lo = _mm256_min_ps(_mm256_min_ps(fr, fg), fb);
+                let mid = _mm256_max_ps(
+                    _mm256_min_ps(fr, fg),
+                    _mm256_min_ps(_mm256_max_ps(fr, fg), fb),
+                );
+                let base = _mm256_add_epi32(
+                    _mm256_mullo_epi32(ir, stride[0]),
+                    _mm256_add_epi32(
+                        _mm256_mullo_epi32(ig, stride[1]),
+                        _mm256_mullo_epi32(ib, stride[2]),
+                    ),
+                );
+                let c1 = _mm256_add_epi32(base, _mm256_castps_si256(first));
+                let c2 = _mm256_add_epi32(c1, _mm256_castps_si256(second));
+                let at = g * 8;
+                let store_i = |dst: &mut [i32; B], v: __m256i| {
+                    let mut lanes = [0i32; 8];
+                    // SAFETY: `lanes` holds eight i32.
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        _mm256_storeu_si256(lanes.as_mut_ptr().cast(), v)
+                    };
+                    dst[at..at + 8].copy_from_slice(&lanes);
+                };
+                store_i(&mut corner[0], base);
+                store_i(&mut corner[1], c1);
+                store_i(&mut corner[2], c2);
+                let store_f = |dst: &mut [f32; B], v: __m256| {
+                    let mut lanes = [0.0f32; 8];
+                    // SAFETY: `lanes` holds eight f32.
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        _mm256_storeu_ps(lanes.as_mut_ptr(), v)
+                    };
+                    dst[at..at + 8].copy_from_slice(&lanes);
+                };
+                store_f(&mut weight[0], _mm256_sub_ps(_mm256_set1_ps(1.0), hi));
+                store_f(&mut weight[1], _mm256_sub_ps(hi, mid));
+                store_f(&mut weight[2], _mm256_sub_ps(mid, lo));
+                store_f(&mut weight[3], lo);
+            }
+            let t = self.table.as_ptr();
+            for (g, group) in block.iter_mut().enumerate() {
+                let flat = group.as_flattened_mut();
+                for half in 0..2 {
+                    let mut out = [_mm_setzero_ps(); 4];
+                    for (k, o) in out.iter_mut().enumerate() {
+                        let j = g * 8 + half * 4 + k;
+                        let c0 = corner[0][j] as usize;
+                        // SAFETY: every cell coordinate was clamped to 0..=N-2 above, so
+                        // c0 <= 3·(N-2)(1+N+N²) and c0 + diagonal <= 3·(N³-1): each 4-lane load
+                        // starts at an entry and ends at most one float past the last one,
+                        // which is the padding.
+                        #[allow(unsafe_code)]
+                        let (v0, v1, v2, v3) = unsafe {
+                            (
+                                _mm_loadu_ps(t.add(c0)),
+                                _mm_loadu_ps(t.add(corner[1][j] as usize)),
+                                _mm_loadu_ps(t.add(corner[2][j] as usize)),
+                                _mm_loadu_ps(t.add(c0 + diagonal)),
+                            )
+                        };
+                        let v = _mm_mul_ps(_mm_set1_ps(weight[0][j]), v0);
+                        let v = _mm_fmadd_ps(_mm_set1_ps(weight[1][j]), v1, v);
+                        let v = _mm_fmadd_ps(_mm_set1_ps(weight[2][j]), v2, v);
+                        *o = _mm_fmadd_ps(_mm_set1_ps(weight[3][j]), v3, v);
+                    }
+                    // Four [r g b _] vectors to [r0 g0 b0 r1] [g1 b1 r2 g2] [b2 r3 g3 b3].
+                    let [p0, p1, p2, p3] = out;
+                    let o0 = _mm_blend_ps::<0b1000>(p0, _mm_permute_ps::<0>(p1));
+                    let o1 = _mm_shuffle_ps::<0b01_00_10_01>(p1, p2);
+                    let o2 = _mm_shuffle_ps::<0b10_01_10_00>(
+                        _mm_shuffle_ps::<0b00_00_10_10>(p2, p3),
+                        p3,
+                    );
+                    let dst = &mut flat[half * 12..half * 12 + 12];
+                    // SAFETY: `dst` holds twelve floats.
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        let q = dst.as_mut_ptr();
+                        _mm_storeu_ps(q, o0);
+                        _mm_storeu_ps(q.add(4), o1);
+                        _mm_storeu_ps(q.add(8), o2);
+                    }
+                }
+            }
+        }
+    }
+}
