@@ -19,6 +19,17 @@ impl fmt::Display for Location {
     }
 }
 
+/// Why input could not be read: it is not well-formed, or it is well-formed but breaks a rule.
+/// The server answers 400 for the first and 422 for the second.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParseKind {
+    /// Not well-formed: a token that is not a number, bad XML or JSON, an unknown keyword.
+    Malformed,
+    /// Well-formed but not usable: a non-finite value, a size out of range, an entry count that
+    /// does not match the header, a recipe op or field that does not exist or has the wrong type.
+    Invalid,
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     #[error("{}: {source}", path.display())]
@@ -27,9 +38,14 @@ pub enum Error {
         source: std::io::Error,
     },
 
-    /// Malformed input: the file (and line) and what is wrong with it.
+    /// Input that could not be read: the file (and line), what is wrong with it, and whether
+    /// it is malformed or well-formed but invalid.
     #[error("{location}: {message}")]
-    Parse { location: Location, message: String },
+    Parse {
+        location: Location,
+        message: String,
+        kind: ParseKind,
+    },
 
     /// A recipe that parses but cannot be baked: the field path (`ops[2].white_point`) and why.
     #[error("recipe field `{field}`: {message}")]
@@ -51,21 +67,47 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 pub struct ParseError {
     pub line: Option<usize>,
     pub message: String,
+    pub kind: ParseKind,
 }
 
 impl ParseError {
+    /// Malformed text on `line`.
     pub fn at(line: usize, message: impl Into<String>) -> Self {
         Self {
             line: Some(line),
             message: message.into(),
+            kind: ParseKind::Malformed,
         }
     }
 
+    /// A malformed file, with no line to point at.
     pub fn whole(message: impl Into<String>) -> Self {
         Self {
             line: None,
-            message: message.into(),
+            kind: ParseKind::Malformed,
+            ..Self::at(0, message)
         }
+    }
+
+    /// Well-formed text on `line` whose content breaks a rule.
+    pub fn invalid_at(line: usize, message: impl Into<String>) -> Self {
+        Self {
+            kind: ParseKind::Invalid,
+            ..Self::at(line, message)
+        }
+    }
+
+    /// A well-formed file whose content breaks a rule, with no line to point at.
+    pub fn invalid_whole(message: impl Into<String>) -> Self {
+        Self {
+            kind: ParseKind::Invalid,
+            ..Self::whole(message)
+        }
+    }
+
+    /// A lattice or shaper that `Cube::new` or `Shaper::new` refused, reported at `line`.
+    pub fn refused_at(line: usize, refusal: Error) -> Self {
+        Self::invalid_at(line, refusal.to_string())
     }
 
     pub fn in_source(self, source: &str) -> Error {
@@ -75,6 +117,7 @@ impl ParseError {
                 line: self.line,
             },
             message: self.message,
+            kind: self.kind,
         }
     }
 }
@@ -91,6 +134,18 @@ impl Error {
         Error::Recipe {
             field: field.into(),
             message: message.into(),
+        }
+    }
+
+    /// A malformed input with no line to point at.
+    pub fn malformed(source: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Parse {
+            location: Location {
+                source: source.into(),
+                line: None,
+            },
+            message: message.into(),
+            kind: ParseKind::Malformed,
         }
     }
 

@@ -22,27 +22,16 @@ pub struct RgbImage {
 
 fn check_size(path: &Path, width: usize, height: usize) -> Result<()> {
     if width == 0 || height == 0 || width.saturating_mul(height) > MAX_PIXELS {
-        return Err(Error::Parse {
-            location: crate::error::Location {
-                source: path.display().to_string(),
-                line: None,
-            },
-            message: format!(
-                "image size {width}×{height} is empty or over the {MAX_PIXELS}-pixel limit"
-            ),
-        });
+        return Err(Error::malformed(
+            path.display().to_string(),
+            format!("image size {width}×{height} is empty or over the {MAX_PIXELS}-pixel limit"),
+        ));
     }
     Ok(())
 }
 
 fn parse_error(path: &Path, message: String) -> Error {
-    Error::Parse {
-        location: crate::error::Location {
-            source: path.display().to_string(),
-            line: None,
-        },
-        message,
-    }
+    Error::malformed(path.display().to_string(), message)
 }
 
 type Planes = (usize, Vec<Rgb>, Vec<f32>);

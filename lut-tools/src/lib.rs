@@ -23,6 +23,6 @@ pub mod report;
 
 pub use apply::{ApplyOptions, Interpolation, Sampler};
 pub use bake::{bake, Baked};
-pub use error::{Error, Result};
+pub use error::{Error, ParseKind, Result};
 pub use lut::{Cube, Lut, Shaper};
 pub use recipe::Recipe;

@@ -82,7 +82,7 @@ fn array_values(
     let text = array.text().unwrap_or("");
     // Each number takes at least two bytes ("0 "): refuse a dim the text cannot hold.
     if entries.saturating_mul(2 * channels) > text.len() + 1 {
-        return Err(ParseError::at(
+        return Err(ParseError::invalid_at(
             aline,
             format!(
                 "dim `{dim_text}` declares {entries} entries but the array holds at most {}",
@@ -96,7 +96,7 @@ fn array_values(
             .parse()
             .map_err(|_| ParseError::at(aline, format!("`{token}` in <Array> is not a number")))?;
         if !v.is_finite() {
-            return Err(ParseError::at(
+            return Err(ParseError::invalid_at(
                 aline,
                 format!("`{token}` in <Array> is not finite"),
             ));
@@ -104,7 +104,7 @@ fn array_values(
         values.push(v);
     }
     if values.len() != entries * channels {
-        return Err(ParseError::at(
+        return Err(ParseError::invalid_at(
             aline,
             format!(
                 "<Array dim=\"{dim_text}\"> needs {} values, found {}",
@@ -136,7 +136,7 @@ fn read_range(node: Node, doc: &Document) -> Result<Range, ParseError> {
         get("minOutValue")?,
         get("maxOutValue")?,
     ) else {
-        return Err(ParseError::at(
+        return Err(ParseError::invalid_at(
             line,
             "<Range> needs minInValue, maxInValue, minOutValue and maxOutValue",
         ));
@@ -264,7 +264,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
                     bit_depth_scale(node.attribute("outBitDepth").unwrap_or("32f"), line)?;
                 let (dims, values) = array_values(node, &doc, 2)?;
                 if !(2..=MAX_SHAPER_SIZE).contains(&dims[0]) {
-                    return Err(ParseError::at(
+                    return Err(ParseError::invalid_at(
                         line,
                         format!("LUT1D size {} is outside 2..={MAX_SHAPER_SIZE}", dims[0]),
                     ));
@@ -312,7 +312,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
                 let data = Cube::blue_fastest_to_red_fastest(n, &blue_fastest);
                 cube = Some(
                     Cube::new(n, [lo; 3], [hi; 3], data)
-                        .map_err(|e| ParseError::at(line, e.to_string()))?,
+                        .map_err(|e| ParseError::refused_at(line, e))?,
                 );
             }
             other => {
@@ -332,7 +332,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             let (lo, hi) = range.map_or((0.0, 1.0), |r| (r.lo as f32, r.hi as f32));
             Some(
                 Shaper::new([lo; 3], [hi; 3], table)
-                    .map_err(|e| ParseError::at(line, e.to_string()))?,
+                    .map_err(|e| ParseError::refused_at(line, e))?,
             )
         }
     };

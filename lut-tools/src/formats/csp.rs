@@ -174,7 +174,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         };
         let count = parse_usize(count_text, l, "pre-LUT point count")?;
         if !(2..=MAX_SHAPER_SIZE).contains(&count) {
-            return Err(ParseError::at(
+            return Err(ParseError::invalid_at(
                 l,
                 format!("pre-LUT point count {count} is outside 2..={MAX_SHAPER_SIZE}"),
             ));
@@ -215,12 +215,12 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
     )?;
     let (data, end) = read_triples(&mut lines, n * n * n, "3D entry", l)?;
     if let Some((line, _)) = lines.next() {
-        return Err(ParseError::at(
+        return Err(ParseError::invalid_at(
             line,
             "more entries than the size line declares",
         ));
     }
-    let to_err = |line: usize| move |e: Error| ParseError::at(line, e.to_string());
+    let to_err = |line: usize| move |e: Error| ParseError::refused_at(line, e);
     let plain_cube = move |lo: Rgb, hi: Rgb| Cube::new(n, lo, hi, data).map_err(to_err(end));
 
     if preluts.iter().all(PreLut::is_identity) {

@@ -42,7 +42,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             "LUT_3D_SIZE" => {
                 let n = parse_usize(rest, line, "LUT_3D_SIZE")?;
                 if !(2..=MAX_CUBE_SIZE).contains(&n) {
-                    return Err(ParseError::at(
+                    return Err(ParseError::invalid_at(
                         line,
                         format!("LUT_3D_SIZE {n} is outside 2..={MAX_CUBE_SIZE}"),
                     ));
@@ -52,7 +52,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             "LUT_1D_SIZE" => {
                 let n = parse_usize(rest, line, "LUT_1D_SIZE")?;
                 if !(2..=MAX_SHAPER_SIZE).contains(&n) {
-                    return Err(ParseError::at(
+                    return Err(ParseError::invalid_at(
                         line,
                         format!("LUT_1D_SIZE {n} is outside 2..={MAX_SHAPER_SIZE}"),
                     ));
@@ -115,7 +115,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             ),
         }
     };
-    let at_line = |line: usize| move |e: Error| ParseError::at(line, e.to_string());
+    let at_line = |line: usize| move |e: Error| ParseError::refused_at(line, e);
 
     // The data: parsed in parallel, then split into the 1D and 3D tables.
     let (start, first_data_line) = match lines.peek() {
@@ -136,7 +136,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
                 values.len()
             )
         };
-        return Err(ParseError::at(last_line_no, message));
+        return Err(ParseError::invalid_at(last_line_no, message));
     }
     let cube_data = values.split_off(header.size_1d.unwrap_or(0));
     let shaper = match header.size_1d {

@@ -131,12 +131,11 @@ impl Format {
         // Text formats: UTF-8, with the byte-order mark some Windows tools write removed.
         let text = || {
             let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-            std::str::from_utf8(bytes).map_err(|e| Error::Parse {
-                location: crate::error::Location {
-                    source: source.to_string(),
-                    line: None,
-                },
-                message: format!("not UTF-8 text ({e}); is this a {} file?", self.name()),
+            std::str::from_utf8(bytes).map_err(|e| {
+                Error::malformed(
+                    source,
+                    format!("not UTF-8 text ({e}); is this a {} file?", self.name()),
+                )
             })
         };
         let result = match self {

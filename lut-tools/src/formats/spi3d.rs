@@ -39,7 +39,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
     let mut last = l3;
     for _ in 0..count {
         let (line, entry) = next("all entries", last).map_err(|_| {
-            ParseError::at(
+            ParseError::invalid_at(
                 last,
                 format!("expected {count} entries, the file ends early"),
             )
@@ -70,13 +70,13 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         data[at] = [v[3], v[4], v[5]];
     }
     if let Some((line, _)) = lines.next() {
-        return Err(ParseError::at(
+        return Err(ParseError::invalid_at(
             line,
             "more entries than the size line declares",
         ));
     }
     let cube =
-        Cube::new(n, [0.0; 3], [1.0; 3], data).map_err(|e| ParseError::at(last, e.to_string()))?;
+        Cube::new(n, [0.0; 3], [1.0; 3], data).map_err(|e| ParseError::refused_at(last, e))?;
     Ok(Lut::new(cube))
 }
 

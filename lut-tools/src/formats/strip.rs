@@ -89,7 +89,7 @@ pub fn read_exr(bytes: &[u8]) -> Result<Lut, ParseError> {
     let layer = &image.layer_data;
     let pixels = &layer.channel_data.pixels.1;
     if let Some(i) = pixels.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-        return Err(ParseError::whole(format!(
+        return Err(ParseError::invalid_whole(format!(
             "pixel ({}, {}) is not finite: {:?}",
             i % (n * n),
             i / (n * n),
@@ -108,7 +108,7 @@ pub fn read_exr(bytes: &[u8]) -> Result<Lut, ParseError> {
     let lo = vec3(DOMAIN_MIN_ATTR).unwrap_or([0.0; 3]);
     let hi = vec3(DOMAIN_MAX_ATTR).unwrap_or([DEFAULT_INPUT_MAX as f32; 3]);
     let cube = Cube::new(n, lo, hi, strip_to_lattice(n, pixels))
-        .map_err(|e| ParseError::whole(e.to_string()))?;
+        .map_err(|e| ParseError::invalid_whole(e.to_string()))?;
     Ok(Lut::new(cube))
 }
 
@@ -217,7 +217,7 @@ pub fn read_png(bytes: &[u8]) -> Result<Lut, ParseError> {
         }
     };
     let cube = Cube::new(n, [lo; 3], [hi; 3], strip_to_lattice(n, &pixels))
-        .map_err(|e| ParseError::whole(e.to_string()))?;
+        .map_err(|e| ParseError::invalid_whole(e.to_string()))?;
     Ok(Lut::new(cube))
 }
 

@@ -15,7 +15,7 @@ pub fn content_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
 pub fn parse_f32(token: &str, line: usize, what: &str) -> Result<f32, ParseError> {
     match token.parse::<f32>() {
         Ok(v) if v.is_finite() => Ok(v),
-        Ok(v) => Err(ParseError::at(
+        Ok(v) => Err(ParseError::invalid_at(
             line,
             format!("{what} is not finite: `{token}` ({v})"),
         )),
@@ -51,7 +51,7 @@ pub fn parse_cube_size(line_text: &str, line: usize) -> Result<usize, ParseError
         }
     };
     if !(2..=crate::lut::MAX_CUBE_SIZE).contains(&n) {
-        return Err(ParseError::at(
+        return Err(ParseError::invalid_at(
             line,
             format!("size {n} is outside 2..={}", crate::lut::MAX_CUBE_SIZE),
         ));
@@ -92,7 +92,7 @@ pub fn guard_entries(
 ) -> Result<(), ParseError> {
     let needed = entries.saturating_mul(min_line_bytes).saturating_sub(1);
     if needed > bytes_left {
-        return Err(ParseError::at(
+        return Err(ParseError::invalid_at(
             line,
             format!("{what} declares {entries} entries but only {bytes_left} bytes follow (at least {needed} needed)"),
         ));
@@ -110,7 +110,7 @@ pub fn read_triples<'a>(
     let mut out = Vec::with_capacity(count);
     while out.len() < count {
         let Some((line, text)) = lines.next() else {
-            return Err(ParseError::at(
+            return Err(ParseError::invalid_at(
                 last_line,
                 format!(
                     "{what}: expected {count} entries, the file ends after {}",

@@ -61,7 +61,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         )
     })?;
     if !(2..=MAX_CUBE_SIZE).contains(&n) {
-        return Err(ParseError::at(
+        return Err(ParseError::invalid_at(
             first_line,
             format!("size {n} is outside 2..={MAX_CUBE_SIZE}"),
         ));
@@ -111,7 +111,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
     }
     let data = Cube::blue_fastest_to_red_fastest(n, &values);
     let cube = Cube::new(n, [0.0; 3], [1.0; 3], data)
-        .map_err(|e| ParseError::at(first_line, e.to_string()))?;
+        .map_err(|e| ParseError::refused_at(first_line, e))?;
     Ok(Lut::new(cube))
 }
 

@@ -98,6 +98,12 @@ impl Recipe {
                 line: Some(e.line()),
             },
             message: format!("bad recipe: {e}"),
+            // JSON that is not a recipe (an unknown op or field, a wrong type) is invalid;
+            // text that is not JSON is malformed.
+            kind: match e.classify() {
+                serde_json::error::Category::Data => crate::error::ParseKind::Invalid,
+                _ => crate::error::ParseKind::Malformed,
+            },
         })
     }
 

@@ -76,41 +76,23 @@ impl ApiError {
         self
     }
 
-    /// Maps a lut-tools error: malformed input is 400 (with its line), input that parses but
-    /// breaks a rule (non-finite entries, a wrong entry count, an out-of-range size, a recipe
-    /// that cannot be baked) is 422.
+    /// Maps a lut-tools error: malformed input is 400 (with its line); input that is
+    /// well-formed but breaks a rule (non-finite entries, a wrong entry count, an out-of-range
+    /// size, JSON that is not a recipe, a recipe that cannot be baked) is 422.
     pub fn from_lut(e: &lut_tools::Error) -> Self {
-        use lut_tools::Error;
+        use lut_tools::{Error, ParseKind};
         match e {
-            Error::Parse { location, message } => {
-                let error = if parses_but_invalid(message) {
-                    Self::invalid(e.to_string())
-                } else {
-                    Self::malformed(e.to_string())
-                };
-                error.at_line(location.line)
+            Error::Parse { location, kind, .. } => match kind {
+                ParseKind::Malformed => Self::malformed(e.to_string()),
+                ParseKind::Invalid => Self::invalid(e.to_string()),
             }
+            .at_line(location.line),
             Error::Recipe { .. } | Error::Unsupported(_) | Error::Usage(_) => {
                 Self::invalid(e.to_string())
             }
             Error::Io { .. } => Self::internal(e.to_string()),
         }
     }
-}
-
-/// lut-tools reports every problem found while reading a file as a parse error; these are the
-/// ones where the text itself is well-formed but its content is not a usable LUT.
-fn parses_but_invalid(message: &str) -> bool {
-    const INVALID: [&str; 7] = [
-        "not finite",
-        "the file ends after",
-        "more than the",
-        " needs ",
-        "is outside",
-        "domain channel",
-        "declares",
-    ];
-    INVALID.iter().any(|m| message.contains(m))
 }
 
 impl IntoResponse for ApiError {

@@ -156,7 +156,7 @@ pub async fn put_recipe(
     let text = String::from_utf8(bytes)
         .map_err(|e| ApiError::malformed(format!("the recipe is not UTF-8: {e}")))?;
     let (lut, warnings, bake_ms, text) = ingest::off_loop(move || {
-        let recipe = Recipe::from_json(&text, "<body>").map_err(|e| recipe_error(&text, &e))?;
+        let recipe = Recipe::from_json(&text, "<body>").map_err(|e| ApiError::from_lut(&e))?;
         let start = Instant::now();
         let baked = bake(&recipe, size).map_err(|e| ApiError::from_lut(&e))?;
         let bake_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -301,20 +301,6 @@ async fn json_body<T: serde::de::DeserializeOwned>(
         };
         error.at_line(Some(e.line()))
     })
-}
-
-/// A recipe that does not parse: 400 when the body is not JSON at all, 422 when it is JSON but
-/// not a recipe (an unknown op or field, a value of the wrong type), as the camera and settings
-/// routes answer.
-fn recipe_error(text: &str, e: &lut_tools::Error) -> ApiError {
-    match e {
-        lut_tools::Error::Parse { location, .. }
-            if serde_json::from_str::<serde::de::IgnoredAny>(text).is_ok() =>
-        {
-            ApiError::invalid(e.to_string()).at_line(location.line)
-        }
-        _ => ApiError::from_lut(e),
-    }
 }
 
 /// The `?size=` of a bake: 2..=129, default 33.
