@@ -208,16 +208,18 @@ pub fn run(args: &RenderArgs) -> Result<(), KilnError> {
 fn write_png(path: &Path, renderer: &Renderer) -> Result<(), KilnError> {
     let (w, h) = renderer.size();
     let pixels = renderer.read_final()?;
-    let bytes = encode_png(w, h, &pixels)
+    let bytes = encode_png(w, h, &pixels, png::Compression::Default)
         .map_err(|e| KilnError::Input(format!("{}: {e}", path.display())))?;
     std::fs::write(path, bytes).map_err(|e| KilnError::Input(format!("{}: {e}", path.display())))
 }
 
-/// An RGB8 PNG of display-sRGB pixels (alpha dropped).
+/// An RGB8 PNG of display-sRGB pixels (alpha dropped). For a 960×540 frame here, `Default`
+/// compression takes about 110 ms and `Fast` about 5 ms for a file 40% larger.
 pub fn encode_png(
     width: u32,
     height: u32,
     pixels: &[[u8; 4]],
+    compression: png::Compression,
 ) -> Result<Vec<u8>, png::EncodingError> {
     let mut out = Vec::new();
     {
@@ -225,6 +227,7 @@ pub fn encode_png(
         encoder.set_color(png::ColorType::Rgb);
         encoder.set_depth(png::BitDepth::Eight);
         encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        encoder.set_compression(compression);
         let mut writer = encoder.write_header()?;
         let rgb: Vec<u8> = pixels.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
         writer.write_image_data(&rgb)?;

@@ -114,7 +114,9 @@ pub fn encode(snapshot: &Snapshot, encoding: Encoding) -> Result<Encoded, ApiErr
     let failed = |e: String| ApiError::internal(format!("encoding the frame failed: {e}"));
     let bytes = match (&*snapshot.pixels, encoding) {
         (Pixels::Final(p), Encoding::Png) => {
-            crate::render::encode_png(w, h, p).map_err(|e| failed(e.to_string()))?
+            // Live frames go out many times a second: fast compression.
+            crate::render::encode_png(w, h, p, png::Compression::Fast)
+                .map_err(|e| failed(e.to_string()))?
         }
         (Pixels::Final(p), Encoding::Jpeg) => {
             let rgb: Vec<u8> = p.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
