@@ -474,10 +474,12 @@ impl Renderer {
     /// Renders a frame with each scene pass submitted on its own. After each, `between` may
     /// swap in a LUT and call [`Renderer::render_lut_only`], which re-grades the last complete
     /// frame while this one is unfinished; so a LUT waits at most one pass, not one frame. Then
-    /// the LUT pass finishes the new frame with the LUT in use by then.
+    /// the LUT pass finishes the new frame with the LUT in use by then. `between` gets the
+    /// number of scene passes still to run: after the last (0), the frame's own LUT pass is
+    /// next, and a LUT set then is shown as soon as a LUT-only frame would show it.
     pub fn render_interleaved(
         &mut self,
-        mut between: impl FnMut(&mut Self),
+        mut between: impl FnMut(&mut Self, usize),
     ) -> Result<(), RenderError> {
         self.write_uniforms();
         let back = 1 - self.front;
@@ -487,7 +489,7 @@ impl Renderer {
             self.encode_pass(&mut encoder, i, false, back)?;
             self.gpu.queue.submit([encoder.finish()]);
             self.wait()?;
-            between(self);
+            between(self, lut - i - 1);
         }
         self.front = back;
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());

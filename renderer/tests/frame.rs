@@ -430,13 +430,20 @@ fn a_lut_only_frame_regrades_the_last_complete_frame_even_mid_frame() {
     camera.position[0] += 1.5;
     r.set_camera(camera);
     let mut mid_frames = Vec::new();
-    r.render_interleaved(|r| {
+    let mut passes_left = Vec::new();
+    r.render_interleaved(|r, left| {
         r.set_lut(&a).expect("swap");
         r.render_lut_only().expect("mid-frame LUT-only frame");
         mid_frames.push(r.read_final().expect("final"));
+        passes_left.push(left);
     })
     .expect("frame");
     assert_eq!(mid_frames.len(), r.passes().len() - 1);
+    assert_eq!(
+        passes_left,
+        (0..mid_frames.len()).rev().collect::<Vec<_>>(),
+        "scene passes left after each"
+    );
     for (i, mid) in mid_frames.iter().enumerate() {
         let worst = final_vs_cpu(mid, &first_hdr, &a);
         assert!(worst <= limit, "after scene pass {i}: {worst}");

@@ -334,9 +334,14 @@ fn run(
             renderer.render_lut_only()
         } else {
             // Between the scene passes, a LUT that has arrived re-grades the last complete
-            // frame at once instead of waiting for this one.
-            renderer.render_interleaved(|r| {
+            // frame at once instead of waiting for this one. After the last scene pass this
+            // frame's own LUT pass shows it as soon, for one LUT pass less.
+            renderer.render_interleaved(|r, scene_passes_left| {
                 if published.frame == 0 {
+                    return;
+                }
+                if scene_passes_left == 0 {
+                    take_lut(r, inbox, &mut applied);
                     return;
                 }
                 let mut mid = None;
