@@ -405,7 +405,7 @@ impl Renderer {
             ),
             Pass::Lighting => self
                 .lighting
-                .encode(encoder, &targets.hdr_views[hdr], shadow, t),
+                .encode(encoder, &targets.hdr_views[hdr], &targets.depth, shadow, t),
             Pass::Refraction => {
                 encoder.copy_texture_to_texture(
                     targets.hdr[hdr].as_image_copy(),

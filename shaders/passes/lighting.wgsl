@@ -1,6 +1,7 @@
 // Deferred lighting: the sun (shadowed, micro-shadowed; moss wraps it) and sky ambient from the
-// sky texture's mips, then mip fog; the sky itself where nothing was drawn. Writes the HDR
-// linear frame with the camera exposure applied.
+// sky texture's mips, then mip fog (fs_main, where a surface was drawn); the sky itself where
+// nothing was (fs_sky). The depth test picks the pixels of each. Writes the HDR linear frame
+// with the camera exposure applied.
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> materials: array<MaterialData>;
@@ -13,7 +14,8 @@
 fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
     let x = f32((i << 1u) & 2u);
     let y = f32(i & 2u);
-    return vec4<f32>(x * 2.0 - 1.0, 1.0 - y * 2.0, 0.0, 1.0);
+    // At depth 1: in front of every surface, level with the sky (the G-buffer's clear value).
+    return vec4<f32>(x * 2.0 - 1.0, 1.0 - y * 2.0, 1.0, 1.0);
 }
 
 fn world_position_of(pixel: vec2<f32>, depth: f32) -> vec3<f32> {
@@ -32,15 +34,12 @@ fn fs_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
     let surface = unpack4x8unorm(packed.w);
     let m = materials[packed.w >> 24u];
 
-    // Sky pixels and fog share one lookup along the view ray: mip 0 for the sky, the fog's mip
-    // by distance for surfaces. (A software rasteriser runs both sides of a branch, so the sky
-    // is not a separate early-out.)
-    let is_sky = depth >= 1.0;
+    // The fog colour: the sky texture along the view ray, at the fog's mip for this distance.
     let position_ws = world_position_of(position.xy, depth);
     let to_point = position_ws - frame.camera.xyz;
     let distance = length(to_point);
     let direction = to_point / distance;
-    let along_view = sky_radiance(direction, select(fog_mip(distance), 0.0, is_sky));
+    let along_view = sky_radiance(direction, fog_mip(distance));
 
     var s: Surface;
     s.position = position_ws;
@@ -66,5 +65,12 @@ fn fs_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
     let ambient = (ambient_diffuse(s) + ambient_specular(s)) * occlusion;
     let lit = direct * frame.sun_radiance.rgb + ambient;
     let fogged = mix(lit, along_view, fog_amount(frame.camera.xyz, direction, distance));
-    return vec4<f32>(select(fogged, along_view, is_sky) * frame.camera.w, 1.0);
+    return vec4<f32>(fogged * frame.camera.w, 1.0);
+}
+
+@fragment
+fn fs_sky(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
+    let to_far = world_position_of(position.xy, 1.0) - frame.camera.xyz;
+    let sky = sky_radiance(to_far / length(to_far), 0.0);
+    return vec4<f32>(sky * frame.camera.w, 1.0);
 }

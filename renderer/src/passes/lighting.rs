@@ -1,10 +1,14 @@
-//! Deferred lighting: a full-screen pass from the G-buffer into the HDR target.
+//! Deferred lighting: a full-screen pass from the G-buffer into the HDR target, drawn twice
+//! against the G-buffer's depth (read-only): once where a surface was drawn, once where the
+//! sky shows. The depth test sorts the pixels, so neither shader runs the other's code (a
+//! software rasteriser runs both sides of a branch, and the sky is a third of `default`).
 
 use super::*;
 use crate::gpu_scene::GpuScene;
 
 pub struct LightingPass {
-    pipeline: wgpu::RenderPipeline,
+    surfaces: wgpu::RenderPipeline,
+    sky: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
     bind_group: Option<wgpu::BindGroup>,
 }
@@ -30,20 +34,28 @@ impl LightingPass {
         );
         let mut layouts = vec![&layout0];
         layouts.extend(shadow_layout);
-        let pipeline = pipeline(
-            gpu,
-            PipelineSpec {
-                label: "lighting",
-                layouts: &layouts,
-                module: &module,
-                meshes: false,
-                cull: None,
-                fragment: Some(("fs_main", target(HDR_FORMAT))),
-                depth: None,
-            },
-        );
+        // The full-screen triangle sits at depth 1, the G-buffer's clear value: it is in front
+        // of every surface drawn and level with the sky.
+        let classified = |label, entry, compare| {
+            pipeline(
+                gpu,
+                PipelineSpec {
+                    label,
+                    layouts: &layouts,
+                    module: &module,
+                    meshes: false,
+                    cull: None,
+                    fragment: Some((entry, target(HDR_FORMAT))),
+                    depth: Some(wgpu::DepthStencilState {
+                        depth_compare: Some(compare),
+                        ..depth_test(false, Default::default())
+                    }),
+                },
+            )
+        };
         Self {
-            pipeline,
+            surfaces: classified("lighting", "fs_main", wgpu::CompareFunction::Greater),
+            sky: classified("lighting sky", "fs_sky", wgpu::CompareFunction::LessEqual),
             layout: layout0,
             bind_group: None,
         }
@@ -77,6 +89,7 @@ impl LightingPass {
         &self,
         encoder: &mut wgpu::CommandEncoder,
         hdr: &wgpu::TextureView,
+        depth: &wgpu::TextureView,
         shadow: Option<&wgpu::BindGroup>,
         timestamps: Option<wgpu::RenderPassTimestampWrites>,
     ) {
@@ -87,14 +100,22 @@ impl LightingPass {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("lighting"),
             color_attachments: &attachments,
+            // Read-only, so the shaders may also read it as a texture.
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: depth,
+                depth_ops: None,
+                stencil_ops: None,
+            }),
             timestamp_writes: timestamps,
             ..Default::default()
         });
-        pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
         if let Some(shadow) = shadow {
             pass.set_bind_group(1, shadow, &[]);
         }
-        pass.draw(0..3, 0..1);
+        for pipeline in [&self.surfaces, &self.sky] {
+            pass.set_pipeline(pipeline);
+            pass.draw(0..3, 0..1);
+        }
     }
 }
