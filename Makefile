@@ -33,10 +33,10 @@ rust-test: gpu-driver
 
 # The renderer's tests run on a real adapter: Mesa's lavapipe (software Vulkan) when there is no GPU.
 gpu-driver:
-	@ls /usr/share/vulkan/icd.d/lvp_icd.*.json >/dev/null 2>&1 || { \
-		echo "installing mesa-vulkan-drivers (lavapipe)"; \
+	@ls /usr/share/vulkan/icd.d/lvp_icd.*.json /usr/share/glvnd/egl_vendor.d/50_mesa.json >/dev/null 2>&1 || { \
+		echo "installing mesa-vulkan-drivers (lavapipe) and Mesa's EGL/GL (llvmpipe, the GL fallback)"; \
 		$(SUDO) apt-get update -q && \
-		$(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q mesa-vulkan-drivers; }
+		$(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q mesa-vulkan-drivers libegl1 libegl-mesa0 libgl1-mesa-dri; }
 
 # The web UI in a real browser: Debian's chromium, headless, driven by the pinned playwright-core
 # (web-ui/package-lock.json) against real `kiln serve` instances on free ports. Screenshots and the

@@ -11,6 +11,8 @@ pub struct Gpu {
     pub float32_filterable: bool,
     /// Timestamp queries inside passes (per-pass GPU time).
     pub timestamps: bool,
+    /// A depth attachment can be read-only and sampled in the same pass (not on GL).
+    pub read_only_depth: bool,
 }
 
 impl Gpu {
@@ -65,6 +67,10 @@ impl Gpu {
                         info: adapter.get_info(),
                         float32_filterable,
                         timestamps,
+                        read_only_depth: adapter
+                            .get_downlevel_capabilities()
+                            .flags
+                            .contains(wgpu::DownlevelFlags::READ_ONLY_DEPTH_STENCIL),
                     });
                 }
                 Err(e) => last_error = RenderError::Device(e.to_string()),

@@ -214,9 +214,11 @@ impl Renderer {
         let refraction = features.contains(Feature::GlassRefraction);
         let targets = Targets::new(&gpu, options.width, options.height, refraction);
 
-        // Shader and pipeline errors (say, an edited shader from $KILN_SHADER_DIR) come back as
-        // errors rather than wgpu's default panic.
-        let scope = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        // Shader and pipeline errors (say, an edited shader from $KILN_SHADER_DIR, or a shader
+        // a backend cannot translate, which is an internal error) come back as errors rather
+        // than wgpu's default panic.
+        let internal = gpu.device.push_error_scope(wgpu::ErrorFilter::Internal);
+        let validation = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let shadow_settings = scene
             .sun
             .shadow
@@ -239,7 +241,8 @@ impl Renderer {
         });
         let mut lut = LutPass::new(&gpu, FINAL_FORMAT);
         lut.set_inputs(&gpu, &[&targets.hdr_views[0], &targets.hdr_views[1]]);
-        if let Some(e) = pollster::block_on(scope.pop()) {
+        let validation = pollster::block_on(validation.pop());
+        if let Some(e) = validation.or(pollster::block_on(internal.pop())) {
             return Err(RenderError::Gpu(format!(
                 "building the frame's pipelines: {e}"
             )));
@@ -403,9 +406,10 @@ impl Renderer {
                 &targets.depth,
                 t,
             ),
-            Pass::Lighting => self
-                .lighting
-                .encode(encoder, &targets.hdr_views[hdr], &targets.depth, shadow, t),
+            Pass::Lighting => {
+                self.lighting
+                    .encode(encoder, &targets.hdr_views[hdr], &targets.depth, shadow, t)
+            }
             Pass::Refraction => {
                 encoder.copy_texture_to_texture(
                     targets.hdr[hdr].as_image_copy(),

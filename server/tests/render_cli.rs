@@ -57,6 +57,48 @@ fn render_writes_the_frame_the_hdr_frame_and_a_report() {
         .all(|p| p["ms"].as_f64().is_some_and(|t| t >= 0.0)));
 }
 
+/// The GL backend (the fallback where Vulkan is missing) renders `default` as Vulkan does: it
+/// lights sky and surfaces in one draw, because GL cannot sample a depth buffer it also tests.
+#[test]
+fn the_gl_backend_renders_the_same_frame() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let render = |backend: &str| {
+        let png = dir.path().join(format!("{backend}.png"));
+        let report = dir.path().join(format!("{backend}.json"));
+        let out = kiln()
+            .env("WGPU_BACKEND", backend)
+            .args([
+                "render", "--scene", "default", "--size", "160x90", "--frames", "1",
+            ])
+            .arg("-o")
+            .arg(&png)
+            .arg("--report")
+            .arg(&report)
+            .output()
+            .expect("run kiln");
+        assert!(
+            out.status.success(),
+            "{backend}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("json");
+        let frame = lut_tools::image_io::read_image(&png).expect("png");
+        (report["adapter"]["backend"].clone(), frame.pixels)
+    };
+    let (vulkan_backend, vulkan) = render("vulkan");
+    let (gl_backend, gl) = render("gl");
+    assert_eq!(vulkan_backend, "Vulkan");
+    assert_eq!(gl_backend, "Gl");
+    let mean = vulkan
+        .iter()
+        .zip(&gl)
+        .map(|(a, b)| (0..3).map(|c| (a[c] - b[c]).abs()).sum::<f32>() / 3.0)
+        .sum::<f32>()
+        / vulkan.len() as f32;
+    assert!(mean < 0.01, "mean difference {mean}");
+}
+
 fn refusal(args: &[&str]) -> String {
     let out = kiln().args(args).output().expect("run kiln");
     assert_eq!(

@@ -1,12 +1,13 @@
 // Deferred lighting: the sun (shadowed, micro-shadowed; moss wraps it) and sky ambient from the
 // sky texture's mips, then mip fog (fs_main, where a surface was drawn); the sky itself where
-// nothing was (fs_sky). The depth test picks the pixels of each. Writes the HDR linear frame
-// with the camera exposure applied.
+// nothing was (fs_sky). The depth test picks the pixels of each; fs_unclassified does both
+// where it cannot. Writes the HDR linear frame with the camera exposure applied.
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> materials: array<MaterialData>;
 @group(0) @binding(2) var gbuffer: texture_2d<u32>;
-@group(0) @binding(3) var gbuffer_depth: texture_depth_2d;
+// The depth buffer read as a plain float texture: GLSL has no texel fetch from depth textures.
+@group(0) @binding(3) var gbuffer_depth: texture_2d<f32>;
 @group(0) @binding(4) var sky_texture: texture_2d<f32>;
 @group(0) @binding(5) var sky_sampler: sampler;
 
@@ -24,10 +25,9 @@ fn world_position_of(pixel: vec2<f32>, depth: f32) -> vec3<f32> {
     return p.xyz / p.w;
 }
 
-@fragment
-fn fs_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
+// A surface pixel: lit, then fogged.
+fn shade_surface(position: vec4<f32>, depth: f32) -> vec3<f32> {
     let pixel = vec2<i32>(position.xy);
-    let depth = textureLoad(gbuffer_depth, pixel, 0);
     // Unpacked as gbuffer.wgsl packs it.
     let packed = textureLoad(gbuffer, pixel, 0);
     let base_ao = unpack4x8unorm(packed.x);
@@ -65,12 +65,29 @@ fn fs_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
     let ambient = (ambient_diffuse(s) + ambient_specular(s)) * occlusion;
     let lit = direct * frame.sun_radiance.rgb + ambient;
     let fogged = mix(lit, along_view, fog_amount(frame.camera.xyz, direction, distance));
-    return vec4<f32>(fogged * frame.camera.w, 1.0);
+    return fogged * frame.camera.w;
+}
+
+// A pixel where nothing was drawn: the sky texture along the view ray.
+fn shade_sky(position: vec4<f32>) -> vec3<f32> {
+    let to_far = world_position_of(position.xy, 1.0) - frame.camera.xyz;
+    return sky_radiance(to_far / length(to_far), 0.0) * frame.camera.w;
+}
+
+@fragment
+fn fs_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
+    let depth = textureLoad(gbuffer_depth, vec2<i32>(position.xy), 0).x;
+    return vec4<f32>(shade_surface(position, depth), 1.0);
 }
 
 @fragment
 fn fs_sky(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
-    let to_far = world_position_of(position.xy, 1.0) - frame.camera.xyz;
-    let sky = sky_radiance(to_far / length(to_far), 0.0);
-    return vec4<f32>(sky * frame.camera.w, 1.0);
+    return vec4<f32>(shade_sky(position), 1.0);
+}
+
+// Both in one draw, where the depth test cannot sort the pixels (GL).
+@fragment
+fn fs_unclassified(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
+    let depth = textureLoad(gbuffer_depth, vec2<i32>(position.xy), 0).x;
+    return vec4<f32>(select(shade_surface(position, depth), shade_sky(position), depth >= 1.0), 1.0);
 }

@@ -2,13 +2,22 @@
 //! against the G-buffer's depth (read-only): once where a surface was drawn, once where the
 //! sky shows. The depth test sorts the pixels, so neither shader runs the other's code (a
 //! software rasteriser runs both sides of a branch, and the sky is a third of `default`).
+//! Where a depth attachment cannot be read-only while sampled (GL), one draw does both.
 
 use super::*;
 use crate::gpu_scene::GpuScene;
 
+/// The lighting draws: by depth class, or one for every pixel.
+enum Draws {
+    Classified {
+        surfaces: wgpu::RenderPipeline,
+        sky: wgpu::RenderPipeline,
+    },
+    Unclassified(wgpu::RenderPipeline),
+}
+
 pub struct LightingPass {
-    surfaces: wgpu::RenderPipeline,
-    sky: wgpu::RenderPipeline,
+    draws: Draws,
     layout: wgpu::BindGroupLayout,
     bind_group: Option<wgpu::BindGroup>,
 }
@@ -27,7 +36,7 @@ impl LightingPass {
                 uniform_entry(0),
                 storage_entry(1),
                 texture_entry(2, wgpu::TextureSampleType::Uint),
-                texture_entry(3, wgpu::TextureSampleType::Depth),
+                texture_entry(3, wgpu::TextureSampleType::Float { filterable: false }),
                 texture_entry(4, FLOAT),
                 sampler_entry(5, wgpu::SamplerBindingType::Filtering),
             ],
@@ -36,7 +45,7 @@ impl LightingPass {
         layouts.extend(shadow_layout);
         // The full-screen triangle sits at depth 1, the G-buffer's clear value: it is in front
         // of every surface drawn and level with the sky.
-        let classified = |label, entry, compare| {
+        let draw = |label, entry, compare: Option<wgpu::CompareFunction>| {
             pipeline(
                 gpu,
                 PipelineSpec {
@@ -46,16 +55,24 @@ impl LightingPass {
                     meshes: false,
                     cull: None,
                     fragment: Some((entry, target(HDR_FORMAT))),
-                    depth: Some(wgpu::DepthStencilState {
-                        depth_compare: Some(compare),
+                    depth: compare.map(|c| wgpu::DepthStencilState {
+                        depth_compare: Some(c),
                         ..depth_test(false, Default::default())
                     }),
                 },
             )
         };
+        use wgpu::CompareFunction::{Greater, LessEqual};
+        let draws = if gpu.read_only_depth {
+            Draws::Classified {
+                surfaces: draw("lighting", "fs_main", Some(Greater)),
+                sky: draw("lighting sky", "fs_sky", Some(LessEqual)),
+            }
+        } else {
+            Draws::Unclassified(draw("lighting", "fs_unclassified", None))
+        };
         Self {
-            surfaces: classified("lighting", "fs_main", wgpu::CompareFunction::Greater),
-            sky: classified("lighting sky", "fs_sky", wgpu::CompareFunction::LessEqual),
+            draws,
             layout: layout0,
             bind_group: None,
         }
@@ -101,11 +118,14 @@ impl LightingPass {
             label: Some("lighting"),
             color_attachments: &attachments,
             // Read-only, so the shaders may also read it as a texture.
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: depth,
-                depth_ops: None,
-                stencil_ops: None,
-            }),
+            depth_stencil_attachment: match self.draws {
+                Draws::Classified { .. } => Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: depth,
+                    depth_ops: None,
+                    stencil_ops: None,
+                }),
+                Draws::Unclassified(_) => None,
+            },
             timestamp_writes: timestamps,
             ..Default::default()
         });
@@ -113,7 +133,11 @@ impl LightingPass {
         if let Some(shadow) = shadow {
             pass.set_bind_group(1, shadow, &[]);
         }
-        for pipeline in [&self.surfaces, &self.sky] {
+        let pipelines = match &self.draws {
+            Draws::Classified { surfaces, sky } => vec![surfaces, sky],
+            Draws::Unclassified(all) => vec![all],
+        };
+        for pipeline in pipelines {
             pass.set_pipeline(pipeline);
             pass.draw(0..3, 0..1);
         }
