@@ -1,6 +1,8 @@
 //! The wgpu instance, adapter, device and queue, headless. Vulkan first (lavapipe where there is
 //! no GPU), then GL.
 
+use std::sync::{Arc, Mutex};
+
 use crate::RenderError;
 
 pub struct Gpu {
@@ -13,6 +15,9 @@ pub struct Gpu {
     pub timestamps: bool,
     /// A depth attachment can be read-only and sampled in the same pass (not on GL).
     pub read_only_depth: bool,
+    /// The first error no error scope caught since [`Gpu::take_error`] last looked: kept
+    /// instead of wgpu's default handler, which panics.
+    uncaptured: Arc<Mutex<Option<String>>>,
 }
 
 impl Gpu {
@@ -61,6 +66,12 @@ impl Gpu {
                 .await
             {
                 Ok((device, queue)) => {
+                    let uncaptured: Arc<Mutex<Option<String>>> = Arc::default();
+                    let sink = uncaptured.clone();
+                    device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+                        let mut first = sink.lock().unwrap_or_else(|p| p.into_inner());
+                        first.get_or_insert_with(|| e.to_string());
+                    }));
                     return Ok(Self {
                         device,
                         queue,
@@ -71,11 +82,22 @@ impl Gpu {
                             .get_downlevel_capabilities()
                             .flags
                             .contains(wgpu::DownlevelFlags::READ_ONLY_DEPTH_STENCIL),
+                        uncaptured,
                     });
                 }
                 Err(e) => last_error = RenderError::Device(e.to_string()),
             }
         }
         Err(last_error)
+    }
+}
+
+impl Gpu {
+    /// Takes the first uncaught GPU error (a validation error while encoding a frame, say).
+    pub fn take_error(&self) -> Option<String> {
+        self.uncaptured
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .take()
     }
 }

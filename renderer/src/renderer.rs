@@ -457,8 +457,11 @@ impl Renderer {
         self.gpu
             .device
             .poll(wgpu::PollType::wait_indefinitely())
-            .map(|_| ())
-            .map_err(|e| RenderError::Gpu(e.to_string()))
+            .map_err(|e| RenderError::Gpu(e.to_string()))?;
+        match self.gpu.take_error() {
+            Some(e) => Err(RenderError::Gpu(e)),
+            None => Ok(()),
+        }
     }
 
     /// Renders a frame and waits for it.
