@@ -23,6 +23,22 @@ pub struct BenchResult {
     pub bake_ms: f64,
     pub parse_ms: f64,
     pub apply_mpix_s: f64,
+    /// One thread reading and writing every pixel of the same image in place, and nothing
+    /// else: the speed no single-thread apply of that image can beat on this machine.
+    pub memory_floor_mpix_s: f64,
+}
+
+/// Median time of one thread rotating the channels of every pixel of a copy of `input` in
+/// place: an apply's memory traffic with no lookup.
+pub fn time_memory_floor(input: &[Rgb], runs: usize) -> Result<f64> {
+    let mut pixels = input.to_vec();
+    median_ms(runs, || {
+        for p in pixels.iter_mut() {
+            *p = [p[1], p[2], p[0]];
+        }
+        std::hint::black_box(&mut pixels);
+        Ok(())
+    })
 }
 
 pub fn median_ms(runs: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
@@ -90,6 +106,8 @@ pub fn run(
     })?;
     let input = random_image(recipe.domain.max as f32, 42);
     let apply_ms = time_apply(&lut, &input, options, runs)?;
+    let floor_ms = time_memory_floor(&input, runs)?;
+    let mpix_s = |ms: f64| (BENCH_WIDTH * BENCH_HEIGHT) as f64 / 1e6 / (ms / 1e3);
     Ok(BenchResult {
         size,
         interpolation: format!("{:?}", options.interpolation).to_lowercase(),
@@ -100,6 +118,7 @@ pub fn run(
         },
         bake_ms,
         parse_ms,
-        apply_mpix_s: (BENCH_WIDTH * BENCH_HEIGHT) as f64 / 1e6 / (apply_ms / 1e3),
+        apply_mpix_s: mpix_s(apply_ms),
+        memory_floor_mpix_s: mpix_s(floor_ms),
     })
 }

@@ -9,7 +9,9 @@ a 1920x1080 random image, and load+processor build from scratch), and reports th
 rounds for each side and their ratio. It also applies both to the same 256x256 image (with
 out-of-domain and non-finite pixels) and reports the largest difference, and times OCIO's Baker
 against `lut bake` for a 65³ cube. Both sides take the median of RUNS timed runs per round, and
-the best round is reported. A benchmark: it asserts nothing.
+the best round is reported. "read+write only" is one thread that only reads and writes every
+pixel of the image in place: the memory speed no single-thread apply can beat. A benchmark: it
+asserts nothing.
 """
 
 from __future__ import annotations
@@ -63,6 +65,7 @@ def main(argv=None) -> int:
             row = {
                 "size": size,
                 "kiln_apply_mpix_s": max(r["apply_mpix_s"] for r in ours),
+                "memory_floor_mpix_s": max(r["memory_floor_mpix_s"] for r in ours),
                 "ocio_apply_mpix_s": max(theirs_apply),
                 "kiln_parse_ms": min(r["parse_ms"] for r in ours),
                 "ocio_load_ms": min(theirs_load),
@@ -75,10 +78,11 @@ def main(argv=None) -> int:
                 times, _ = ocio_bench.bake(str(cube), tmp / "ocio.cube", 65, 3)
                 row["ocio_baker_ms"] = min(times)
             rows.append(row)
-    print("| size | Kiln apply Mpix/s (1 thread) | OCIO apply Mpix/s | ratio | Kiln .cube parse ms | OCIO load ms | ratio | max |Kiln−OCIO| | Kiln bake ms | OCIO Baker ms |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("| size | Kiln apply Mpix/s (1 thread) | OCIO apply Mpix/s | ratio | read+write only Mpix/s | Kiln .cube parse ms | OCIO load ms | ratio | max |Kiln−OCIO| | Kiln bake ms | OCIO Baker ms |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         print(f"| {r['size']} | {r['kiln_apply_mpix_s']:.1f} | {r['ocio_apply_mpix_s']:.1f} | {r['apply_ratio']:.2f}× "
+              f"| {r['memory_floor_mpix_s']:.0f} "
               f"| {r['kiln_parse_ms']:.1f} | {r['ocio_load_ms']:.1f} | {r['parse_ratio']:.1f}× | {r['max_abs_diff_vs_ocio']:.2e} "
               f"| {r['kiln_bake_ms']:.2f} | {r.get('ocio_baker_ms', float('nan')):.0f} |")
     if args.json:

@@ -261,8 +261,8 @@ fn run(command: Command) -> Result<Exit> {
                 println!("{}", serde_json::to_string(&result).unwrap_or_default());
             } else {
                 println!(
-                    "{}³ {}, {} threads: bake {:.2} ms, parse .cube {:.2} ms, apply {:.1} Mpix/s (1920×1080)",
-                    result.size, result.interpolation, result.threads, result.bake_ms, result.parse_ms, result.apply_mpix_s
+                    "{}³ {}, {} threads: bake {:.2} ms, parse .cube {:.2} ms, apply {:.1} Mpix/s (1920×1080; one thread only reading and writing it: {:.1} Mpix/s)",
+                    result.size, result.interpolation, result.threads, result.bake_ms, result.parse_ms, result.apply_mpix_s, result.memory_floor_mpix_s
                 );
             }
         }
