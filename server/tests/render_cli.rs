@@ -8,27 +8,36 @@ fn kiln() -> Command {
     c
 }
 
+/// Runs `command` and expects it to succeed.
+fn run_ok(command: &mut Command) {
+    let out = command.output().expect("run kiln");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn read_json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("report")).expect("json")
+}
+
 #[test]
 fn render_writes_the_frame_the_hdr_frame_and_a_report() {
     let dir = tempfile::tempdir().expect("tmp");
     let png = dir.path().join("frame.png");
     let exr = dir.path().join("frame.exr");
     let report = dir.path().join("report.json");
-    let out = kiln()
-        .args([
-            "render", "--scene", "minimal", "--size", "160x90", "--frames", "2", "-o",
-        ])
-        .arg(&png)
-        .arg("--hdr")
-        .arg(&exr)
-        .arg("--report")
-        .arg(&report)
-        .output()
-        .expect("run kiln");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    run_ok(
+        kiln()
+            .args([
+                "render", "--scene", "minimal", "--size", "160x90", "--frames", "2", "-o",
+            ])
+            .arg(&png)
+            .arg("--hdr")
+            .arg(&exr)
+            .arg("--report")
+            .arg(&report),
     );
     let frame = lut_tools::image_io::read_image(&png).expect("png");
     assert_eq!((frame.width, frame.height), (160, 90));
@@ -39,8 +48,7 @@ fn render_writes_the_frame_the_hdr_frame_and_a_report() {
         hdr.pixels.iter().any(|p| p[0] > 1.0),
         "no HDR values above 1"
     );
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("json");
+    let report = read_json(&report);
     assert_eq!(
         report["passes"],
         serde_json::json!(["shadow", "gbuffer", "lighting", "lut"])
@@ -65,24 +73,18 @@ fn the_gl_backend_renders_the_same_frame() {
     let render = |backend: &str| {
         let png = dir.path().join(format!("{backend}.png"));
         let report = dir.path().join(format!("{backend}.json"));
-        let out = kiln()
-            .env("WGPU_BACKEND", backend)
-            .args([
-                "render", "--scene", "default", "--size", "160x90", "--frames", "1",
-            ])
-            .arg("-o")
-            .arg(&png)
-            .arg("--report")
-            .arg(&report)
-            .output()
-            .expect("run kiln");
-        assert!(
-            out.status.success(),
-            "{backend}: {}",
-            String::from_utf8_lossy(&out.stderr)
+        run_ok(
+            kiln()
+                .env("WGPU_BACKEND", backend)
+                .args([
+                    "render", "--scene", "default", "--size", "160x90", "--frames", "1",
+                ])
+                .arg("-o")
+                .arg(&png)
+                .arg("--report")
+                .arg(&report),
         );
-        let report: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("json");
+        let report = read_json(&report);
         let frame = lut_tools::image_io::read_image(&png).expect("png");
         (report["adapter"]["backend"].clone(), frame.pixels)
     };
