@@ -133,13 +133,16 @@ impl LightingPass {
         if let Some(shadow) = shadow {
             pass.set_bind_group(1, shadow, &[]);
         }
-        let pipelines = match &self.draws {
-            Draws::Classified { surfaces, sky } => vec![surfaces, sky],
-            Draws::Unclassified(all) => vec![all],
-        };
-        for pipeline in pipelines {
+        let mut draw = |pipeline: &wgpu::RenderPipeline| {
             pass.set_pipeline(pipeline);
             pass.draw(0..3, 0..1);
+        };
+        match &self.draws {
+            Draws::Classified { surfaces, sky } => {
+                draw(surfaces);
+                draw(sky);
+            }
+            Draws::Unclassified(all) => draw(all),
         }
     }
 }
