@@ -3,8 +3,17 @@
 
 mod common;
 
-use common::TestServer;
+use common::{Reply, TestServer};
 use lut_tools::formats::Format;
+
+/// The frame number a frame reply names in `X-Kiln-Frame`.
+fn frame_number(reply: &Reply) -> u64 {
+    reply
+        .header("x-kiln-frame")
+        .expect("frame")
+        .parse()
+        .expect("number")
+}
 
 #[test]
 fn before_next_and_identity() {
@@ -14,20 +23,12 @@ fn before_next_and_identity() {
     let first = server.get("/api/frame/next?after=0&format=png");
     assert_eq!(first.status, 200);
     assert_eq!(first.header("content-type"), Some("image/png"));
-    let n: u64 = first
-        .header("x-kiln-frame")
-        .expect("frame")
-        .parse()
-        .expect("number");
+    let n = frame_number(&first);
     assert!(n >= 1);
     let next = server.get(&format!("/api/frame/next?after={n}"));
     assert_eq!(next.status, 200);
     assert_eq!(next.header("content-type"), Some("image/jpeg"));
-    let m: u64 = next
-        .header("x-kiln-frame")
-        .expect("frame")
-        .parse()
-        .expect("number");
+    let m = frame_number(&next);
     assert!(m > n, "{m} after {n}");
     assert_eq!(server.get("/api/frame/next?after=x").status, 400);
     assert_eq!(server.get("/api/frame/next?format=exr").status, 400);
