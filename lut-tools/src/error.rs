@@ -84,8 +84,8 @@ impl ParseError {
     pub fn whole(message: impl Into<String>) -> Self {
         Self {
             line: None,
+            message: message.into(),
             kind: ParseKind::Malformed,
-            ..Self::at(0, message)
         }
     }
 
