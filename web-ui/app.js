@@ -349,7 +349,7 @@ async function pollFrame() {
   let chained = false;
   const tStart = performance.now();
   try {
-    const res = await fetch(`/api/frame/next?format=jpeg&after=${Math.max(view.painted, view.fetched)}`, { cache: "no-store" });
+    const res = await fetch(`/api/frame/next?format=${FRAME_FORMAT}&after=${Math.max(view.painted, view.fetched)}`, { cache: "no-store" });
     if (!res.ok) throw new Error(`${res.status}`);
     if (res.status === 204) return; // no newer frame yet (on-change rendering): ask again if still waiting
     const tHeaders = performance.now();
@@ -357,20 +357,18 @@ async function pollFrame() {
     const lut = res.headers.get("x-kiln-lut-id");
     view.fetched = Math.max(view.fetched, frame);
     if (view.polls < 2 && waitingForFrame()) { chained = true; pollFrame(); }
-    const blob = await res.blob();
+    const image = await frameImage(res);
     const tBody = performance.now();
-    const bitmap = await createImageBitmap(blob);
-    const tDecoded = performance.now();
+    const tDecoded = tBody; // raw frames need no decode; a JPEG's is in frameImage
     if (frame > view.painted) {
-      paint($("after"), bitmap);
+      paint($("after"), image);
       view.painted = frame;
       view.lut = lut;
       await afterPaint();
       latency.paints.push({ frame, t: performance.now(), tStart, tHeaders, tBody, tDecoded });
       window.__kiln.painted = { frame, lut };
       resolveLatencies();
-    }
-    bitmap.close();
+    } else if (image.close) image.close();
   } catch (e) {
     if (e.name !== "AbortError") await new Promise((r) => setTimeout(r, 200));
   } finally {
@@ -379,9 +377,26 @@ async function pollFrame() {
   if (!chained && view.polls === 0 && waitingForFrame()) pollFrame();
 }
 
-function paint(canvas, bitmap) {
-  if (canvas.width !== bitmap.width || canvas.height !== bitmap.height) { canvas.width = bitmap.width; canvas.height = bitmap.height; }
-  canvas.getContext("2d").drawImage(bitmap, 0, 0);
+// On loopback, frames come as raw RGBA: 2 MB cost less than a JPEG encode on the server and a
+// decode here, on the same cores as the renderer. From another host (a forwarded port), JPEG.
+// `?frames=jpeg|rgba` picks one.
+const LOOPBACK = ["127.0.0.1", "localhost", "[::1]"].includes(location.hostname);
+const FRAME_FORMAT = new URLSearchParams(location.search).get("frames") ?? (LOOPBACK ? "rgba" : "jpeg");
+
+async function frameImage(res) {
+  if (FRAME_FORMAT !== "rgba") return createImageBitmap(await res.blob());
+  const w = +res.headers.get("x-kiln-width"), h = +res.headers.get("x-kiln-height");
+  const bytes = new Uint8ClampedArray(await res.arrayBuffer());
+  if (!(w > 0 && h > 0) || bytes.length !== w * h * 4) throw new Error(`a ${w}×${h} frame of ${bytes.length} bytes`);
+  return new ImageData(bytes, w, h);
+}
+
+/** Draws an ImageData (raw frames) or an ImageBitmap (decoded ones, closed here). */
+function paint(canvas, image) {
+  if (canvas.width !== image.width || canvas.height !== image.height) { canvas.width = image.width; canvas.height = image.height; }
+  const g = canvas.getContext("2d");
+  if (image instanceof ImageData) g.putImageData(image, 0, 0);
+  else { g.drawImage(image, 0, 0); image.close(); }
   $("noframe").hidden = true;
 }
 
@@ -393,8 +408,8 @@ async function loadBefore() {
   if (!$("compare").checked || beforeLoading) return;
   beforeLoading = true;
   try {
-    const res = await fetch("/api/frame/before?format=jpeg", { cache: "no-store" });
-    if (res.ok) paint($("before"), await createImageBitmap(await res.blob()));
+    const res = await fetch(`/api/frame/before?format=${FRAME_FORMAT}`, { cache: "no-store" });
+    if (res.ok) paint($("before"), await frameImage(res));
   } finally { beforeLoading = false; }
 }
 

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{Reply, TestServer};
+use common::{decode_png, Reply, TestServer};
 use lut_tools::formats::Format;
 
 /// The frame number a frame reply names in `X-Kiln-Frame`.
@@ -32,6 +32,28 @@ fn before_next_and_identity() {
     assert!(m > n, "{m} after {n}");
     assert_eq!(server.get("/api/frame/next?after=x").status, 400);
     assert_eq!(server.get("/api/frame/next?format=exr").status, 400);
+
+    // Raw RGBA (the page's format on loopback): the PNG's pixels, opaque, with the size in
+    // headers. The scene is static, so any two frames with this LUT are the same image.
+    let raw = server.get(&format!("/api/frame/next?after={m}&format=rgba"));
+    assert_eq!(raw.status, 200);
+    assert_eq!(raw.header("content-type"), Some("application/octet-stream"));
+    let (w, h, rgb) = decode_png(&server.get("/api/frame?format=png").body);
+    assert_eq!(raw.header("x-kiln-width"), Some(w.to_string().as_str()));
+    assert_eq!(raw.header("x-kiln-height"), Some(h.to_string().as_str()));
+    assert_eq!(raw.body.len(), (w * h * 4) as usize);
+    let opaque_rgb: Vec<u8> = raw
+        .body
+        .chunks_exact(4)
+        .flat_map(|p| {
+            assert_eq!(p[3], 255, "alpha");
+            [p[0], p[1], p[2]]
+        })
+        .collect();
+    assert!(opaque_rgb == rgb, "raw RGBA and PNG frames differ");
+    let raw_before = server.get("/api/frame/before?format=rgba");
+    assert_eq!(raw_before.status, 200);
+    assert_eq!(raw_before.body.len(), (w * h * 4) as usize);
 
     // Before the LUT: an image of the frame's size.
     let before = server.get("/api/frame/before?format=png");

@@ -15,6 +15,8 @@ const FPS = process.env.KILN_UI_LATENCY_FPS ?? "30"; // kiln serve's default
 // `make run`'s mode: the scene re-renders only when the camera moves (KILN_UI_LATENCY_RENDER=continuous
 // for a game-like loop).
 const RENDER = process.env.KILN_UI_LATENCY_RENDER ?? "on-change";
+// How frames travel: the page's default on loopback (raw RGBA), or KILN_UI_FRAMES=jpeg.
+const FRAMES = process.env.KILN_UI_FRAMES;
 let server, browser;
 
 after(async () => {
@@ -26,7 +28,7 @@ const pct = (sorted, p) => sorted[Math.min(sorted.length - 1, Math.ceil((p / 100
 test(`slider → painted frame at ${SIZE}: p50 and p99 over a ${STEPS}-step drag`, async () => {
   server = await startServer({ size: SIZE, args: ["--fps", FPS, "--render", RENDER] });
   browser = await launch();
-  const { page, errors } = await openPage(browser, server.url);
+  const { page, errors } = await openPage(browser, FRAMES ? `${server.url}/?frames=${FRAMES}` : server.url);
   await settle(page);
   // One warm-up change (first bake, first read-back path), not counted.
   await page.locator("#exposure").fill("0.1");
@@ -54,7 +56,7 @@ test(`slider → painted frame at ${SIZE}: p50 and p99 over a ${STEPS}-step drag
   await page.screenshot({ path: path.join(ARTIFACTS, "10-after-drag-960x540.png") });
   const sorted = [...run.samples].sort((a, b) => a - b);
   const result = {
-    size: SIZE, fps: +FPS, render: RENDER, steps: STEPS, interval_ms: INTERVAL_MS, samples: sorted.length,
+    size: SIZE, fps: +FPS, render: RENDER, frames: FRAMES ?? "default", steps: STEPS, interval_ms: INTERVAL_MS, samples: sorted.length,
     p50_ms: +pct(sorted, 50).toFixed(1), p99_ms: +pct(sorted, 99).toFixed(1), max_ms: +sorted.at(-1).toFixed(1),
     frames_painted_during_drag: run.paintsDuring, server_frame_ms: stats.frame_ms ?? null, server_reload_ms: stats.reload_ms ?? null,
     date: new Date().toISOString(),

@@ -68,10 +68,10 @@ test("picking a preset gives the frame the server renders for that recipe", asyn
   assert.equal(res.status, 200);
   const applied = await res.json();
   assert.equal(applied.id, ui.lut, "the page sent the preset's recipe");
-  // ...and its render matches the painted frame (PNG against the page's JPEG: within 2 codes).
+  // ...and its render is the painted frame (on loopback the page paints raw RGBA: exactly).
   await settle(page);
   const diff = await diffAgainst(page, "/api/frame?format=png");
-  assert.ok(diff < 2, `mean abs difference ${diff.toFixed(2)} codes`);
+  assert.equal(diff, 0, `mean abs difference ${diff.toFixed(4)} codes`);
   const talk = luma(await canvasMean(page));
   await page.selectOption("#preset", "uncharted4-talk");
   await settle(page);
@@ -195,6 +195,21 @@ test("dragging the frame orbits the camera", async () => {
   const [b, a] = [await canvasMean(page, "before"), await canvasMean(page, "after")];
   assert.ok(Math.abs(luma(a) - luma(b)) > 1, `before ${luma(b).toFixed(1)} vs after ${luma(a).toFixed(1)}`);
   await shot("08-before-after");
+});
+
+test("from another host the page takes JPEG frames (?frames=jpeg), within 2 codes of the PNG", async () => {
+  // From a recipe, so that the page's GET /api/recipe finds one (a 404 logs a console error).
+  const res = await fetch(`${server.url}/api/recipe`, { method: "PUT", body: JSON.stringify({ ops: [{ op: "tonemap", preset: "uncharted2-blog" }] }) });
+  assert.equal(res.status, 200);
+  const other = await openPage(browser, `${server.url}/?frames=jpeg`);
+  try {
+    await settle(other.page);
+    const diff = await diffAgainst(other.page, "/api/frame?format=png");
+    assert.ok(diff > 0 && diff < 2, `mean abs difference ${diff.toFixed(2)} codes`);
+    assert.deepEqual(other.errors, []);
+  } finally {
+    await other.page.close();
+  }
 });
 
 for (const [w, h] of [[1280, 720], [1920, 1080]]) {

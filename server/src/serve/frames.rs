@@ -1,5 +1,6 @@
 //! `GET /api/frame`: the latest frame read back (once per frame, however many clients ask),
-//! encoded as PNG, JPEG or EXR off the render loop, and kept per frame number and format.
+//! encoded as PNG, JPEG, EXR or raw RGBA off the render loop, and kept per frame number and
+//! format.
 
 use std::sync::{Arc, Mutex};
 
@@ -17,6 +18,9 @@ pub enum Encoding {
     Png,
     Jpeg,
     Exr,
+    /// Raw 8-bit RGBA rows, top row first, no padding: for the page on loopback, where an
+    /// encode and a decode cost more than the bytes.
+    Rgba,
 }
 
 impl Encoding {
@@ -25,6 +29,7 @@ impl Encoding {
             "png" => Some(Self::Png),
             "jpeg" | "jpg" => Some(Self::Jpeg),
             "exr" => Some(Self::Exr),
+            "rgba" => Some(Self::Rgba),
             _ => None,
         }
     }
@@ -34,6 +39,7 @@ impl Encoding {
             Self::Png => "image/png",
             Self::Jpeg => "image/jpeg",
             Self::Exr => "image/x-exr",
+            Self::Rgba => "application/octet-stream",
         }
     }
 }
@@ -42,13 +48,16 @@ impl Encoding {
 #[derive(Debug, Clone)]
 pub struct Encoded {
     pub frame: u64,
+    pub width: u32,
+    pub height: u32,
     pub lut_id: String,
     pub bytes: Bytes,
 }
 
 impl Encoded {
-    /// The image as a response: its content type, not cached, `X-Kiln-Frame` and (with
-    /// `with_lut`) `X-Kiln-Lut-Id`.
+    /// The image as a response: its content type, not cached, `X-Kiln-Frame`,
+    /// `X-Kiln-Width` and `X-Kiln-Height` (which raw RGBA needs) and (with `with_lut`)
+    /// `X-Kiln-Lut-Id`.
     pub fn into_image_response(self, encoding: Encoding, with_lut: bool) -> Response {
         let mut response = self.bytes.into_response();
         let h = response.headers_mut();
@@ -58,6 +67,8 @@ impl Encoded {
         );
         h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
         h.insert("x-kiln-frame", HeaderValue::from(self.frame));
+        h.insert("x-kiln-width", HeaderValue::from(self.width));
+        h.insert("x-kiln-height", HeaderValue::from(self.height));
         if with_lut {
             if let Ok(v) = HeaderValue::from_str(&self.lut_id) {
                 h.insert("x-kiln-lut-id", v);
@@ -131,6 +142,7 @@ pub fn encode(snapshot: &Snapshot, encoding: Encoding) -> Result<Encoded, ApiErr
                 .map_err(|e| failed(e.to_string()))?;
             out
         }
+        (Pixels::Final(p), Encoding::Rgba) => p.concat(),
         (Pixels::Final(p), Encoding::Exr) => {
             let image = RgbImage {
                 width: w as usize,
@@ -160,6 +172,8 @@ pub fn encode(snapshot: &Snapshot, encoding: Encoding) -> Result<Encoded, ApiErr
     };
     Ok(Encoded {
         frame: snapshot.frame,
+        width: w,
+        height: h,
         lut_id: snapshot.lut_id.clone(),
         bytes: Bytes::from(bytes),
     })

@@ -243,7 +243,7 @@ pub async fn get_frame(
     let default = if stage == Stage::Hdr { "exr" } else { "png" };
     let name = query_param(&query, "format").unwrap_or(default);
     let encoding = Encoding::from_name(name)
-        .ok_or_else(|| ApiError::bad_query(format!("format `{name}`: png, jpeg or exr")))?;
+        .ok_or_else(|| ApiError::bad_query(format!("format `{name}`: png, jpeg, rgba or exr")))?;
     if stage == Stage::Hdr && encoding != Encoding::Exr {
         return Err(ApiError::bad_query(
             "the HDR frame is linear float: ask for format=exr",

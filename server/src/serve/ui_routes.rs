@@ -17,7 +17,7 @@ use super::render_loop::{Pixels, Snapshot, Stage};
 use super::routes::{bake_size, query_param};
 use super::state::AppState;
 
-/// `GET /api/frame/before?format=jpeg|png`: the latest frame without the LUT, i.e. the HDR frame
+/// `GET /api/frame/before?format=jpeg|png|rgba`: the latest frame without the LUT, i.e. the HDR frame
 /// through an identity LUT: sRGB-encoded and clamped to [0, 1], as 8-bit display values.
 pub async fn get_frame_before(
     State(state): State<AppState>,
@@ -28,7 +28,7 @@ pub async fn get_frame_before(
         .filter(|e| *e != Encoding::Exr)
         .ok_or_else(|| {
             ApiError::bad_query(format!(
-                "format `{name}`: png or jpeg (the linear frame is /api/frame?stage=hdr)"
+                "format `{name}`: png, jpeg or rgba (the linear frame is /api/frame?stage=hdr)"
             ))
         })?;
     let hdr = state
@@ -107,7 +107,7 @@ pub async fn get_identity(RawQuery(query): RawQuery) -> Result<Response, ApiErro
 /// The longest `GET /api/frame/next` waits for a newer frame (`?wait_ms=` asks for less).
 const NEXT_TIMEOUT: Duration = Duration::from_secs(10);
 
-/// `GET /api/frame/next?after=N&format=jpeg|png`: the first finished frame newer than `N`. The
+/// `GET /api/frame/next?after=N&format=jpeg|png|rgba`: the first finished frame newer than `N`. The
 /// read-back is queued at once, so the render loop answers it as soon as the frame in progress
 /// ends (the frame that a LUT sent just before shows up in), instead of one frame later; the page
 /// asks for one only while it waits for a change, so this is a long poll, never a polling loop.
@@ -126,7 +126,7 @@ pub async fn get_frame_next(
     let name = query_param(&query, "format").unwrap_or("jpeg");
     let encoding = Encoding::from_name(name)
         .filter(|e| *e != Encoding::Exr)
-        .ok_or_else(|| ApiError::bad_query(format!("format `{name}`: png or jpeg")))?;
+        .ok_or_else(|| ApiError::bad_query(format!("format `{name}`: png, jpeg or rgba")))?;
     let wait = match query_param(&query, "wait_ms") {
         None => NEXT_TIMEOUT,
         Some(s) => s
