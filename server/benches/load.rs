@@ -2,9 +2,13 @@
 //! an in-process `kiln serve` for `--duration` seconds; reports the frame rate beside the idle
 //! rate, and every request that did not succeed.
 //!
-//!   cargo bench -p server --bench load -- [--size 960x540] [--duration 30] [--pullers 16] [--pushers 4] [--push-rate 5]
+//!   cargo bench -p server --bench load -- [--size 960x540] [--duration 30] [--pullers 16] [--pushers 4] [--push-rate 5] [--pull next|latest]
 //!
-//! Pullers ask back to back; each pusher offers `--push-rate` LUTs a second (0: back to back).
+//! Pullers alternate PNG and JPEG. `--pull next` (the default): each asks for every new frame
+//! (`/api/frame/next?after=N`, a long poll), as a viewer does. `--pull latest`: each asks
+//! `/api/frame` back to back, mostly getting the frame it already has (a stress of the cache
+//! and of loopback, where the load generator's own reads take a core). Each pusher offers
+//! `--push-rate` LUTs a second (0: back to back).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -50,6 +54,11 @@ fn main() {
     let pullers: usize = arg("--pullers", 16);
     let pushers: usize = arg("--pushers", 4);
     let push_rate: f64 = arg("--push-rate", 5.0);
+    let pull: String = arg("--pull", "next".to_string());
+    assert!(
+        pull == "next" || pull == "latest",
+        "--pull next|latest, not {pull}"
+    );
     let server = TestServer::start(ServeArgs::local(size));
     println!("kiln serve at {size_text} on {}", server.addr);
     let bodies: Arc<Vec<Vec<u8>>> = Arc::new(
@@ -76,11 +85,16 @@ fn main() {
     let addr = server.addr;
     let mut threads = Vec::new();
     for k in 0..pullers {
-        let (stop, tally) = (stop.clone(), pulls.clone());
+        let (stop, tally, pull) = (stop.clone(), pulls.clone(), pull.clone());
         threads.push(std::thread::spawn(move || {
             let format = if k % 2 == 0 { "png" } else { "jpeg" };
-            let path = format!("/api/frame?format={format}");
+            let mut last = 0u64;
             while !stop.load(Ordering::Relaxed) {
+                let path = if pull == "next" {
+                    format!("/api/frame/next?after={last}&format={format}&wait_ms=2000")
+                } else {
+                    format!("/api/frame?format={format}")
+                };
                 let start = Instant::now();
                 let reply = try_request(addr, "GET", &path, &[], b"");
                 let ms = start.elapsed().as_secs_f64() * 1e3;
@@ -89,6 +103,9 @@ fn main() {
                     Ok(r) if r.status == 200 => {
                         t.ok += 1;
                         t.ms.push(ms);
+                        if let Some(n) = r.header("x-kiln-frame").and_then(|v| v.parse().ok()) {
+                            last = n;
+                        }
                     }
                     Ok(r) => t.failed.push(format!("GET {}: {}", r.status, r.text())),
                     Err(e) => t.failed.push(format!("GET: {e}")),
@@ -146,7 +163,7 @@ fn main() {
     let pushes = std::mem::take(&mut *pushes.lock().unwrap_or_else(|e| e.into_inner()));
     let (mut pull_ms, mut push_ms) = (pulls.ms.clone(), pushes.ms.clone());
     println!(
-        "\n{pullers} frame pullers (png/jpeg, back to back) + {pushers} LUT pushers (33³ .cube, {push_rate}/s each) for {secs:.1} s:"
+        "\n{pullers} frame pullers (png/jpeg, --pull {pull}) + {pushers} LUT pushers (33³ .cube, {push_rate}/s each) for {secs:.1} s:"
     );
     println!(
         "  frames {fps:.1}/s under load vs {idle_fps:.1}/s idle ({:+.0}%), failed frames {}",
@@ -154,7 +171,7 @@ fn main() {
         after["failed_frames"]
     );
     println!(
-        "  GET /api/frame: {} ok ({:.1}/s), p50 {:.1} ms p99 {:.1} ms, {} failed",
+        "  GET frames: {} ok ({:.1}/s), p50 {:.1} ms p99 {:.1} ms, {} failed",
         pulls.ok,
         pulls.ok as f64 / secs,
         pct(&mut pull_ms, 0.5),

@@ -2,7 +2,7 @@
 //! encoded as PNG, JPEG, EXR or raw RGBA off the render loop, and kept per frame number and
 //! format.
 
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 
 use axum::body::Bytes;
 use axum::http::{header, HeaderValue};
@@ -95,29 +95,83 @@ impl FrameCache {
         stage: Stage,
         encoding: Encoding,
     ) -> Result<Encoded, ApiError> {
-        let latest = engine.latest().frame;
-        let key = (latest, stage, encoding);
-        let cell = {
-            let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
-            entries.retain(|(k, _)| k.0 + 2 >= latest);
-            match entries.iter().find(|(k, _)| *k == key) {
-                Some((_, c)) => c.clone(),
-                None => {
-                    let c: Cell = Arc::default();
-                    entries.push((key, c.clone()));
-                    c
-                }
-            }
-        };
+        let cell = self.cell((engine.latest().frame, stage, encoding));
         cell.get_or_try_init(|| async {
             let snapshot = engine.read(stage).await.map_err(ApiError::unavailable)?;
-            tokio::task::spawn_blocking(move || encode(&snapshot, encoding))
-                .await
-                .map_err(|e| ApiError::internal(e.to_string()))?
+            in_background(move || encode(&snapshot, encoding)).await?
         })
         .await
         .cloned()
     }
+
+    /// `snapshot` (a frame already read back) as `encoding`, encoded once for every request
+    /// for the same frame and format.
+    pub async fn encode(
+        &self,
+        snapshot: Snapshot,
+        stage: Stage,
+        encoding: Encoding,
+    ) -> Result<Encoded, ApiError> {
+        let cell = self.cell((snapshot.frame, stage, encoding));
+        cell.get_or_try_init(|| async { in_background(move || encode(&snapshot, encoding)).await? })
+            .await
+            .cloned()
+    }
+
+    /// The entry for `key`, made if new; entries two or more frames old are dropped.
+    fn cell(&self, key: Key) -> Cell {
+        let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        entries.retain(|(k, _)| k.0 + 2 >= key.0);
+        match entries.iter().find(|(k, _)| *k == key) {
+            Some((_, c)) => c.clone(),
+            None => {
+                let c: Cell = Arc::default();
+                entries.push((key, c.clone()));
+                c
+            }
+        }
+    }
+}
+
+/// Runs `work` (a frame encode) on the encode threads, which run at a lower OS priority than
+/// the render loop: under load, clients' encodes would otherwise take the cores from the
+/// renderer, and a frame served a little later costs less than a frame not rendered.
+pub async fn in_background<T: Send + 'static>(
+    work: impl FnOnce() -> T + Send + 'static,
+) -> Result<T, ApiError> {
+    let Some(pool) = encode_pool() else {
+        return tokio::task::spawn_blocking(work)
+            .await
+            .map_err(|e| ApiError::internal(e.to_string()));
+    };
+    let (tx, rx) = tokio::sync::oneshot::channel();
+    pool.spawn(move || {
+        let _ = tx.send(work());
+    });
+    rx.await
+        .map_err(|_| ApiError::internal("the frame encode stopped"))
+}
+
+/// One encode thread per core, at nice 10 (none where the pool cannot start: the blocking
+/// pool then encodes at normal priority).
+fn encode_pool() -> Option<&'static rayon::ThreadPool> {
+    static POOL: OnceLock<Option<rayon::ThreadPool>> = OnceLock::new();
+    POOL.get_or_init(|| {
+        rayon::ThreadPoolBuilder::new()
+            .thread_name(|i| format!("kiln-encode-{i}"))
+            .start_handler(|_| {
+                // On Linux the nice value belongs to the calling thread, not the process.
+                if let Err(e) = rustix::process::setpriority_process(None, 10) {
+                    tracing::debug!(error = %e, "could not lower the encode thread's priority");
+                }
+            })
+            .build()
+            .map_err(
+                |e| tracing::warn!(error = %e, "no encode threads; encoding on the blocking pool"),
+            )
+            .ok()
+    })
+    .as_ref()
 }
 
 pub fn encode(snapshot: &Snapshot, encoding: Encoding) -> Result<Encoded, ApiError> {
@@ -177,4 +231,23 @@ pub fn encode(snapshot: &Snapshot, encoding: Encoding) -> Result<Encoded, ApiErr
         lut_id: snapshot.lut_id.clone(),
         bytes: Bytes::from(bytes),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::in_background;
+
+    #[tokio::test]
+    async fn frame_encodes_run_below_the_render_loop_priority() {
+        let caller = rustix::process::getpriority_process(None).expect("nice value");
+        let encoder = in_background(|| rustix::process::getpriority_process(None))
+            .await
+            .expect("the encode ran")
+            .expect("nice value");
+        // Nice 10, unless the process already runs nicer and may not lower it.
+        assert!(
+            encoder == 10 || (caller > 10 && encoder == caller),
+            "encode thread at nice {encoder}, caller at {caller}"
+        );
+    }
 }

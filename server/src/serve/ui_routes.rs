@@ -36,7 +36,7 @@ pub async fn get_frame_before(
         .read(Stage::Hdr)
         .await
         .map_err(ApiError::unavailable)?;
-    let encoded = tokio::task::spawn_blocking(move || {
+    let encoded = frames::in_background(move || {
         let Pixels::Hdr(pixels) = &*hdr.pixels else {
             return Err(ApiError::internal("the read-back was not the HDR frame"));
         };
@@ -54,8 +54,7 @@ pub async fn get_frame_before(
         };
         frames::encode(&snapshot, encoding)
     })
-    .await
-    .map_err(|e| ApiError::internal(e.to_string()))??;
+    .await??;
     Ok(encoded.into_image_response(encoding, false))
 }
 
@@ -160,8 +159,9 @@ pub async fn get_frame_next(
             }
         }
     };
-    let encoded = tokio::task::spawn_blocking(move || frames::encode(&snapshot, encoding))
-        .await
-        .map_err(|e| ApiError::internal(e.to_string()))??;
+    let encoded = state
+        .frames
+        .encode(snapshot, Stage::Final, encoding)
+        .await?;
     Ok(encoded.into_image_response(encoding, true))
 }
