@@ -5,6 +5,8 @@
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 mod block;
 
 use rayon::prelude::*;
@@ -20,12 +22,34 @@ pub enum Interpolation {
     Trilinear,
 }
 
-/// A LUT ready to sample: the portable block kernel, and the AVX2 tetrahedral kernel where the
-/// CPU has it.
+/// A LUT ready to sample: the portable block kernel, and the widest SIMD tetrahedral kernel
+/// the CPU has.
 pub struct Sampler {
     block: block::BlockKernel,
     #[cfg(target_arch = "x86_64")]
-    avx2: Option<avx2::Avx2Tetrahedral>,
+    simd: Option<SimdTetrahedral>,
+}
+
+#[cfg(target_arch = "x86_64")]
+enum SimdTetrahedral {
+    Avx512(avx512::Avx512Tetrahedral),
+    Avx2(avx2::Avx2Tetrahedral),
+}
+
+#[cfg(target_arch = "x86_64")]
+impl SimdTetrahedral {
+    fn new(cube: &crate::lut::Cube) -> Option<Self> {
+        avx512::Avx512Tetrahedral::new(cube)
+            .map(Self::Avx512)
+            .or_else(|| avx2::Avx2Tetrahedral::new(cube).map(Self::Avx2))
+    }
+
+    fn run(&self, pixels: &mut [Rgb]) {
+        match self {
+            Self::Avx512(k) => k.run(pixels),
+            Self::Avx2(k) => k.run(pixels),
+        }
+    }
 }
 
 impl Sampler {
@@ -38,8 +62,8 @@ impl Sampler {
         Self {
             block,
             #[cfg(target_arch = "x86_64")]
-            avx2: match interpolation {
-                Interpolation::Tetrahedral => avx2::Avx2Tetrahedral::new(&lut.cube),
+            simd: match interpolation {
+                Interpolation::Tetrahedral => SimdTetrahedral::new(&lut.cube),
                 Interpolation::Trilinear => None,
             },
         }
@@ -55,9 +79,9 @@ impl Sampler {
     /// Samples every pixel in place.
     pub fn sample_slice(&self, pixels: &mut [Rgb]) {
         #[cfg(target_arch = "x86_64")]
-        if let Some(avx2) = &self.avx2 {
+        if let Some(simd) = &self.simd {
             self.block.shape(pixels);
-            avx2.run(pixels);
+            simd.run(pixels);
             return;
         }
         self.block.run(pixels);
@@ -221,15 +245,34 @@ mod tests {
             let portable = block::BlockKernel::new(&lut.cube, lut.shaper.as_ref(), false);
             let mut expected = pixels.clone();
             portable.run(&mut expected);
-            let mut got = pixels.clone();
-            Sampler::new(&lut, Interpolation::Tetrahedral).sample_slice(&mut got);
-            for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
-                for c in 0..3 {
-                    assert!(
-                        g[c].is_finite() && (g[c] - e[c]).abs() <= 1e-6,
-                        "size {size} pixel {i} {:?}: {g:?} vs {e:?}",
-                        pixels[i]
-                    );
+            // Each SIMD kernel this CPU has, after the shaper stage they share.
+            type Kernel = Box<dyn Fn(&mut [Rgb])>;
+            let mut kernels: Vec<(&str, Kernel)> = Vec::new();
+            #[cfg(target_arch = "x86_64")]
+            {
+                if let Some(k) = avx2::Avx2Tetrahedral::new(&lut.cube) {
+                    kernels.push(("avx2", Box::new(move |p| k.run(p))));
+                }
+                if let Some(k) = avx512::Avx512Tetrahedral::new(&lut.cube) {
+                    kernels.push(("avx512", Box::new(move |p| k.run(p))));
+                }
+            }
+            let sampler = Sampler::new(&lut, Interpolation::Tetrahedral);
+            kernels.push(("sampler", Box::new(move |p| sampler.sample_slice(p))));
+            for (name, kernel) in &kernels {
+                let mut got = pixels.clone();
+                if *name != "sampler" {
+                    portable.shape(&mut got);
+                }
+                kernel(&mut got);
+                for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
+                    for c in 0..3 {
+                        assert!(
+                            g[c].is_finite() && (g[c] - e[c]).abs() <= 1e-6,
+                            "{name}, size {size} pixel {i} {:?}: {g:?} vs {e:?}",
+                            pixels[i]
+                        );
+                    }
                 }
             }
         }
