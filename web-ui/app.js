@@ -264,6 +264,7 @@ function changed(event) {
   }
   latency.inputs.push({ seq: ++sender.seq, t });
   sender.dirty = true;
+  setLive(true);
   pump();
 }
 
@@ -307,6 +308,7 @@ async function sendRecipe(recipe, seq) {
   } finally {
     sender.inFlight--;
     pump();
+    setLive(waitingForFrame());
   }
 }
 
@@ -375,6 +377,12 @@ async function pollFrame() {
     view.polls--;
   }
   if (!chained && view.polls === 0 && waitingForFrame()) pollFrame();
+  else if (view.polls === 0) setLive(waitingForFrame());
+}
+
+/** Marks the frame as streaming changes (cheaper scaling, see style.css) or settled. */
+function setLive(on) {
+  $("stage").classList.toggle("live", on);
 }
 
 // On loopback, frames come as raw RGBA: 2 MB cost less than a JPEG encode on the server and a
@@ -447,6 +455,7 @@ function orbit(dYaw, dPitch) {
   camera.yaw += dYaw;
   camera.pitch = Math.max(-1.45, Math.min(1.45, camera.pitch + dPitch));
   camera.dirty = true;
+  setLive(true);
   sendCamera();
 }
 
@@ -464,7 +473,7 @@ async function sendCamera() {
     else if (b.frame) view.need = Math.max(view.need, b.frame);
   } finally {
     camera.inFlight = false;
-    if (camera.dirty) sendCamera(); else { loadBefore(); watchFrames(view.need); }
+    if (camera.dirty) sendCamera(); else { loadBefore(); watchFrames(view.need); setLive(waitingForFrame()); }
   }
 }
 

@@ -45,8 +45,13 @@ test("the page loads with no console errors, every control labelled", async () =
 test("moving the exposure slider gives a brighter frame", async () => {
   const before = luma(await canvasMean(page));
   const framesBefore = (await page.evaluate(() => window.__kiln.painted)).frame;
+  const scaling = () => page.evaluate(() => getComputedStyle(document.getElementById("after")).imageRendering);
+  assert.equal(await scaling(), "auto", "a settled frame scales smoothly");
   await page.locator("#exposure").fill("1.5");
+  assert.equal(await scaling(), "pixelated", "while a change streams in, the cheaper scaling");
   await settle(page);
+  await page.waitForFunction(() => !document.getElementById("stage").classList.contains("live"));
+  assert.equal(await scaling(), "auto", "smooth again once settled");
   const now = await page.evaluate(() => window.__kiln.painted);
   const brighter = luma(await canvasMean(page));
   assert.ok(now.frame > framesBefore, "a new frame was painted");
