@@ -98,7 +98,7 @@ impl FrameCache {
         let cell = self.cell((engine.latest().frame, stage, encoding));
         cell.get_or_try_init(|| async {
             let snapshot = engine.read(stage).await.map_err(ApiError::unavailable)?;
-            in_background(move || encode(&snapshot, encoding)).await?
+            encode_soon(snapshot, encoding).await
         })
         .await
         .cloned()
@@ -113,7 +113,7 @@ impl FrameCache {
         encoding: Encoding,
     ) -> Result<Encoded, ApiError> {
         let cell = self.cell((snapshot.frame, stage, encoding));
-        cell.get_or_try_init(|| async { in_background(move || encode(&snapshot, encoding)).await? })
+        cell.get_or_try_init(|| async { encode_soon(snapshot, encoding).await })
             .await
             .cloned()
     }
@@ -131,6 +131,14 @@ impl FrameCache {
             }
         }
     }
+}
+
+/// Raw RGBA (a copy) right here; the encodes proper on the encode threads.
+async fn encode_soon(snapshot: Snapshot, encoding: Encoding) -> Result<Encoded, ApiError> {
+    if encoding == Encoding::Rgba {
+        return encode(&snapshot, encoding);
+    }
+    in_background(move || encode(&snapshot, encoding)).await?
 }
 
 /// Runs `work` (a frame encode) on the encode threads, which run at a lower OS priority than
@@ -152,8 +160,8 @@ pub async fn in_background<T: Send + 'static>(
         .map_err(|_| ApiError::internal("the frame encode stopped"))
 }
 
-/// One encode thread per core, at nice 10 (none where the pool cannot start: the blocking
-/// pool then encodes at normal priority).
+/// One encode thread per core, at nice 19, the lowest (none where the pool cannot start: the
+/// blocking pool then encodes at normal priority).
 fn encode_pool() -> Option<&'static rayon::ThreadPool> {
     static POOL: OnceLock<Option<rayon::ThreadPool>> = OnceLock::new();
     POOL.get_or_init(|| {
@@ -161,7 +169,7 @@ fn encode_pool() -> Option<&'static rayon::ThreadPool> {
             .thread_name(|i| format!("kiln-encode-{i}"))
             .start_handler(|_| {
                 // On Linux the nice value belongs to the calling thread, not the process.
-                if let Err(e) = rustix::process::setpriority_process(None, 10) {
+                if let Err(e) = rustix::process::setpriority_process(None, 19) {
                     tracing::debug!(error = %e, "could not lower the encode thread's priority");
                 }
             })
@@ -239,15 +247,11 @@ mod tests {
 
     #[tokio::test]
     async fn frame_encodes_run_below_the_render_loop_priority() {
-        let caller = rustix::process::getpriority_process(None).expect("nice value");
         let encoder = in_background(|| rustix::process::getpriority_process(None))
             .await
             .expect("the encode ran")
             .expect("nice value");
-        // Nice 10, unless the process already runs nicer and may not lower it.
-        assert!(
-            encoder == 10 || (caller > 10 && encoder == caller),
-            "encode thread at nice {encoder}, caller at {caller}"
-        );
+        // Raising one's own nice value needs no privilege.
+        assert_eq!(encoder, 19, "the encode thread's nice value");
     }
 }
