@@ -360,14 +360,13 @@ async function pollFrame() {
     view.fetched = Math.max(view.fetched, frame);
     if (view.polls < 2 && waitingForFrame()) { chained = true; pollFrame(); }
     const image = await frameImage(res);
-    const tBody = performance.now();
-    const tDecoded = tBody; // raw frames need no decode; a JPEG's is in frameImage
+    const tImage = performance.now(); // body read (and a JPEG decoded)
     if (frame > view.painted) {
       paint($("after"), image);
       view.painted = frame;
       view.lut = lut;
       await afterPaint();
-      latency.paints.push({ frame, t: performance.now(), tStart, tHeaders, tBody, tDecoded });
+      latency.paints.push({ frame, t: performance.now(), tStart, tHeaders, tImage });
       window.__kiln.painted = { frame, lut };
       resolveLatencies();
     } else if (image.close) image.close();

@@ -17,8 +17,8 @@ use super::render_loop::{Pixels, Snapshot, Stage};
 use super::routes::{bake_size, query_param};
 use super::state::AppState;
 
-/// `GET /api/frame/before?format=jpeg|png|rgba`: the latest frame without the LUT, i.e. the HDR frame
-/// through an identity LUT: sRGB-encoded and clamped to [0, 1], as 8-bit display values.
+/// `GET /api/frame/before?format=jpeg|png|rgba`: the latest frame without the LUT, i.e. the HDR
+/// frame through an identity LUT: sRGB-encoded and clamped to [0, 1], as 8-bit display values.
 pub async fn get_frame_before(
     State(state): State<AppState>,
     RawQuery(query): RawQuery,
@@ -106,10 +106,11 @@ pub async fn get_identity(RawQuery(query): RawQuery) -> Result<Response, ApiErro
 /// The longest `GET /api/frame/next` waits for a newer frame (`?wait_ms=` asks for less).
 const NEXT_TIMEOUT: Duration = Duration::from_secs(10);
 
-/// `GET /api/frame/next?after=N&format=jpeg|png|rgba`: the first finished frame newer than `N`. The
-/// read-back is queued at once, so the render loop answers it as soon as the frame in progress
-/// ends (the frame that a LUT sent just before shows up in), instead of one frame later; the page
-/// asks for one only while it waits for a change, so this is a long poll, never a polling loop.
+/// `GET /api/frame/next?after=N&format=jpeg|png|rgba`: the first finished frame newer than
+/// `N`. The read-back is queued at once, so the render loop answers it as soon as the frame in
+/// progress ends (the frame that a LUT sent just before shows up in), instead of one frame later;
+/// the page asks for one only while it waits for a change, so this is a long poll, never a
+/// polling loop. Clients asking for the same frame and format share one encode.
 /// With no newer frame within `wait_ms` (default and most 10 000) the answer is 204 No Content:
 /// with `--render on-change` nothing renders until something changes.
 pub async fn get_frame_next(
