@@ -3,19 +3,23 @@
 //!
 //! The same two passes as `avx2.rs`, wider:
 //! - Pass 1 splits sixteen interleaved pixels into red, green and blue with two two-source
-//!   permutes each, computes cells, corners and weights sixteen at a time (comparisons give
-//!   mask registers, so the tetrahedron's steps are two mask blends each) and stores them.
+//!   permutes each, runs the 1D shaper if the LUT has one (two gathers per channel from its
+//!   node/step pairs, the portable kernel's arithmetic), computes cells, corners and weights
+//!   sixteen at a time (comparisons give mask registers, so the tetrahedron's steps are two
+//!   mask blends each) and stores them.
 //! - Pass 2 blends four pixels per 512-bit register: each pixel's four table entries go into
 //!   its own 128-bit lane (one load and three lane inserts per corner), its weights are spread
 //!   over its lane by one permute, and one compress and one masked store write the four
 //!   pixels' twelve floats. Per pixel that is seven loads instead of the AVX2 kernel's eleven.
 //!
-//! Gathers are not used, for the reason given in `avx2.rs`. The table layout (three floats per
-//! entry and one padding float) and the clamps are the AVX2 kernel's.
+//! The cube's entries are not gathered, for the reason given in `avx2.rs` (the shaper's are: a
+//! scalar shaper loop cost three times the whole cube lookup). The table layout (three floats
+//! per entry and one padding float) and the clamps are the AVX2 kernel's.
 
 use std::arch::x86_64::*;
 
-use crate::lut::{Cube, Rgb};
+use super::block::ShaperTable;
+use crate::lut::{Cube, Rgb, Shaper};
 
 /// Floats per table entry.
 const ENTRY: usize = 3;
@@ -25,6 +29,7 @@ const PAD: usize = 1;
 const LANES: usize = 16;
 
 pub struct Avx512Tetrahedral {
+    shaper: Option<ShaperTable>,
     table: Vec<f32>,
     size: usize,
     min: [f32; 3],
@@ -57,8 +62,8 @@ const DEINTERLEAVE: [([i32; LANES], [i32; LANES]); 3] =
 const SPREAD: [i32; LANES] = [0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3];
 
 impl Avx512Tetrahedral {
-    /// `None` unless the CPU has AVX-512F.
-    pub fn new(cube: &Cube) -> Option<Self> {
+    /// `None` unless the CPU has AVX-512F. Runs `shaper` first, if given.
+    pub fn new(cube: &Cube, shaper: Option<&Shaper>) -> Option<Self> {
         if !is_x86_feature_detected!("avx512f") {
             return None;
         }
@@ -68,6 +73,7 @@ impl Avx512Tetrahedral {
         table.extend(cube.data().iter().flatten());
         table.extend([0.0; PAD]);
         Some(Self {
+            shaper: shaper.map(ShaperTable::new),
             table,
             size,
             min: cube.domain_min,
@@ -120,6 +126,39 @@ impl Avx512Tetrahedral {
             }
         };
         let split = DEINTERLEAVE.map(|(ab, c)| (load_lanes(&ab), load_lanes(&c)));
+        // The shaper as `BlockKernel::shape` evaluates it: clamp the node coordinate to the
+        // table (NaN to 0: `max` returns its second operand), then node + f·step, unfused.
+        let shape = |x: __m512, ch: usize| {
+            let Some(s) = &self.shaper else {
+                return x;
+            };
+            let steps = &s.steps[ch];
+            let idx = _mm512_mul_ps(
+                _mm512_sub_ps(x, _mm512_set1_ps(s.min[ch])),
+                _mm512_set1_ps(s.scale[ch]),
+            );
+            let idx = _mm512_min_ps(
+                _mm512_max_ps(idx, _mm512_setzero_ps()),
+                _mm512_set1_ps(s.last),
+            );
+            let node = _mm512_min_epi32(
+                _mm512_cvttps_epi32(idx),
+                _mm512_set1_epi32(steps.len() as i32 - 1),
+            );
+            let f = _mm512_sub_ps(idx, _mm512_cvtepi32_ps(node));
+            let pairs = steps.as_ptr().cast::<f32>();
+            let at = _mm512_add_epi32(node, node);
+            // SAFETY: 0 <= node <= steps.len() - 1, so `at` and `at + 1` index the
+            // 2·steps.len() floats of `steps`.
+            #[allow(unsafe_code)]
+            let (value, step) = unsafe {
+                (
+                    _mm512_i32gather_ps::<4>(at, pairs.cast()),
+                    _mm512_i32gather_ps::<4>(at, pairs.add(1).cast()),
+                )
+            };
+            _mm512_add_ps(value, _mm512_mul_ps(f, step))
+        };
         let spread = load_lanes(&SPREAD);
         let mut corner = [[0i32; B]; 3];
         let mut weight = [[0.0f32; B]; 4];
@@ -153,9 +192,9 @@ impl Avx512Tetrahedral {
                     let whole = _mm512_min_epi32(_mm512_cvttps_epi32(v), top);
                     (whole, _mm512_sub_ps(v, _mm512_cvtepi32_ps(whole)))
                 };
-                let (ir, fr) = cell(channel(0), 0);
-                let (ig, fg) = cell(channel(1), 1);
-                let (ib, fb) = cell(channel(2), 2);
+                let (ir, fr) = cell(shape(channel(0), 0), 0);
+                let (ig, fg) = cell(shape(channel(1), 1), 1);
+                let (ib, fb) = cell(shape(channel(2), 2), 2);
                 let rg = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(fr, fg);
                 let gb = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(fg, fb);
                 let rb = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(fr, fb);

@@ -1,6 +1,6 @@
 //! The portable kernel of `lut apply`: lookups (after the 1D shaper, if any), a block of pixels
 //! at a time, in two passes. Trilinear always runs here; tetrahedral does where the CPU lacks
-//! AVX2 and FMA (see `avx2.rs`).
+//! AVX2 and FMA (see `avx2.rs` and `avx512.rs`), and so does the shaper for the AVX2 kernel.
 //!
 //! - Pass 1 works on structure-of-arrays copies of the block: lattice cell, fractions, the
 //!   tetrahedron and its four weights, all branch-free so that the compiler turns each loop into
@@ -22,23 +22,63 @@ const BLOCK: usize = 256;
 #[repr(C, align(16))]
 struct Entry([f32; 4]);
 
-/// A 1D shaper in front of the cube, sampled exactly as `apply::shape` does.
-struct ShaperTable {
-    data: Vec<Rgb>,
-    min: [f32; 3],
-    scale: [f32; 3],
+/// A 1D shaper in front of the cube, interpolated linearly between nodes. Each channel keeps,
+/// per node but the last, the node's value and the step to the next, so that a lookup is one
+/// 8-byte load: `v[i] + f·(v[i+1] − v[i])` with the difference taken once, in the same f32
+/// arithmetic as on the fly.
+pub(super) struct ShaperTable {
+    pub(super) steps: [Vec<[f32; 2]>; 3],
+    pub(super) min: [f32; 3],
+    pub(super) scale: [f32; 3],
+    /// The last node's index, as f32.
+    pub(super) last: f32,
 }
 
 impl ShaperTable {
+    pub(super) fn new(shaper: &Shaper) -> Self {
+        let data = shaper.data();
+        Self {
+            steps: [0, 1, 2].map(|c| {
+                data.windows(2)
+                    .map(|w| [w[0][c], w[1][c] - w[0][c]])
+                    .collect()
+            }),
+            min: shaper.domain_min,
+            scale: [0, 1, 2].map(|c| {
+                (shaper.size() - 1) as f32 / (shaper.domain_max[c] - shaper.domain_min[c])
+            }),
+            last: (shaper.size() - 1) as f32,
+        }
+    }
+
     #[inline(always)]
     fn eval(&self, c: usize, v: f32) -> f32 {
-        let last = (self.data.len() - 1) as f32;
-        let top = self.data.len() - 2;
+        let steps = &self.steps[c];
         let idx = (v - self.min[c]) * self.scale[c];
-        let idx = if idx > 0.0 { idx.min(last) } else { 0.0 };
-        let i = (idx as usize).min(top);
+        let idx = if idx > 0.0 { idx.min(self.last) } else { 0.0 };
+        let i = (idx as usize).min(steps.len() - 1);
         let f = idx - i as f32;
-        self.data[i][c] + f * (self.data[i + 1][c] - self.data[i][c])
+        let [value, step] = steps[i];
+        value + f * step
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn shape_avx2(shaper: &ShaperTable, pixels: &mut [Rgb]) {
+    shape_generic(shaper, pixels);
+}
+
+/// One channel at a time over a block: the index arithmetic of neighbouring pixels runs side
+/// by side instead of waiting on each lookup.
+#[inline(always)]
+fn shape_generic(shaper: &ShaperTable, pixels: &mut [Rgb]) {
+    for block in pixels.chunks_mut(BLOCK) {
+        for c in 0..3 {
+            for px in block.iter_mut() {
+                px[c] = shaper.eval(c, px[c]);
+            }
+        }
     }
 }
 
@@ -58,12 +98,7 @@ impl BlockKernel {
         let last = (size - 1) as f32;
         Self {
             trilinear,
-            shaper: shaper.map(|s| ShaperTable {
-                data: s.data().to_vec(),
-                min: s.domain_min,
-                scale: [0, 1, 2]
-                    .map(|c| (s.size() - 1) as f32 / (s.domain_max[c] - s.domain_min[c])),
-            }),
+            shaper: shaper.map(ShaperTable::new),
             table: cube
                 .data()
                 .iter()
@@ -77,13 +112,19 @@ impl BlockKernel {
 
     /// Runs only the 1D shaper, in place, exactly as [`BlockKernel::run`] does before the cube.
     pub fn shape(&self, pixels: &mut [Rgb]) {
-        if let Some(shaper) = &self.shaper {
-            for px in pixels {
-                for c in 0..3 {
-                    px[c] = shaper.eval(c, px[c]);
-                }
-            }
+        let Some(shaper) = &self.shaper else {
+            return;
+        };
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: `shape_avx2` only needs AVX2, which the CPU has (checked just above).
+            #[allow(unsafe_code)]
+            unsafe {
+                shape_avx2(shaper, pixels)
+            };
+            return;
         }
+        shape_generic(shaper, pixels);
     }
 
     pub fn run(&self, pixels: &mut [Rgb]) {

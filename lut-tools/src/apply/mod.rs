@@ -26,8 +26,9 @@ pub enum Interpolation {
 /// the CPU has.
 pub struct Sampler {
     block: block::BlockKernel,
+    /// Boxed: the kernels carry their own tables, and a sampler is moved around by value.
     #[cfg(target_arch = "x86_64")]
-    simd: Option<SimdTetrahedral>,
+    simd: Option<Box<SimdTetrahedral>>,
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -38,16 +39,20 @@ enum SimdTetrahedral {
 
 #[cfg(target_arch = "x86_64")]
 impl SimdTetrahedral {
-    fn new(cube: &crate::lut::Cube) -> Option<Self> {
-        avx512::Avx512Tetrahedral::new(cube)
+    fn new(lut: &Lut) -> Option<Self> {
+        avx512::Avx512Tetrahedral::new(&lut.cube, lut.shaper.as_ref())
             .map(Self::Avx512)
-            .or_else(|| avx2::Avx2Tetrahedral::new(cube).map(Self::Avx2))
+            .or_else(|| avx2::Avx2Tetrahedral::new(&lut.cube).map(Self::Avx2))
     }
 
-    fn run(&self, pixels: &mut [Rgb]) {
+    /// The AVX-512 kernel runs the shaper itself; the AVX2 one after `block`'s.
+    fn run(&self, block: &block::BlockKernel, pixels: &mut [Rgb]) {
         match self {
             Self::Avx512(k) => k.run(pixels),
-            Self::Avx2(k) => k.run(pixels),
+            Self::Avx2(k) => {
+                block.shape(pixels);
+                k.run(pixels)
+            }
         }
     }
 }
@@ -63,7 +68,7 @@ impl Sampler {
             block,
             #[cfg(target_arch = "x86_64")]
             simd: match interpolation {
-                Interpolation::Tetrahedral => SimdTetrahedral::new(&lut.cube),
+                Interpolation::Tetrahedral => SimdTetrahedral::new(lut).map(Box::new),
                 Interpolation::Trilinear => None,
             },
         }
@@ -80,8 +85,7 @@ impl Sampler {
     pub fn sample_slice(&self, pixels: &mut [Rgb]) {
         #[cfg(target_arch = "x86_64")]
         if let Some(simd) = &self.simd {
-            self.block.shape(pixels);
-            simd.run(pixels);
+            simd.run(&self.block, pixels);
             return;
         }
         self.block.run(pixels);
@@ -245,15 +249,23 @@ mod tests {
             let portable = block::BlockKernel::new(&lut.cube, lut.shaper.as_ref(), false);
             let mut expected = pixels.clone();
             portable.run(&mut expected);
-            // Each SIMD kernel this CPU has, after the shaper stage they share.
-            type Kernel = Box<dyn Fn(&mut [Rgb])>;
+            // Each SIMD kernel this CPU has (the AVX2 one after the portable shaper stage; the
+            // AVX-512 one runs its own), and the sampler's choice.
+            type Kernel<'a> = Box<dyn Fn(&mut [Rgb]) + 'a>;
             let mut kernels: Vec<(&str, Kernel)> = Vec::new();
             #[cfg(target_arch = "x86_64")]
             {
                 if let Some(k) = avx2::Avx2Tetrahedral::new(&lut.cube) {
-                    kernels.push(("avx2", Box::new(move |p| k.run(p))));
+                    let portable = &portable;
+                    kernels.push((
+                        "avx2",
+                        Box::new(move |p| {
+                            portable.shape(p);
+                            k.run(p)
+                        }),
+                    ));
                 }
-                if let Some(k) = avx512::Avx512Tetrahedral::new(&lut.cube) {
+                if let Some(k) = avx512::Avx512Tetrahedral::new(&lut.cube, lut.shaper.as_ref()) {
                     kernels.push(("avx512", Box::new(move |p| k.run(p))));
                 }
             }
@@ -261,9 +273,6 @@ mod tests {
             kernels.push(("sampler", Box::new(move |p| sampler.sample_slice(p))));
             for (name, kernel) in &kernels {
                 let mut got = pixels.clone();
-                if *name != "sampler" {
-                    portable.shape(&mut got);
-                }
                 kernel(&mut got);
                 for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
                     for c in 0..3 {
