@@ -1,16 +1,18 @@
-//! Tetrahedral lookups with AVX-512F, sixteen pixels per step (x86-64 only, chosen at run time
-//! by [`Avx512Tetrahedral::new`] ahead of the AVX2 kernel).
+//! Tetrahedral and trilinear lookups with AVX-512F, sixteen pixels per step (x86-64 only, chosen
+//! at run time by [`Avx512Lut::new`] ahead of the AVX2 and portable kernels).
 //!
 //! The same two passes as `avx2.rs`, wider:
 //! - Pass 1 splits sixteen interleaved pixels into red, green and blue with two two-source
 //!   permutes each, runs the 1D shaper if the LUT has one (two gathers per channel from its
 //!   node/step pairs, the portable kernel's arithmetic), computes cells, corners and weights
 //!   sixteen at a time (comparisons give mask registers, so the tetrahedron's steps are two
-//!   mask blends each) and stores them.
+//!   mask blends each) and stores them. Trilinear stores the cell and its three fractions.
 //! - Pass 2 blends four pixels per 512-bit register: each pixel's four table entries go into
 //!   its own 128-bit lane (one load and three lane inserts per corner), its weights are spread
 //!   over its lane by one permute, and one compress and one masked store write the four
 //!   pixels' twelve floats. Per pixel that is seven loads instead of the AVX2 kernel's eleven.
+//!   Trilinear loads the cell's eight corners the same way and lerps them in the portable
+//!   kernel's order and arithmetic (`a + f·(b − a)`, unfused), so it gives the same bits.
 //!
 //! The cube's entries are not gathered, for the reason given in `avx2.rs` (the shaper's are: a
 //! scalar shaper loop cost three times the whole cube lookup). The table layout (three floats
@@ -28,7 +30,8 @@ const PAD: usize = 1;
 /// Pixels per step.
 const LANES: usize = 16;
 
-pub struct Avx512Tetrahedral {
+pub struct Avx512Lut {
+    trilinear: bool,
     shaper: Option<ShaperTable>,
     table: Vec<f32>,
     size: usize,
@@ -61,9 +64,9 @@ const DEINTERLEAVE: [([i32; LANES], [i32; LANES]); 3] =
 /// Spreads four weights over four 128-bit lanes, one each.
 const SPREAD: [i32; LANES] = [0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3];
 
-impl Avx512Tetrahedral {
+impl Avx512Lut {
     /// `None` unless the CPU has AVX-512F. Runs `shaper` first, if given.
-    pub fn new(cube: &Cube, shaper: Option<&Shaper>) -> Option<Self> {
+    pub fn new(cube: &Cube, shaper: Option<&Shaper>, trilinear: bool) -> Option<Self> {
         if !is_x86_feature_detected!("avx512f") {
             return None;
         }
@@ -73,6 +76,7 @@ impl Avx512Tetrahedral {
         table.extend(cube.data().iter().flatten());
         table.extend([0.0; PAD]);
         Some(Self {
+            trilinear,
             shaper: shaper.map(ShaperTable::new),
             table,
             size,
@@ -88,10 +92,11 @@ impl Avx512Tetrahedral {
         // SAFETY: `new` returned `Some`, so the CPU has AVX-512F.
         #[allow(unsafe_code)]
         unsafe {
-            if small {
-                self.run_blocks::<128>(groups.by_ref());
-            } else {
-                self.run_blocks::<1024>(groups.by_ref());
+            match (small, self.trilinear) {
+                (true, false) => self.run_blocks::<128, false>(groups.by_ref()),
+                (false, false) => self.run_blocks::<1024, false>(groups.by_ref()),
+                (true, true) => self.run_blocks::<128, true>(groups.by_ref()),
+                (false, true) => self.run_blocks::<1024, true>(groups.by_ref()),
             }
         }
         // The last one to fifteen pixels go through the same code in a padded group.
@@ -102,22 +107,32 @@ impl Avx512Tetrahedral {
             // SAFETY: as above.
             #[allow(unsafe_code)]
             unsafe {
-                self.run_blocks::<LANES>(std::iter::once(&mut padded[..]));
+                let group = std::iter::once(&mut padded[..]);
+                if self.trilinear {
+                    self.run_blocks::<LANES, true>(group);
+                } else {
+                    self.run_blocks::<LANES, false>(group);
+                }
             }
             tail.copy_from_slice(&padded[..tail.len()]);
         }
     }
 
-    /// Runs every group of exactly sixteen pixels, `B / 16` groups per block.
+    /// Runs every group of exactly sixteen pixels, `B / 16` groups per block, tetrahedral or
+    /// (`TRILINEAR`) trilinear.
     #[target_feature(enable = "avx512f")]
-    fn run_blocks<'a, const B: usize>(&self, groups: impl Iterator<Item = &'a mut [Rgb]>) {
+    fn run_blocks<'a, const B: usize, const TRILINEAR: bool>(
+        &self,
+        groups: impl Iterator<Item = &'a mut [Rgb]>,
+    ) {
         let n = self.size as i32;
         let last = _mm512_set1_ps((self.size - 1) as f32);
         let top = _mm512_set1_epi32(n - 2);
         let min = self.min.map(|m| _mm512_set1_ps(m));
         let scale = self.scale.map(|s| _mm512_set1_ps(s));
         let stride = [1, n, n * n].map(|s| _mm512_set1_epi32(s * ENTRY as i32));
-        let diagonal = ENTRY * (1 + self.size + self.size * self.size);
+        let axis = [1, self.size, self.size * self.size].map(|s| s * ENTRY);
+        let diagonal = axis[0] + axis[1] + axis[2];
         let load_lanes = |v: &[i32; LANES]| {
             // SAFETY: `v` holds sixteen i32.
             #[allow(unsafe_code)]
@@ -195,6 +210,37 @@ impl Avx512Tetrahedral {
                 let (ir, fr) = cell(shape(channel(0), 0), 0);
                 let (ig, fg) = cell(shape(channel(1), 1), 1);
                 let (ib, fb) = cell(shape(channel(2), 2), 2);
+                let base = _mm512_add_epi32(
+                    _mm512_mullo_epi32(ir, stride[0]),
+                    _mm512_add_epi32(
+                        _mm512_mullo_epi32(ig, stride[1]),
+                        _mm512_mullo_epi32(ib, stride[2]),
+                    ),
+                );
+                let at = g * LANES;
+                let store_i = |dst: &mut [i32; B], v: __m512i| {
+                    let lanes = &mut dst[at..at + LANES];
+                    // SAFETY: `lanes` holds sixteen i32.
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        _mm512_storeu_si512(lanes.as_mut_ptr().cast(), v)
+                    };
+                };
+                let store_f = |dst: &mut [f32; B], v: __m512| {
+                    let lanes = &mut dst[at..at + LANES];
+                    // SAFETY: `lanes` holds sixteen f32.
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        _mm512_storeu_ps(lanes.as_mut_ptr(), v)
+                    };
+                };
+                store_i(&mut corner[0], base);
+                if TRILINEAR {
+                    store_f(&mut weight[0], fr);
+                    store_f(&mut weight[1], fg);
+                    store_f(&mut weight[2], fb);
+                    continue;
+                }
                 let rg = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(fr, fg);
                 let gb = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(fg, fb);
                 let rb = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(fr, fb);
@@ -216,35 +262,10 @@ impl Avx512Tetrahedral {
                     _mm512_min_ps(fr, fg),
                     _mm512_min_ps(_mm512_max_ps(fr, fg), fb),
                 );
-                let base = _mm512_add_epi32(
-                    _mm512_mullo_epi32(ir, stride[0]),
-                    _mm512_add_epi32(
-                        _mm512_mullo_epi32(ig, stride[1]),
-                        _mm512_mullo_epi32(ib, stride[2]),
-                    ),
-                );
                 let c1 = _mm512_add_epi32(base, first);
                 let c2 = _mm512_add_epi32(c1, second);
-                let at = g * LANES;
-                let store_i = |dst: &mut [i32; B], v: __m512i| {
-                    let lanes = &mut dst[at..at + LANES];
-                    // SAFETY: `lanes` holds sixteen i32.
-                    #[allow(unsafe_code)]
-                    unsafe {
-                        _mm512_storeu_si512(lanes.as_mut_ptr().cast(), v)
-                    };
-                };
-                store_i(&mut corner[0], base);
                 store_i(&mut corner[1], c1);
                 store_i(&mut corner[2], c2);
-                let store_f = |dst: &mut [f32; B], v: __m512| {
-                    let lanes = &mut dst[at..at + LANES];
-                    // SAFETY: `lanes` holds sixteen f32.
-                    #[allow(unsafe_code)]
-                    unsafe {
-                        _mm512_storeu_ps(lanes.as_mut_ptr(), v)
-                    };
-                };
                 store_f(&mut weight[0], _mm512_sub_ps(_mm512_set1_ps(1.0), hi));
                 store_f(&mut weight[1], _mm512_sub_ps(hi, mid));
                 store_f(&mut weight[2], _mm512_sub_ps(mid, lo));
@@ -256,12 +277,10 @@ impl Avx512Tetrahedral {
                 for quad in 0..LANES / 4 {
                     let j = g * LANES + quad * 4;
                     let c0: [usize; 4] = std::array::from_fn(|k| corner[0][j + k] as usize);
-                    let c1: [usize; 4] = std::array::from_fn(|k| corner[1][j + k] as usize);
-                    let c2: [usize; 4] = std::array::from_fn(|k| corner[2][j + k] as usize);
                     // SAFETY: every cell coordinate was clamped to 0..=N-2 above, so
-                    // c0 <= 3·(N-2)(1+N+N²) and c0 + diagonal <= 3·(N³-1): each 4-lane load
-                    // starts at an entry and ends at most one float past the last one, which
-                    // is the padding.
+                    // c0 <= 3·(N-2)(1+N+N²) and c0 + diagonal <= 3·(N³-1) (every corner of the
+                    // cell lies between the two): each 4-lane load starts at an entry and ends
+                    // at most one float past the last one, which is the padding.
                     #[allow(unsafe_code)]
                     let entries = |at: [usize; 4]| unsafe {
                         let v = _mm512_castps128_ps512(_mm_loadu_ps(t.add(at[0])));
@@ -276,11 +295,30 @@ impl Avx512Tetrahedral {
                         let v = unsafe { _mm_loadu_ps(four.as_ptr()) };
                         _mm512_permutexvar_ps(spread, _mm512_castps128_ps512(v))
                     };
-                    let v = _mm512_mul_ps(weights(&weight[0]), entries(c0));
-                    let v = _mm512_fmadd_ps(weights(&weight[1]), entries(c1), v);
-                    let v = _mm512_fmadd_ps(weights(&weight[2]), entries(c2), v);
-                    let v =
-                        _mm512_fmadd_ps(weights(&weight[3]), entries(c0.map(|c| c + diagonal)), v);
+                    let v = if TRILINEAR {
+                        let at = |offset: usize| entries(c0.map(|c| c + offset));
+                        let lerp = |a: __m512, b: __m512, f: __m512| {
+                            _mm512_add_ps(a, _mm512_mul_ps(f, _mm512_sub_ps(b, a)))
+                        };
+                        let (fr, fg, fb) = (
+                            weights(&weight[0]),
+                            weights(&weight[1]),
+                            weights(&weight[2]),
+                        );
+                        let [sr, sg, sb] = axis;
+                        let x00 = lerp(at(0), at(sr), fr);
+                        let x10 = lerp(at(sg), at(sr + sg), fr);
+                        let x01 = lerp(at(sb), at(sr + sb), fr);
+                        let x11 = lerp(at(sg + sb), at(sr + sg + sb), fr);
+                        lerp(lerp(x00, x10, fg), lerp(x01, x11, fg), fb)
+                    } else {
+                        let c1: [usize; 4] = std::array::from_fn(|k| corner[1][j + k] as usize);
+                        let c2: [usize; 4] = std::array::from_fn(|k| corner[2][j + k] as usize);
+                        let v = _mm512_mul_ps(weights(&weight[0]), entries(c0));
+                        let v = _mm512_fmadd_ps(weights(&weight[1]), entries(c1), v);
+                        let v = _mm512_fmadd_ps(weights(&weight[2]), entries(c2), v);
+                        _mm512_fmadd_ps(weights(&weight[3]), entries(c0.map(|c| c + diagonal)), v)
+                    };
                     // Lanes [r g b _] × 4 to twelve floats, in pixel order.
                     let packed = _mm512_maskz_compress_ps(0x7777, v);
                     let dst = &mut flat[quad * 12..quad * 12 + 12];

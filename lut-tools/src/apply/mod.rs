@@ -22,27 +22,33 @@ pub enum Interpolation {
     Trilinear,
 }
 
-/// A LUT ready to sample: the portable block kernel, and the widest SIMD tetrahedral kernel
-/// the CPU has.
+/// A LUT ready to sample: the portable block kernel, and the widest SIMD kernel the CPU has
+/// for the interpolation (AVX-512 for both, AVX2 for tetrahedral).
 pub struct Sampler {
     block: block::BlockKernel,
     /// Boxed: the kernels carry their own tables, and a sampler is moved around by value.
     #[cfg(target_arch = "x86_64")]
-    simd: Option<Box<SimdTetrahedral>>,
+    simd: Option<Box<SimdKernel>>,
 }
 
 #[cfg(target_arch = "x86_64")]
-enum SimdTetrahedral {
-    Avx512(avx512::Avx512Tetrahedral),
+enum SimdKernel {
+    Avx512(avx512::Avx512Lut),
     Avx2(avx2::Avx2Tetrahedral),
 }
 
 #[cfg(target_arch = "x86_64")]
-impl SimdTetrahedral {
-    fn new(lut: &Lut) -> Option<Self> {
-        avx512::Avx512Tetrahedral::new(&lut.cube, lut.shaper.as_ref())
+impl SimdKernel {
+    fn new(lut: &Lut, interpolation: Interpolation) -> Option<Self> {
+        let trilinear = interpolation == Interpolation::Trilinear;
+        avx512::Avx512Lut::new(&lut.cube, lut.shaper.as_ref(), trilinear)
             .map(Self::Avx512)
-            .or_else(|| avx2::Avx2Tetrahedral::new(&lut.cube).map(Self::Avx2))
+            .or_else(|| {
+                (!trilinear)
+                    .then(|| avx2::Avx2Tetrahedral::new(&lut.cube))
+                    .flatten()
+                    .map(Self::Avx2)
+            })
     }
 
     /// The AVX-512 kernel runs the shaper itself; the AVX2 one after `block`'s.
@@ -67,10 +73,7 @@ impl Sampler {
         Self {
             block,
             #[cfg(target_arch = "x86_64")]
-            simd: match interpolation {
-                Interpolation::Tetrahedral => SimdTetrahedral::new(lut).map(Box::new),
-                Interpolation::Trilinear => None,
-            },
+            simd: SimdKernel::new(lut, interpolation).map(Box::new),
         }
     }
 
@@ -214,8 +217,8 @@ mod tests {
         }
     }
 
-    /// The AVX2 kernel (where this CPU has it) against the portable one, on random cubes with
-    /// odd domains, a shaper, lengths that are not a multiple of eight, and non-finite inputs.
+    /// The SIMD kernels (those this CPU has) against the portable one, on random cubes with
+    /// odd domains, a shaper, lengths that are not a multiple of sixteen, and non-finite inputs.
     #[test]
     fn every_kernel_agrees_with_the_portable_one() {
         let mut rng = fastrand::Rng::with_seed(5);
@@ -265,7 +268,7 @@ mod tests {
                         }),
                     ));
                 }
-                if let Some(k) = avx512::Avx512Tetrahedral::new(&lut.cube, lut.shaper.as_ref()) {
+                if let Some(k) = avx512::Avx512Lut::new(&lut.cube, lut.shaper.as_ref(), false) {
                     kernels.push(("avx512", Box::new(move |p| k.run(p))));
                 }
             }
@@ -283,6 +286,19 @@ mod tests {
                         );
                     }
                 }
+            }
+            // Trilinear: the SIMD kernel lerps in the portable kernel's order, unfused, so the
+            // results are the same bits.
+            let mut expected = pixels.clone();
+            block::BlockKernel::new(&lut.cube, lut.shaper.as_ref(), true).run(&mut expected);
+            let mut got = pixels.clone();
+            Sampler::new(&lut, Interpolation::Trilinear).sample_slice(&mut got);
+            for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
+                assert!(
+                    g.map(f32::to_bits) == e.map(f32::to_bits),
+                    "trilinear, size {size} pixel {i} {:?}: {g:?} vs {e:?}",
+                    pixels[i]
+                );
             }
         }
     }
