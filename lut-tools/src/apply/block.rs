@@ -63,25 +63,6 @@ impl ShaperTable {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn shape_avx2(shaper: &ShaperTable, pixels: &mut [Rgb]) {
-    shape_generic(shaper, pixels);
-}
-
-/// One channel at a time over a block: the index arithmetic of neighbouring pixels runs side
-/// by side instead of waiting on each lookup.
-#[inline(always)]
-fn shape_generic(shaper: &ShaperTable, pixels: &mut [Rgb]) {
-    for block in pixels.chunks_mut(BLOCK) {
-        for c in 0..3 {
-            for px in block.iter_mut() {
-                px[c] = shaper.eval(c, px[c]);
-            }
-        }
-    }
-}
-
 pub struct BlockKernel {
     /// Trilinear instead of tetrahedral in pass 2.
     trilinear: bool,
@@ -112,19 +93,13 @@ impl BlockKernel {
 
     /// Runs only the 1D shaper, in place, exactly as [`BlockKernel::run`] does before the cube.
     pub fn shape(&self, pixels: &mut [Rgb]) {
-        let Some(shaper) = &self.shaper else {
-            return;
-        };
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: `shape_avx2` only needs AVX2, which the CPU has (checked just above).
-            #[allow(unsafe_code)]
-            unsafe {
-                shape_avx2(shaper, pixels)
-            };
-            return;
+        if let Some(shaper) = &self.shaper {
+            for px in pixels {
+                for c in 0..3 {
+                    px[c] = shaper.eval(c, px[c]);
+                }
+            }
         }
-        shape_generic(shaper, pixels);
     }
 
     pub fn run(&self, pixels: &mut [Rgb]) {

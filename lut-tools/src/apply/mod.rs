@@ -41,14 +41,13 @@ enum SimdKernel {
 impl SimdKernel {
     fn new(lut: &Lut, interpolation: Interpolation) -> Option<Self> {
         let trilinear = interpolation == Interpolation::Trilinear;
-        avx512::Avx512Lut::new(&lut.cube, lut.shaper.as_ref(), trilinear)
-            .map(Self::Avx512)
-            .or_else(|| {
-                (!trilinear)
-                    .then(|| avx2::Avx2Tetrahedral::new(&lut.cube))
-                    .flatten()
-                    .map(Self::Avx2)
-            })
+        if let Some(k) = avx512::Avx512Lut::new(&lut.cube, lut.shaper.as_ref(), trilinear) {
+            return Some(Self::Avx512(k));
+        }
+        if trilinear {
+            return None;
+        }
+        avx2::Avx2Tetrahedral::new(&lut.cube).map(Self::Avx2)
     }
 
     /// The AVX-512 kernel runs the shaper itself; the AVX2 one after `block`'s.
