@@ -61,7 +61,15 @@ pub struct Snapshot {
 
 struct ReadRequest {
     stage: Stage,
+    /// Served with the first frame numbered above this; with the latest frame if `None`.
+    after: Option<u64>,
     reply: oneshot::Sender<Result<Snapshot, String>>,
+}
+
+impl ReadRequest {
+    fn ready(&self, published: u64) -> bool {
+        published > 0 && self.after.is_none_or(|after| published > after)
+    }
 }
 
 #[derive(Default)]
@@ -188,17 +196,42 @@ impl Engine {
 
     /// Reads back the latest finished frame.
     pub async fn read(&self, stage: Stage) -> Result<Snapshot, String> {
+        self.queue_read(stage, None)
+            .await
+            .map_err(|_| "the render loop stopped".to_string())?
+    }
+
+    /// Reads back the first frame numbered above `after`, as soon as the render loop finishes
+    /// it (before it starts another), or the latest if that is newer already. The caller may
+    /// drop the future to give up waiting.
+    pub async fn read_after(&self, stage: Stage, after: u64) -> Result<Snapshot, String> {
+        self.queue_read(stage, Some(after))
+            .await
+            .map_err(|_| "the render loop stopped".to_string())?
+    }
+
+    fn queue_read(
+        &self,
+        stage: Stage,
+        after: Option<u64>,
+    ) -> oneshot::Receiver<Result<Snapshot, String>> {
         let (reply, rx) = oneshot::channel();
         {
             let mut inbox = lock(&self.inbox);
             if inbox.shutdown {
-                return Err("the server is shutting down".into());
+                let _ = reply.send(Err("the server is shutting down".into()));
+                return rx;
             }
-            inbox.reads.push(ReadRequest { stage, reply });
+            // Waiters that gave up (a long poll that timed out) leave their requests here.
+            inbox.reads.retain(|r| !r.reply.is_closed());
+            inbox.reads.push(ReadRequest {
+                stage,
+                after,
+                reply,
+            });
         }
         self.inbox.1.notify_all();
-        rx.await
-            .map_err(|_| "the render loop stopped".to_string())?
+        rx
     }
 
     pub fn frames(&self) -> watch::Receiver<FrameInfo> {
@@ -279,8 +312,11 @@ fn run(
                     }
                     return;
                 }
-                if published.frame > 0 && !guard.reads.is_empty() {
-                    let reads = std::mem::take(&mut guard.reads);
+                if guard.reads.iter().any(|r| r.ready(published.frame)) {
+                    let (reads, waiting) = std::mem::take(&mut guard.reads)
+                        .into_iter()
+                        .partition(|r| r.ready(published.frame));
+                    guard.reads = waiting;
                     drop(guard);
                     serve_reads(
                         renderer,

@@ -107,10 +107,10 @@ pub async fn get_identity(RawQuery(query): RawQuery) -> Result<Response, ApiErro
 const NEXT_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// `GET /api/frame/next?after=N&format=jpeg|png|rgba`: the first finished frame newer than
-/// `N`. The read-back is queued at once, so the render loop answers it as soon as the frame in
-/// progress ends (the frame that a LUT sent just before shows up in), instead of one frame later;
-/// the page asks for one only while it waits for a change, so this is a long poll, never a
-/// polling loop. Clients asking for the same frame and format share one encode.
+/// `N`. The read-back waits in the render loop, which answers it as soon as such a frame ends,
+/// before it starts another (the frame that a LUT sent just before shows up in); the page asks
+/// for one only while it waits for a change, so this is a long poll, never a polling loop.
+/// Clients asking for the same frame and format share one encode.
 /// With no newer frame within `wait_ms` (default and most 10 000) the answer is 204 No Content:
 /// with `--render on-change` nothing renders until something changes.
 pub async fn get_frame_next(
@@ -135,21 +135,9 @@ pub async fn get_frame_next(
             .map(|ms| Duration::from_millis(ms).min(NEXT_TIMEOUT))
             .ok_or_else(|| ApiError::bad_query(format!("wait_ms `{s}` is not a count of ms")))?,
     };
-    let deadline = tokio::time::Instant::now() + wait;
-    let mut frames = state.engine.frames();
-    let snapshot = loop {
-        frames.borrow_and_update();
-        let snapshot = state
-            .engine
-            .read(Stage::Final)
-            .await
-            .map_err(ApiError::unavailable)?;
-        if snapshot.frame > after {
-            break snapshot;
-        }
-        match tokio::time::timeout_at(deadline, frames.changed()).await {
-            Ok(Ok(())) => {}
-            Ok(Err(_)) => return Err(ApiError::unavailable("the render loop stopped")),
+    let snapshot =
+        match tokio::time::timeout(wait, state.engine.read_after(Stage::Final, after)).await {
+            Ok(read) => read.map_err(ApiError::unavailable)?,
             Err(_) => {
                 let mut response = StatusCode::NO_CONTENT.into_response();
                 let latest = state.engine.latest().frame;
@@ -158,8 +146,7 @@ pub async fn get_frame_next(
                     .insert("x-kiln-frame", HeaderValue::from(latest));
                 return Ok(response);
             }
-        }
-    };
+        };
     let encoded = state
         .frames
         .encode(snapshot, Stage::Final, encoding)
