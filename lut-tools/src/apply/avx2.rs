@@ -19,18 +19,11 @@
 
 use std::arch::x86_64::*;
 
+use super::simd::{run_padded, PaddedCube, ENTRY};
 use crate::lut::{Cube, Rgb};
 
-/// Floats per table entry.
-const ENTRY: usize = 3;
-/// Padding after the last entry, so that a 4-lane load of it stays in the table.
-const PAD: usize = 1;
-
 pub struct Avx2Tetrahedral {
-    table: Vec<f32>,
-    size: usize,
-    min: [f32; 3],
-    scale: [f32; 3],
+    cube: PaddedCube,
 }
 
 impl Avx2Tetrahedral {
@@ -39,58 +32,42 @@ impl Avx2Tetrahedral {
         if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
             return None;
         }
-        let size = cube.size();
-        let last = (size - 1) as f32;
-        let mut table = Vec::with_capacity(cube.data().len() * ENTRY + PAD);
-        table.extend(cube.data().iter().flatten());
-        table.extend([0.0; PAD]);
         Some(Self {
-            table,
-            size,
-            min: cube.domain_min,
-            scale: [0, 1, 2].map(|c| last / (cube.domain_max[c] - cube.domain_min[c])),
+            cube: PaddedCube::new(cube),
         })
     }
 
     pub fn run(&self, pixels: &mut [Rgb]) {
-        // Small tables sit in L2 and favour short blocks (the corner arrays stay in L1); large
-        // ones wait on memory and favour long blocks (measured on a 2 MB-L2 Xeon).
-        let small = self.table.len() * 4 <= 1 << 20;
         let mut groups = pixels.chunks_exact_mut(8);
         // SAFETY: `new` returned `Some`, so the CPU has AVX2 and FMA.
         #[allow(unsafe_code)]
         unsafe {
-            if small {
+            if self.cube.fits_l2() {
                 self.run_blocks::<128>(groups.by_ref());
             } else {
                 self.run_blocks::<1024>(groups.by_ref());
             }
         }
-        // The last one to seven pixels go through the same code in a padded group.
-        let tail = groups.into_remainder();
-        if !tail.is_empty() {
-            let mut padded = [[0.0f32; 3]; 8];
-            padded[..tail.len()].copy_from_slice(tail);
+        run_padded::<8>(groups.into_remainder(), |group| {
             // SAFETY: as above.
             #[allow(unsafe_code)]
             unsafe {
-                self.run_blocks::<8>(std::iter::once(&mut padded[..]));
+                self.run_blocks::<8>(std::iter::once(group))
             }
-            tail.copy_from_slice(&padded[..tail.len()]);
-        }
+        });
     }
 
     /// Runs every group of exactly eight pixels, `B / 8` groups per block.
     #[target_feature(enable = "avx2,fma")]
     fn run_blocks<'a, const B: usize>(&self, groups: impl Iterator<Item = &'a mut [Rgb]>) {
-        let n = self.size as i32;
-        let last = _mm256_set1_ps((self.size - 1) as f32);
+        let n = self.cube.size as i32;
+        let last = _mm256_set1_ps((self.cube.size - 1) as f32);
         let top = _mm256_set1_epi32(n - 2);
-        let min = self.min.map(|m| _mm256_set1_ps(m));
-        let scale = self.scale.map(|s| _mm256_set1_ps(s));
+        let min = self.cube.min.map(|m| _mm256_set1_ps(m));
+        let scale = self.cube.scale.map(|s| _mm256_set1_ps(s));
         let stride = [1, n, n * n].map(|s| _mm256_set1_epi32(s * ENTRY as i32));
         let stride_ps = stride.map(|s| _mm256_castsi256_ps(s));
-        let diagonal = ENTRY * (1 + self.size + self.size * self.size);
+        let diagonal = ENTRY * (1 + self.cube.size + self.cube.size * self.cube.size);
         // Deinterleave: after the blends, lane k holds channel c of some pixel; these permutes
         // put pixels back in order.
         let order = [
@@ -203,7 +180,7 @@ impl Avx2Tetrahedral {
                 store_f(&mut weight[2], _mm256_sub_ps(mid, lo));
                 store_f(&mut weight[3], lo);
             }
-            let t = self.table.as_ptr();
+            let t = self.cube.table.as_ptr();
             for (g, group) in block.iter_mut().enumerate() {
                 let flat = group.as_flattened_mut();
                 for half in 0..2 {

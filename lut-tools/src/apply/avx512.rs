@@ -21,22 +21,16 @@
 use std::arch::x86_64::*;
 
 use super::block::ShaperTable;
+use super::simd::{run_padded, PaddedCube, ENTRY};
 use crate::lut::{Cube, Rgb, Shaper};
 
-/// Floats per table entry.
-const ENTRY: usize = 3;
-/// Padding after the last entry, so that a 4-lane load of it stays in the table.
-const PAD: usize = 1;
 /// Pixels per step.
 const LANES: usize = 16;
 
 pub struct Avx512Lut {
     trilinear: bool,
     shaper: Option<ShaperTable>,
-    table: Vec<f32>,
-    size: usize,
-    min: [f32; 3],
-    scale: [f32; 3],
+    cube: PaddedCube,
 }
 
 /// Lane indices of the two permutes that pull channel `ch` out of sixteen interleaved pixels
@@ -70,52 +64,37 @@ impl Avx512Lut {
         if !is_x86_feature_detected!("avx512f") {
             return None;
         }
-        let size = cube.size();
-        let last = (size - 1) as f32;
-        let mut table = Vec::with_capacity(cube.data().len() * ENTRY + PAD);
-        table.extend(cube.data().iter().flatten());
-        table.extend([0.0; PAD]);
         Some(Self {
             trilinear,
             shaper: shaper.map(ShaperTable::new),
-            table,
-            size,
-            min: cube.domain_min,
-            scale: [0, 1, 2].map(|c| last / (cube.domain_max[c] - cube.domain_min[c])),
+            cube: PaddedCube::new(cube),
         })
     }
 
     pub fn run(&self, pixels: &mut [Rgb]) {
-        // Block lengths as in the AVX2 kernel (short for tables that sit in L2).
-        let small = self.table.len() * 4 <= 1 << 20;
         let mut groups = pixels.chunks_exact_mut(LANES);
         // SAFETY: `new` returned `Some`, so the CPU has AVX-512F.
         #[allow(unsafe_code)]
         unsafe {
-            match (small, self.trilinear) {
+            match (self.cube.fits_l2(), self.trilinear) {
                 (true, false) => self.run_blocks::<128, false>(groups.by_ref()),
                 (false, false) => self.run_blocks::<1024, false>(groups.by_ref()),
                 (true, true) => self.run_blocks::<128, true>(groups.by_ref()),
                 (false, true) => self.run_blocks::<1024, true>(groups.by_ref()),
             }
         }
-        // The last one to fifteen pixels go through the same code in a padded group.
-        let tail = groups.into_remainder();
-        if !tail.is_empty() {
-            let mut padded = [[0.0f32; 3]; LANES];
-            padded[..tail.len()].copy_from_slice(tail);
+        run_padded::<LANES>(groups.into_remainder(), |group| {
+            let group = std::iter::once(group);
             // SAFETY: as above.
             #[allow(unsafe_code)]
             unsafe {
-                let group = std::iter::once(&mut padded[..]);
                 if self.trilinear {
                     self.run_blocks::<LANES, true>(group);
                 } else {
                     self.run_blocks::<LANES, false>(group);
                 }
             }
-            tail.copy_from_slice(&padded[..tail.len()]);
-        }
+        });
     }
 
     /// Runs every group of exactly sixteen pixels, `B / 16` groups per block, tetrahedral or
@@ -125,13 +104,13 @@ impl Avx512Lut {
         &self,
         groups: impl Iterator<Item = &'a mut [Rgb]>,
     ) {
-        let n = self.size as i32;
-        let last = _mm512_set1_ps((self.size - 1) as f32);
+        let n = self.cube.size as i32;
+        let last = _mm512_set1_ps((self.cube.size - 1) as f32);
         let top = _mm512_set1_epi32(n - 2);
-        let min = self.min.map(|m| _mm512_set1_ps(m));
-        let scale = self.scale.map(|s| _mm512_set1_ps(s));
+        let min = self.cube.min.map(|m| _mm512_set1_ps(m));
+        let scale = self.cube.scale.map(|s| _mm512_set1_ps(s));
         let stride = [1, n, n * n].map(|s| _mm512_set1_epi32(s * ENTRY as i32));
-        let axis = [1, self.size, self.size * self.size].map(|s| s * ENTRY);
+        let axis = [1, self.cube.size, self.cube.size * self.cube.size].map(|s| s * ENTRY);
         let diagonal = axis[0] + axis[1] + axis[2];
         let load_lanes = |v: &[i32; LANES]| {
             // SAFETY: `v` holds sixteen i32.
@@ -271,7 +250,7 @@ impl Avx512Lut {
                 store_f(&mut weight[2], _mm512_sub_ps(mid, lo));
                 store_f(&mut weight[3], lo);
             }
-            let t = self.table.as_ptr();
+            let t = self.cube.table.as_ptr();
             for (g, group) in block.iter_mut().enumerate() {
                 let flat = group.as_flattened_mut();
                 for quad in 0..LANES / 4 {
