@@ -234,10 +234,6 @@ impl Engine {
         rx
     }
 
-    pub fn frames(&self) -> watch::Receiver<FrameInfo> {
-        self.frames.clone()
-    }
-
     pub fn latest(&self) -> FrameInfo {
         self.frames.borrow().clone()
     }

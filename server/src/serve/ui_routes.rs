@@ -36,7 +36,8 @@ pub async fn get_frame_before(
         .read(Stage::Hdr)
         .await
         .map_err(ApiError::unavailable)?;
-    let encoded = frames::in_background(move || {
+    // Normal priority, unlike the pullers' encodes: the page waits on it.
+    let encoded = tokio::task::spawn_blocking(move || {
         let Pixels::Hdr(pixels) = &*hdr.pixels else {
             return Err(ApiError::internal("the read-back was not the HDR frame"));
         };
@@ -54,7 +55,8 @@ pub async fn get_frame_before(
         };
         frames::encode(&snapshot, encoding)
     })
-    .await??;
+    .await
+    .map_err(|e| ApiError::internal(e.to_string()))??;
     Ok(encoded.into_image_response(encoding, false))
 }
 
