@@ -1,12 +1,15 @@
 //! `cargo bench -p renderer`: the LUT pass on this machine's adapter. Median of several runs of
 //! each, after a warm-up (the first frame pays shader compilation):
 //! - a LUT swap: same size (re-upload in place) and new size (new texture), with submit and wait;
-//! - the pass alone at 960×540 and 1920×1080, tetrahedral and trilinear, submit and wait.
+//! - the pass alone at 960×540 and 1920×1080, tetrahedral and trilinear, submit and wait;
+//! - a LUT-only frame of `default` at 960×540 graded on the GPU and on the CPU (LUT swap,
+//!   grade, final read-back), alone and as the first after a scene frame (which adds the HDR
+//!   read-back on the CPU path).
 
 use std::time::Instant;
 
 use lut_tools::{bake, Recipe};
-use renderer::{Gpu, LutMode, LutPass};
+use renderer::{Gpu, LutMode, LutOnlyFrames, LutPass, RenderOptions, Renderer, Scene};
 
 fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
     f();
@@ -88,5 +91,40 @@ fn main() {
             });
             println!("LUT pass {width}×{height} {mode:?}: {ms:.2} ms");
         }
+    }
+    lut_only_frames(&l33, &blog(17));
+}
+
+fn lut_only_frames(a: &lut_tools::Lut, b: &lut_tools::Lut) {
+    let scene = Scene::load("default").expect("scene");
+    for lut_only in [LutOnlyFrames::Gpu, LutOnlyFrames::Cpu] {
+        let options = RenderOptions {
+            lut_only,
+            ..Default::default()
+        };
+        let gpu = Gpu::new().expect("a GPU adapter");
+        let mut r = Renderer::new(gpu, &scene, options).expect("renderer");
+        r.set_lut(a).expect("lut");
+        r.render().expect("frame");
+        let mut flip = false;
+        let mut frame = |r: &mut Renderer| {
+            flip = !flip;
+            r.set_lut(if flip { a } else { b }).expect("lut");
+            r.render_lut_only().expect("LUT-only frame");
+            std::hint::black_box(r.read_final().expect("final"));
+        };
+        let alone = median_ms(21, || frame(&mut r));
+        let mut after_scene = Vec::new();
+        for _ in 0..11 {
+            r.render().expect("frame");
+            let start = Instant::now();
+            frame(&mut r);
+            after_scene.push(start.elapsed().as_secs_f64() * 1e3);
+        }
+        after_scene.sort_by(f64::total_cmp);
+        println!(
+            "LUT-only frame 960×540 on the {lut_only:?} (swap, grade, read-back): {alone:.2} ms; first after a scene frame: {:.2} ms",
+            after_scene[after_scene.len() / 2]
+        );
     }
 }

@@ -12,6 +12,7 @@ use crate::passes::gbuffer::GBufferPass;
 use crate::passes::glass::GlassPass;
 use crate::passes::lighting::LightingPass;
 use crate::passes::lut::{LutMode, LutPass};
+use crate::passes::lut_cpu::{CpuLutPass, LutOnlyFrames};
 use crate::passes::shadow::ShadowPass;
 use crate::passes::{DEPTH_FORMAT, FINAL_FORMAT, GBUFFER_FORMAT, HDR_FORMAT};
 use crate::scene::{Camera, Scene};
@@ -24,6 +25,8 @@ pub struct RenderOptions {
     pub lut_mode: LutMode,
     /// Features to leave out even though the scene uses them (for comparisons and tests).
     pub disabled: FeatureSet,
+    /// Where [`Renderer::render_lut_only`] grades.
+    pub lut_only: LutOnlyFrames,
 }
 
 impl Default for RenderOptions {
@@ -33,6 +36,7 @@ impl Default for RenderOptions {
             height: 540,
             lut_mode: LutMode::Tetrahedral,
             disabled: FeatureSet::default(),
+            lut_only: LutOnlyFrames::Auto,
         }
     }
 }
@@ -193,6 +197,12 @@ pub struct Renderer {
     timer: Option<Timer>,
     /// Which of the two HDR targets holds the last complete frame.
     front: usize,
+    /// Scene frames completed: names the HDR frame in `front`.
+    scene_frames: u64,
+    /// Grades LUT-only frames where the CPU does it faster than the adapter.
+    cpu_lut: Option<CpuLutPass>,
+    /// The latest final frame is `cpu_lut`'s, not the GPU target's.
+    final_on_cpu: bool,
 }
 
 impl Renderer {
@@ -267,6 +277,10 @@ impl Renderer {
             Vec3::from(scene.sun.color) * scene.sun.intensity,
         );
         let timer = Timer::new(&gpu, passes.len());
+        let cpu_lut = options
+            .lut_only
+            .on_cpu(gpu.info.device_type)
+            .then(CpuLutPass::new);
         Ok(Self {
             gpu,
             scene: scene_data,
@@ -289,6 +303,9 @@ impl Renderer {
             casters,
             timer,
             front: 0,
+            scene_frames: 0,
+            cpu_lut,
+            final_on_cpu: false,
         })
     }
 
@@ -323,12 +340,31 @@ impl Renderer {
 
     pub fn set_lut_mode(&mut self, mode: LutMode) {
         self.lut_mode = mode;
+        if let Some(cpu) = &mut self.cpu_lut {
+            cpu.set_mode(mode);
+        }
     }
 
     /// Swaps in a new LUT between frames (same size: in place; new size: new texture and bind
     /// group).
     pub fn set_lut(&mut self, lut: &Lut) -> Result<(), RenderError> {
-        self.lut.set_lut(&self.gpu, lut)
+        self.lut.set_lut(&self.gpu, lut)?;
+        if let Some(cpu) = &mut self.cpu_lut {
+            cpu.set_lut(lut);
+        }
+        Ok(())
+    }
+
+    /// Whether [`Renderer::render_lut_only`] grades on the CPU.
+    pub fn lut_only_on_cpu(&self) -> bool {
+        self.cpu_lut.is_some()
+    }
+
+    /// A new scene frame is complete in `back`.
+    fn flip(&mut self, back: usize) {
+        self.front = back;
+        self.scene_frames += 1;
+        self.final_on_cpu = false;
     }
 
     pub fn timestamps(&self) -> bool {
@@ -474,7 +510,7 @@ impl Renderer {
         }
         self.gpu.queue.submit([encoder.finish()]);
         self.wait()?;
-        self.front = back;
+        self.flip(back);
         Ok(())
     }
 
@@ -498,7 +534,7 @@ impl Renderer {
             self.wait()?;
             between(self, lut - i - 1);
         }
-        self.front = back;
+        self.flip(back);
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
         self.encode_pass(&mut encoder, lut, false, back)?;
         self.gpu.queue.submit([encoder.finish()]);
@@ -506,8 +542,13 @@ impl Renderer {
     }
 
     /// Re-runs only the LUT pass over the last complete HDR frame: what a new LUT costs when
-    /// the camera and scene have not moved. Needs a frame rendered before.
+    /// the camera and scene have not moved. Needs a frame rendered before. Where
+    /// [`Renderer::lut_only_on_cpu`], `lut-tools` grades the read-back HDR frame instead (read
+    /// back once per scene frame), and [`Renderer::read_final`] returns that.
     pub fn render_lut_only(&mut self) -> Result<(), RenderError> {
+        if self.cpu_lut.is_some() {
+            return self.render_lut_only_on_cpu();
+        }
         let lut = self.passes.len() - 1;
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
         self.encode_pass(&mut encoder, lut, false, self.front)?;
@@ -515,12 +556,38 @@ impl Renderer {
         self.wait()
     }
 
+    fn render_lut_only_on_cpu(&mut self) -> Result<(), RenderError> {
+        let generation = self.scene_frames;
+        let needs_source = self
+            .cpu_lut
+            .as_ref()
+            .is_some_and(|c| !c.has_source(generation));
+        if needs_source {
+            let width = self.width as usize;
+            if let Some(mut cpu) = self.cpu_lut.take() {
+                let read = self.map_texture(&self.targets.hdr[self.front], 8, |mapped, row| {
+                    cpu.set_source(generation, mapped, row, width);
+                });
+                self.cpu_lut = Some(cpu);
+                read?;
+            }
+        }
+        let graded = self.cpu_lut.as_mut().and_then(|c| c.grade()).is_some();
+        if !graded {
+            return Err(RenderError::Gpu(
+                "a LUT-only frame needs a LUT and a frame rendered before".into(),
+            ));
+        }
+        self.final_on_cpu = true;
+        Ok(())
+    }
+
     /// Renders a frame and returns each pass's GPU time: timestamp queries where the adapter
     /// has them, otherwise each pass submitted on its own and timed on the CPU.
     pub fn render_timed(&mut self) -> Result<Vec<PassTime>, RenderError> {
         self.write_uniforms();
         let back = 1 - self.front;
-        self.front = back;
+        self.flip(back);
         if let Some(timer) = &self.timer {
             let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
             for i in 0..self.passes.len() {
@@ -571,11 +638,14 @@ impl Renderer {
         Ok(times)
     }
 
-    fn read_texture(
+    /// Copies `texture` to a mapped buffer and hands `read` its bytes and row pitch (rows are
+    /// padded to 256 bytes).
+    fn map_texture<R>(
         &self,
         texture: &wgpu::Texture,
         bytes_per_pixel: u32,
-    ) -> Result<Vec<u8>, RenderError> {
+        read: impl FnOnce(&[u8], usize) -> R,
+    ) -> Result<R, RenderError> {
         let (width, height) = (self.width, self.height);
         let row = (width * bytes_per_pixel).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
@@ -609,17 +679,29 @@ impl Renderer {
         let mapped = slice
             .get_mapped_range()
             .map_err(|e| RenderError::Gpu(e.to_string()))?;
-        let packed = (width * bytes_per_pixel) as usize;
-        let mut out = Vec::with_capacity(packed * height as usize);
-        for y in 0..height as usize {
-            let start = y * row as usize;
-            out.extend_from_slice(&mapped[start..start + packed]);
-        }
-        Ok(out)
+        Ok(read(&mapped, row as usize))
+    }
+
+    fn read_texture(
+        &self,
+        texture: &wgpu::Texture,
+        bytes_per_pixel: u32,
+    ) -> Result<Vec<u8>, RenderError> {
+        let packed = (self.width * bytes_per_pixel) as usize;
+        self.map_texture(texture, bytes_per_pixel, |mapped, row| {
+            let mut out = Vec::with_capacity(packed * self.height as usize);
+            for line in mapped.chunks(row).take(self.height as usize) {
+                out.extend_from_slice(&line[..packed]);
+            }
+            out
+        })
     }
 
     /// The final display-sRGB frame, RGBA8, row-major.
     pub fn read_final(&self) -> Result<Vec<[u8; 4]>, RenderError> {
+        if let Some(cpu) = self.cpu_lut.as_ref().filter(|_| self.final_on_cpu) {
+            return Ok(cpu.final_frame().to_vec());
+        }
         Ok(bytemuck::cast_slice(&self.read_texture(&self.targets.final_, 4)?).to_vec())
     }
 

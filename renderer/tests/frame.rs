@@ -11,7 +11,7 @@ use glam::{Mat4, Vec3};
 use lut_tools::apply::{apply_pixels, ApplyOptions};
 use lut_tools::{bake, Interpolation, Lut, Recipe};
 use renderer::gpu_scene::camera_view_proj;
-use renderer::{Feature, FeatureSet, Gpu, LutMode, RenderOptions, Renderer, Scene};
+use renderer::{Feature, FeatureSet, Gpu, LutMode, LutOnlyFrames, RenderOptions, Renderer, Scene};
 
 const WIDTH: u32 = 320;
 const HEIGHT: u32 = 180;
@@ -39,6 +39,7 @@ fn render(scene: &Scene, disabled: FeatureSet, lut: &Lut) -> (Frame, FeatureSet)
         height: HEIGHT,
         lut_mode: LutMode::Tetrahedral,
         disabled,
+        lut_only: LutOnlyFrames::Gpu,
     };
     let mut r = Renderer::new(gpu, scene, options).expect("renderer");
     r.set_lut(lut).expect("lut");
@@ -303,11 +304,17 @@ fn each_feature_changes_only_the_pixels_it_should() {
 
 /// `minimal` at the test size, no LUT set yet.
 fn minimal_renderer() -> Renderer {
-    let scene = Scene::load("minimal").expect("scene");
+    scene_renderer("minimal", LutOnlyFrames::Auto)
+}
+
+/// A built-in scene at the test size, no LUT set yet, grading LUT-only frames where told.
+fn scene_renderer(name: &str, lut_only: LutOnlyFrames) -> Renderer {
+    let scene = Scene::load(name).expect("scene");
     let gpu = Gpu::new().expect("adapter");
     let options = RenderOptions {
         width: WIDTH,
         height: HEIGHT,
+        lut_only,
         ..Default::default()
     };
     Renderer::new(gpu, &scene, options).expect("renderer")
@@ -412,7 +419,14 @@ fn final_vs_cpu(final_: &[[u8; 4]], hdr: &[[f32; 4]], lut: &Lut) -> f32 {
 
 #[test]
 fn a_lut_only_frame_regrades_the_last_complete_frame_even_mid_frame() {
-    let mut r = minimal_renderer();
+    for lut_only in [LutOnlyFrames::Gpu, LutOnlyFrames::Cpu] {
+        lut_only_frames_regrade_the_last_complete_frame(lut_only);
+    }
+}
+
+fn lut_only_frames_regrade_the_last_complete_frame(lut_only: LutOnlyFrames) {
+    let mut r = scene_renderer("minimal", lut_only);
+    assert_eq!(r.lut_only_on_cpu(), lut_only == LutOnlyFrames::Cpu);
     let (a, b) = (preset_lut(), gdc_lut(33));
     r.set_lut(&a).expect("lut");
     r.render().expect("frame");
@@ -422,7 +436,10 @@ fn a_lut_only_frame_regrades_the_last_complete_frame_even_mid_frame() {
     r.set_lut(&b).expect("swap");
     r.render_lut_only().expect("lut-only frame");
     let worst = final_vs_cpu(&r.read_final().expect("final"), &first_hdr, &b);
-    assert!(worst <= limit, "LUT-only frame vs CPU: {worst}");
+    assert!(
+        worst <= limit,
+        "{lut_only:?}: LUT-only frame vs CPU: {worst}"
+    );
 
     // A new frame from another camera; between its passes the last complete frame (the first
     // camera's) is re-graded, not the half-drawn new one.
@@ -446,7 +463,10 @@ fn a_lut_only_frame_regrades_the_last_complete_frame_even_mid_frame() {
     );
     for (i, mid) in mid_frames.iter().enumerate() {
         let worst = final_vs_cpu(mid, &first_hdr, &a);
-        assert!(worst <= limit, "after scene pass {i}: {worst}");
+        assert!(
+            worst <= limit,
+            "{lut_only:?}: after scene pass {i}: {worst}"
+        );
     }
     let new_hdr = r.read_hdr().expect("hdr");
     assert!(
@@ -454,5 +474,57 @@ fn a_lut_only_frame_regrades_the_last_complete_frame_even_mid_frame() {
         "the camera move changed nothing"
     );
     let worst = final_vs_cpu(&r.read_final().expect("final"), &new_hdr, &a);
-    assert!(worst <= limit, "the new frame vs CPU: {worst}");
+    assert!(
+        worst <= limit,
+        "{lut_only:?}: the new frame vs CPU: {worst}"
+    );
+}
+
+/// LUT-only frames graded on the CPU equal the GPU's LUT pass over the same HDR frame within
+/// one code (rounding), in both modes and for LUTs of two sizes, and a scene frame after one
+/// shows the GPU's frame again.
+#[test]
+fn cpu_graded_lut_only_frames_match_the_gpu_lut_pass() {
+    let mut r = scene_renderer("default", LutOnlyFrames::Cpu);
+    let (a, b, c) = (preset_lut(), gdc_lut(33), gdc_lut(17));
+    for mode in [LutMode::Tetrahedral, LutMode::Trilinear] {
+        r.set_lut_mode(mode);
+        for lut in [&b, &c] {
+            // The scene frame's own LUT pass runs on the GPU.
+            r.set_lut(lut).expect("lut");
+            r.render().expect("frame");
+            let gpu = r.read_final().expect("final");
+            r.set_lut(&a).expect("lut");
+            r.render_lut_only().expect("lut-only frame");
+            let other = r.read_final().expect("final");
+            assert_ne!(other, gpu, "{mode:?}: the LUT-only frame changed nothing");
+            r.set_lut(lut).expect("lut");
+            r.render_lut_only().expect("lut-only frame");
+            let cpu = r.read_final().expect("final");
+            let mut differ = 0;
+            for (g, c) in gpu.iter().zip(&cpu) {
+                for k in 0..4 {
+                    let d = g[k].abs_diff(c[k]);
+                    assert!(
+                        d <= 1,
+                        "{mode:?} {}³: GPU {g:?} vs CPU {c:?}",
+                        lut.cube.size()
+                    );
+                    differ += usize::from(d > 0);
+                }
+            }
+            // Rounding differs only where a value sits within float error of a half code.
+            assert!(
+                differ * 100 <= gpu.len() * 4,
+                "{mode:?}: {differ} channels of {} differ by a code",
+                gpu.len() * 4
+            );
+            r.render().expect("frame");
+            assert_eq!(
+                r.read_final().expect("final"),
+                gpu,
+                "{mode:?}: a scene frame after a CPU-graded one is not the GPU's"
+            );
+        }
+    }
 }

@@ -2,7 +2,7 @@
 //! an in-process `kiln serve` for `--duration` seconds; reports the frame rate beside the idle
 //! rate, and every request that did not succeed.
 //!
-//!   cargo bench -p server --bench load -- [--size 960x540] [--duration 30] [--pullers 16] [--pushers 4] [--push-rate 5] [--pull next|latest]
+//!   cargo bench -p server --bench load -- [--size 960x540] [--duration 30] [--pullers 16] [--pushers 4] [--push-rate 5] [--pull next|latest] [--lut-only-frames auto|gpu|cpu]
 //!
 //! Pullers alternate PNG and JPEG. `--pull next` (the default): each asks for every new frame
 //! (`/api/frame/next?after=N`, a long poll), as a viewer does. `--pull latest`: each asks
@@ -18,6 +18,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use common::{cube_bytes, scaled_lut, try_request, TestServer};
+use renderer::LutOnlyFrames;
 use server::render::parse_size;
 use server::serve::ServeArgs;
 
@@ -59,7 +60,9 @@ fn main() {
         pull == "next" || pull == "latest",
         "--pull next|latest, not {pull}"
     );
-    let server = TestServer::start(ServeArgs::local(size));
+    let mut args = ServeArgs::local(size);
+    args.lut_only_frames = arg("--lut-only-frames", LutOnlyFrames::Auto);
+    let server = TestServer::start(args);
     println!("kiln serve at {size_text} on {}", server.addr);
     let bodies: Arc<Vec<Vec<u8>>> = Arc::new(
         (0..16)
@@ -186,6 +189,13 @@ fn main() {
         pct(&mut push_ms, 0.5),
         pct(&mut push_ms, 0.99),
         pushes.failed.len()
+    );
+    println!(
+        "  LUT-only frames graded on the {}: {} in the run, p50 {} ms",
+        after["lut_only_grading"].as_str().unwrap_or("?"),
+        after["lut_only_frames"].as_u64().unwrap_or(0)
+            - before["lut_only_frames"].as_u64().unwrap_or(0),
+        after["lut_only_ms"]["p50"]
     );
     for f in pulls.failed.iter().chain(&pushes.failed).take(10) {
         println!("  failure: {f}");

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use lut_tools::image_io::{write_image, RgbImage};
 use lut_tools::{bake, formats, Lut, Recipe};
-use renderer::{Feature, FeatureSet, Gpu, LutMode, RenderOptions, Renderer, Scene};
+use renderer::{Feature, FeatureSet, Gpu, LutMode, LutOnlyFrames, RenderOptions, Renderer, Scene};
 use serde::Serialize;
 
 use crate::KilnError;
@@ -137,6 +137,7 @@ pub fn run(args: &RenderArgs) -> Result<(), KilnError> {
             Interp::Trilinear => LutMode::Trilinear,
         },
         disabled,
+        lut_only: LutOnlyFrames::Auto,
     };
     let mut renderer = Renderer::new(gpu, &scene, options)?;
     renderer.set_lut(&lut)?;

@@ -11,6 +11,7 @@ use std::time::Duration;
 use common::{
     cube_bytes, final_vs_cpu, final_vs_cpu_with, request, scaled_lut, TestServer, FRAME_TOLERANCE,
 };
+use renderer::LutOnlyFrames;
 use server::serve::ingest::lut_id;
 
 #[test]
@@ -142,9 +143,16 @@ fn the_camera_moves_and_shutdown_ends_event_streams() {
 
 #[test]
 fn a_lut_with_the_camera_unmoved_reruns_only_the_lut_pass() {
+    for (lut_only, grading) in [(LutOnlyFrames::Gpu, "gpu"), (LutOnlyFrames::Cpu, "cpu")] {
+        lut_only_frame_with_the_camera_unmoved(lut_only, grading);
+    }
+}
+
+fn lut_only_frame_with_the_camera_unmoved(lut_only: LutOnlyFrames, grading: &str) {
     // One scene frame a second: a PUT lands between two of them.
     let mut args = TestServer::small();
     args.fps = 1;
+    args.lut_only_frames = lut_only;
     let server = TestServer::start(args);
     let mut events = server.events();
     assert!(events.wait_for("frame", Duration::from_secs(10)).is_some());
@@ -161,10 +169,17 @@ fn a_lut_with_the_camera_unmoved_reruns_only_the_lut_pass() {
         stats["lut_only_frames"].as_u64().is_some_and(|n| n >= 1),
         "{stats}"
     );
+    assert_eq!(stats["lut_only_grading"], grading, "{stats}");
+    assert!(
+        stats["lut_only_ms"]["p50"]
+            .as_f64()
+            .is_some_and(|ms| ms > 0.0),
+        "{stats}"
+    );
     // The LUT-only frame is the same as a full render with that LUT.
     let (worst, frame_lut) = final_vs_cpu(&server, &lut);
     assert_eq!(frame_lut, lut_id(&lut));
-    assert!(worst <= FRAME_TOLERANCE, "{worst}");
+    assert!(worst <= FRAME_TOLERANCE, "{grading}: {worst}");
 }
 
 #[test]

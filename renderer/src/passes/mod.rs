@@ -5,6 +5,7 @@ pub mod gbuffer;
 pub mod glass;
 pub mod lighting;
 pub mod lut;
+pub mod lut_cpu;
 pub mod shadow;
 
 use crate::features::FeatureSet;

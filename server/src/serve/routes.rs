@@ -390,6 +390,8 @@ pub struct StatsResponse {
     pub lut: LutMeta,
     pub lut_frame: u64,
     pub watch: Option<String>,
+    /// Where LUT-only frames are graded: `cpu` or `gpu`.
+    pub lut_only_grading: &'static str,
 }
 
 pub async fn get_stats(State(state): State<AppState>) -> Json<StatsResponse> {
@@ -400,6 +402,11 @@ pub async fn get_stats(State(state): State<AppState>) -> Json<StatsResponse> {
         lut: current.meta,
         lut_frame: current.frame,
         watch: state.config.watch.as_ref().map(|p| p.display().to_string()),
+        lut_only_grading: if state.engine.lut_only_on_cpu {
+            "cpu"
+        } else {
+            "gpu"
+        },
     })
 }
 

@@ -68,6 +68,7 @@ struct Inner {
     superseded: u64,
     failed_frames: u64,
     lut_only_frames: u64,
+    lut_only_ms: Ring,
     watch_errors: u64,
     last_watch_error: Option<String>,
     http_errors: u64,
@@ -98,6 +99,8 @@ pub struct Snapshot {
     pub failed_frames: u64,
     /// Frames that re-ran only the LUT pass for a new LUT (not counted in `frames`).
     pub lut_only_frames: u64,
+    /// Wall time of a LUT-only frame (grading and, after a scene frame, the HDR read-back), ms.
+    pub lut_only_ms: Summary,
     pub watch_errors: u64,
     pub last_watch_error: Option<String>,
     pub http_errors: u64,
@@ -130,8 +133,10 @@ impl Stats {
 
     /// A frame that re-ran only the LUT pass (a new LUT, the camera unmoved); not in the
     /// frame-time figures, which are the scene's.
-    pub fn lut_only_frame(&self) {
-        self.lock().lut_only_frames += 1;
+    pub fn lut_only_frame(&self, ms: f64) {
+        let mut s = self.lock();
+        s.lut_only_frames += 1;
+        s.lut_only_ms.push(ms);
     }
 
     pub fn failed_frame(&self) {
@@ -178,6 +183,7 @@ impl Stats {
             superseded: s.superseded,
             failed_frames: s.failed_frames,
             lut_only_frames: s.lut_only_frames,
+            lut_only_ms: s.lut_only_ms.summary(),
             watch_errors: s.watch_errors,
             last_watch_error: s.last_watch_error.clone(),
             http_errors: s.http_errors,
@@ -211,6 +217,13 @@ impl Stats {
             "Wall time of a scene frame (every pass), ms.",
             "",
             &s.frame_ms,
+        );
+        summary(
+            &mut out,
+            "kiln_lut_only_frame_ms",
+            "Wall time of a LUT-only frame (a new LUT over the last scene frame), ms.",
+            "",
+            &s.lut_only_ms,
         );
         for source in Source::ALL {
             let label = format!("source=\"{}\"", source.name());
