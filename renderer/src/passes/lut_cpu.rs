@@ -165,9 +165,7 @@ impl CpuLutPass {
                     work.clear();
                     work.extend_from_slice(rgb);
                     sampler.sample_slice(work);
-                    for ((o, v), a) in out.iter_mut().zip(work.iter()).zip(alpha) {
-                        *o = [to_unorm8(v[0]), to_unorm8(v[1]), to_unorm8(v[2]), *a];
-                    }
+                    quantise(out, work, alpha);
                 },
             );
         Some(&self.final_)
@@ -187,11 +185,40 @@ fn encode_like_the_shader(x: f32) -> f32 {
     srgb::encode_f32(x)
 }
 
-/// A float to unorm8 as a GPU stores it: clamped to [0, 1], then rounded to nearest (halves
-/// up: the tie rule, unlike `round_ties_even`, vectorises without SSE4.1).
+/// Graded RGB and alpha to RGBA8, as the GPU stores the pass's output. Compiled for AVX2 as
+/// well, where the CPU has it: with SSE2 alone the channel interleave is scalar.
+fn quantise(out: &mut [[u8; 4]], rgb: &[Rgb], alpha: &[u8]) {
+    #[cfg(target_arch = "x86_64")]
+    if is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2.
+        #[allow(unsafe_code)]
+        unsafe {
+            quantise_avx2(out, rgb, alpha)
+        };
+        return;
+    }
+    quantise_portable(out, rgb, alpha);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn quantise_avx2(out: &mut [[u8; 4]], rgb: &[Rgb], alpha: &[u8]) {
+    quantise_portable(out, rgb, alpha);
+}
+
+#[inline(always)]
+fn quantise_portable(out: &mut [[u8; 4]], rgb: &[Rgb], alpha: &[u8]) {
+    for ((o, v), a) in out.iter_mut().zip(rgb).zip(alpha) {
+        *o = [to_unorm8(v[0]), to_unorm8(v[1]), to_unorm8(v[2]), *a];
+    }
+}
+
+/// A float to unorm8 as a GPU stores it: clamped to [0, 1], scaled, rounded to nearest even.
+/// Adding 2^23 puts the rounded integer in the low mantissa bits, which vectorises where a
+/// float-to-int cast does not; NaN (kept by the clamp) comes out as 0.
+#[inline(always)]
 fn to_unorm8(v: f32) -> u8 {
-    // NaN survives the clamp and the cast sends it to 0.
-    (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
+    ((v.clamp(0.0, 1.0) * 255.0 + 8_388_608.0).to_bits() & 0xff) as u8
 }
 
 #[cfg(test)]
