@@ -1,6 +1,7 @@
 //! Bounded load test (not a test): 16 clients pull frames and 4 push LUTs over loopback against
 //! an in-process `kiln serve` for `--duration` seconds; reports the frame rate beside the idle
-//! rate, and every request that did not succeed.
+//! rate (the mean of 5 s before and 5 s after the load), and every request that did not
+//! succeed.
 //!
 //!   cargo bench -p server --bench load -- [--size 960x540] [--duration 30] [--pullers 16] [--pushers 4] [--push-rate 5] [--pull next|latest] [--lut-only-frames auto|gpu|cpu]
 //!
@@ -71,16 +72,7 @@ fn main() {
     );
 
     std::thread::sleep(Duration::from_secs(2));
-    let a = server.stats();
-    let t0 = Instant::now();
-    std::thread::sleep(Duration::from_secs(5));
-    let b = server.stats();
-    let idle_fps = (b["frames"].as_u64().unwrap_or(0) - a["frames"].as_u64().unwrap_or(0)) as f64
-        / t0.elapsed().as_secs_f64();
-    println!(
-        "idle: {idle_fps:.1} frames/s (frame p50 {} ms)",
-        b["frame_ms"]["p50"]
-    );
+    let idle_before = idle_rate(&server);
 
     let stop = Arc::new(AtomicBool::new(false));
     let pulls = Arc::new(Mutex::new(Tally::default()));
@@ -160,6 +152,10 @@ fn main() {
     for t in threads {
         t.join().expect("client");
     }
+    std::thread::sleep(Duration::from_secs(1));
+    let idle_after = idle_rate(&server);
+    // The machine's own load drifts over a run: compare with the idle rate on both sides.
+    let idle_fps = (idle_before + idle_after) / 2.0;
     let frames = after["frames"].as_u64().unwrap_or(0) - before["frames"].as_u64().unwrap_or(0);
     let fps = frames as f64 / secs;
     let pulls = std::mem::take(&mut *pulls.lock().unwrap_or_else(|e| e.into_inner()));
@@ -169,7 +165,7 @@ fn main() {
         "\n{pullers} frame pullers (png/jpeg, --pull {pull}) + {pushers} LUT pushers (33³ .cube, {push_rate}/s each) for {secs:.1} s:"
     );
     println!(
-        "  frames {fps:.1}/s under load vs {idle_fps:.1}/s idle ({:+.0}%), failed frames {}",
+        "  frames {fps:.1}/s under load vs {idle_fps:.1}/s idle ({idle_before:.1} before, {idle_after:.1} after: {:+.0}%), failed frames {}",
         (fps / idle_fps - 1.0) * 100.0,
         after["failed_frames"]
     );
@@ -200,4 +196,19 @@ fn main() {
     for f in pulls.failed.iter().chain(&pushes.failed).take(10) {
         println!("  failure: {f}");
     }
+}
+
+/// Scene frames per second over 5 s with no clients.
+fn idle_rate(server: &TestServer) -> f64 {
+    let a = server.stats();
+    let t0 = Instant::now();
+    std::thread::sleep(Duration::from_secs(5));
+    let b = server.stats();
+    let rate = (b["frames"].as_u64().unwrap_or(0) - a["frames"].as_u64().unwrap_or(0)) as f64
+        / t0.elapsed().as_secs_f64();
+    println!(
+        "idle: {rate:.1} frames/s (frame p50 {} ms)",
+        b["frame_ms"]["p50"]
+    );
+    rate
 }
