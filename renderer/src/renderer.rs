@@ -702,7 +702,14 @@ impl Renderer {
         if let Some(cpu) = self.cpu_lut.as_ref().filter(|_| self.final_on_cpu) {
             return Ok(cpu.final_frame().to_vec());
         }
-        Ok(bytemuck::cast_slice(&self.read_texture(&self.targets.final_, 4)?).to_vec())
+        let width = self.width as usize;
+        self.map_texture(&self.targets.final_, 4, |mapped, row| {
+            let mut out = Vec::with_capacity(width * self.height as usize);
+            for line in mapped.chunks(row).take(self.height as usize) {
+                out.extend_from_slice(bytemuck::cast_slice(&line[..4 * width]));
+            }
+            out
+        })
     }
 
     /// The HDR linear frame before the LUT (exposure applied).
