@@ -144,4 +144,9 @@ fn bad_input_is_refused_with_exit_2() {
     std::fs::write(&lut, "LUT_3D_SIZE 2\n0 0 0\n").expect("write");
     let e = refusal(&["render", "--lut", lut.to_str().expect("utf-8"), "-o", png]);
     assert!(e.contains("bad.cube"), "{e}");
+    let e = refusal(&["serve", "--lut-only-frames", "fpga"]);
+    assert!(
+        e.contains("--lut-only-frames") && e.contains("auto, gpu or cpu"),
+        "{e}"
+    );
 }
