@@ -9,6 +9,10 @@
 //! - Pass 2 loads four table entries per pixel, blends them with one multiply and three FMAs on
 //!   4-lane vectors, and writes four pixels at a time back as three interleaved vectors.
 //!
+//! A 1D shaper, where the LUT has one, runs first in pass 1: its index arithmetic eight values
+//! at a time, its table read by eight separate loads, and `node + f·step` unfused as in the
+//! portable kernel, so the shaped values are the portable kernel's to the bit.
+//!
 //! Gathers are not used: on CPUs with the Gather Data Sampling mitigation they are microcoded
 //! and slower than separate loads. The table holds three floats per entry (a 65³ cube is 3.3 MB
 //! instead of 4.4 MB, so more of it stays in L2); a 4-lane load of the last entry reads one
@@ -19,20 +23,23 @@
 
 use std::arch::x86_64::*;
 
+use super::block::ShaperTable;
 use super::simd::{run_padded, PaddedCube, ENTRY};
-use crate::lut::{Cube, Rgb};
+use crate::lut::{Cube, Rgb, Shaper};
 
 pub struct Avx2Tetrahedral {
+    shaper: Option<ShaperTable>,
     cube: PaddedCube,
 }
 
 impl Avx2Tetrahedral {
-    /// `None` unless the CPU has AVX2 and FMA.
-    pub fn new(cube: &Cube) -> Option<Self> {
+    /// `None` unless the CPU has AVX2 and FMA. Runs `shaper` first, if given.
+    pub fn new(cube: &Cube, shaper: Option<&Shaper>) -> Option<Self> {
         if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
             return None;
         }
         Some(Self {
+            shaper: shaper.map(ShaperTable::new),
             cube: PaddedCube::new(cube),
         })
     }
@@ -75,6 +82,47 @@ impl Avx2Tetrahedral {
             _mm256_setr_epi32(1, 4, 7, 2, 5, 0, 3, 6),
             _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7),
         ];
+        // The shaper as `BlockKernel::shape` evaluates it: clamp the node coordinate to the
+        // table (NaN to 0: `max` returns its second operand), then node + f·step, unfused.
+        let shape = |x: __m256, ch: usize| {
+            let Some(s) = &self.shaper else {
+                return x;
+            };
+            let steps = &s.steps[ch];
+            let idx = _mm256_mul_ps(
+                _mm256_sub_ps(x, _mm256_set1_ps(s.min[ch])),
+                _mm256_set1_ps(s.scale[ch]),
+            );
+            let idx = _mm256_min_ps(
+                _mm256_max_ps(idx, _mm256_setzero_ps()),
+                _mm256_set1_ps(s.last),
+            );
+            let node = _mm256_min_epi32(
+                _mm256_cvttps_epi32(idx),
+                _mm256_set1_epi32(steps.len() as i32 - 1),
+            );
+            let f = _mm256_sub_ps(idx, _mm256_cvtepi32_ps(node));
+            let mut nodes = [0i32; 8];
+            // SAFETY: `nodes` holds eight i32.
+            #[allow(unsafe_code)]
+            unsafe {
+                _mm256_storeu_si256(nodes.as_mut_ptr().cast(), node)
+            };
+            let (mut value, mut step) = ([0.0f32; 8], [0.0f32; 8]);
+            for k in 0..8 {
+                // 0 <= node <= steps.len() - 1 (clamped above).
+                [value[k], step[k]] = steps[nodes[k] as usize];
+            }
+            // SAFETY: `value` and `step` hold eight f32 each.
+            #[allow(unsafe_code)]
+            let (value, step) = unsafe {
+                (
+                    _mm256_loadu_ps(value.as_ptr()),
+                    _mm256_loadu_ps(step.as_ptr()),
+                )
+            };
+            _mm256_add_ps(value, _mm256_mul_ps(f, step))
+        };
         let mut corner = [[0i32; B]; 3];
         let mut weight = [[0.0f32; B]; 4];
         let mut block: Vec<&mut [Rgb]> = Vec::with_capacity(B / 8);
@@ -115,9 +163,9 @@ impl Avx2Tetrahedral {
                     let whole = _mm256_min_epi32(_mm256_cvttps_epi32(v), top);
                     (whole, _mm256_sub_ps(v, _mm256_cvtepi32_ps(whole)))
                 };
-                let (ir, fr) = cell(red, 0);
-                let (ig, fg) = cell(green, 1);
-                let (ib, fb) = cell(blue, 2);
+                let (ir, fr) = cell(shape(red, 0), 0);
+                let (ig, fg) = cell(shape(green, 1), 1);
+                let (ib, fb) = cell(shape(blue, 2), 2);
                 let rg = _mm256_cmp_ps::<_CMP_GT_OQ>(fr, fg);
                 let gb = _mm256_cmp_ps::<_CMP_GT_OQ>(fg, fb);
                 let rb = _mm256_cmp_ps::<_CMP_GT_OQ>(fr, fb);

@@ -91,17 +91,6 @@ impl BlockKernel {
         }
     }
 
-    /// Runs only the 1D shaper, in place, exactly as [`BlockKernel::run`] does before the cube.
-    pub fn shape(&self, pixels: &mut [Rgb]) {
-        if let Some(shaper) = &self.shaper {
-            for px in pixels {
-                for c in 0..3 {
-                    px[c] = shaper.eval(c, px[c]);
-                }
-            }
-        }
-    }
-
     pub fn run(&self, pixels: &mut [Rgb]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {

@@ -49,17 +49,14 @@ impl SimdKernel {
         if trilinear {
             return None;
         }
-        avx2::Avx2Tetrahedral::new(&lut.cube).map(Self::Avx2)
+        avx2::Avx2Tetrahedral::new(&lut.cube, lut.shaper.as_ref()).map(Self::Avx2)
     }
 
-    /// The AVX-512 kernel runs the shaper itself; the AVX2 one after `block`'s.
-    fn run(&self, block: &block::BlockKernel, pixels: &mut [Rgb]) {
+    /// Each runs the LUT's shaper itself.
+    fn run(&self, pixels: &mut [Rgb]) {
         match self {
             Self::Avx512(k) => k.run(pixels),
-            Self::Avx2(k) => {
-                block.shape(pixels);
-                k.run(pixels)
-            }
+            Self::Avx2(k) => k.run(pixels),
         }
     }
 }
@@ -89,7 +86,7 @@ impl Sampler {
     pub fn sample_slice(&self, pixels: &mut [Rgb]) {
         #[cfg(target_arch = "x86_64")]
         if let Some(simd) = &self.simd {
-            simd.run(&self.block, pixels);
+            simd.run(pixels);
             return;
         }
         self.block.run(pixels);
@@ -253,21 +250,13 @@ mod tests {
             let portable = block::BlockKernel::new(&lut.cube, lut.shaper.as_ref(), false);
             let mut expected = pixels.clone();
             portable.run(&mut expected);
-            // Each SIMD kernel this CPU has (the AVX2 one after the portable shaper stage; the
-            // AVX-512 one runs its own), and the sampler's choice.
+            // Each SIMD kernel this CPU has, and the sampler's choice.
             type Kernel<'a> = Box<dyn Fn(&mut [Rgb]) + 'a>;
             let mut kernels: Vec<(&str, Kernel)> = Vec::new();
             #[cfg(target_arch = "x86_64")]
             {
-                if let Some(k) = avx2::Avx2Tetrahedral::new(&lut.cube) {
-                    let portable = &portable;
-                    kernels.push((
-                        "avx2",
-                        Box::new(move |p| {
-                            portable.shape(p);
-                            k.run(p)
-                        }),
-                    ));
+                if let Some(k) = avx2::Avx2Tetrahedral::new(&lut.cube, lut.shaper.as_ref()) {
+                    kernels.push(("avx2", Box::new(move |p| k.run(p))));
                 }
                 if let Some(k) = avx512::Avx512Lut::new(&lut.cube, lut.shaper.as_ref(), false) {
                     kernels.push(("avx512", Box::new(move |p| k.run(p))));
