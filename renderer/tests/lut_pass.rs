@@ -168,3 +168,60 @@ fn a_half_float_lut_texture_is_within_half_precision_of_the_cpu() {
         assert!(worst <= 5e-4, "{mode:?}: {worst:e}");
     }
 }
+
+/// LUTs with a 1D shaper: a recipe baked on a log2 domain, and a cube behind a shaper long
+/// enough to take several rows of the shaper texture. Then a LUT without one again.
+#[test]
+fn lut_pass_with_a_shaper_matches_the_cpu_apply() {
+    let gpu = Gpu::new().expect("a GPU adapter (lavapipe: apt-get install mesa-vulkan-drivers)");
+    let mut pass = LutPass::new(&gpu, wgpu::TextureFormat::Rgba32Float);
+    let pixels = hdr_image(3);
+    let log2 = lut_tools::report::EXAMPLE_RECIPE.replace("\"srgb\", \"max\"", "\"log2\", \"max\"");
+    assert_ne!(
+        log2,
+        lut_tools::report::EXAMPLE_RECIPE,
+        "the example's domain moved"
+    );
+    let recipe = Recipe::from_json(&log2, "log2 example").expect("recipe");
+    let log2_lut = bake(&recipe, 33).expect("bake").lut;
+    assert!(log2_lut.shaper.is_some(), "a log2 domain bakes a shaper");
+    let mut long = example_lut(17);
+    let nodes = 10_001;
+    let curve = (0..nodes)
+        .map(|i| [(i as f32 / (nodes - 1) as f32).sqrt() * 2.0; 3])
+        .collect();
+    long.shaper = Some(lut_tools::lut::Shaper::new([0.0; 3], [2.0; 3], curve).expect("shaper"));
+    for (name, lut) in [
+        ("log2 33³", &log2_lut),
+        ("10 001-node shaper", &long),
+        ("no shaper", &example_lut(17)),
+    ] {
+        pass.set_lut(&gpu, lut).expect("upload");
+        for (mode, interpolation, tolerance) in [
+            (
+                LutMode::Tetrahedral,
+                Interpolation::Tetrahedral,
+                TETRAHEDRAL_TOLERANCE,
+            ),
+            (
+                LutMode::Trilinear,
+                Interpolation::Trilinear,
+                TRILINEAR_TOLERANCE,
+            ),
+        ] {
+            let out = pass
+                .apply_image(&gpu, &pixels, WIDTH, HEIGHT, mode)
+                .expect("gpu apply");
+            let cpu = cpu_apply(lut, &pixels, interpolation);
+            let (worst, at) = max_difference(&out, &cpu);
+            eprintln!("{name} {mode:?}: max |GPU − CPU| = {worst:e}");
+            assert!(
+                worst <= tolerance,
+                "{name} {mode:?}: {worst:e} > {tolerance:e} at input {:?}: GPU {:?}, CPU {:?}",
+                pixels[at],
+                out[at],
+                cpu[at]
+            );
+        }
+    }
+}

@@ -36,10 +36,20 @@ fn every_program_validates_with_every_feature_combination() {
 }
 
 #[test]
-fn the_lut_pass_validates_in_both_modes() {
+fn the_lut_pass_validates_in_both_modes_with_and_without_a_shaper() {
     let source = include_str!("../../shaders/passes/lut.wgsl");
-    validate("lut tetrahedral", source, &[("TETRAHEDRAL", 1.0)]);
-    validate("lut trilinear", source, &[("TETRAHEDRAL", 0.0)]);
+    for shaper in [0.0, 1.0] {
+        validate(
+            "lut tetrahedral",
+            source,
+            &[("TETRAHEDRAL", 1.0), ("SHAPER", shaper)],
+        );
+        validate(
+            "lut trilinear",
+            source,
+            &[("TETRAHEDRAL", 0.0), ("SHAPER", shaper)],
+        );
+    }
 }
 
 #[test]

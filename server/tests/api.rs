@@ -130,7 +130,7 @@ async fn every_bad_request_gets_its_status_and_the_lut_stays() {
     )
     .await;
 
-    // 422: parses, but NaN entries, the wrong count, a 1D shaper the GPU pass cannot take.
+    // 422: parses, but NaN entries, the wrong count.
     let nan = format!(
         "LUT_3D_SIZE 2\n{}",
         TWO_CUBED.replacen("0 1 1", "0 nan 1", 1)
@@ -156,17 +156,6 @@ async fn every_bad_request_gets_its_status_and_the_lut_stays() {
         StatusCode::UNPROCESSABLE_ENTITY,
     )
     .await;
-    let shaper = format!("LUT_1D_SIZE 2\nLUT_3D_SIZE 2\n0 0 0\n1 1 1\n{TWO_CUBED}");
-    let json = expect_error(
-        state,
-        req("PUT", "/api/lut?format=cube", shaper),
-        StatusCode::UNPROCESSABLE_ENTITY,
-    )
-    .await;
-    assert!(
-        json["detail"].as_str().unwrap_or("").contains("shaper"),
-        "{json}"
-    );
 
     // 413: over the limit, whether or not the length is declared.
     let big = vec![b'0'; serve::routes::MAX_BODY + 1];
@@ -495,4 +484,29 @@ async fn documents_and_probes() {
         .headers
         .get(header::ACCESS_CONTROL_ALLOW_ORIGIN)
         .is_none());
+}
+
+/// A Resolve `.cube` with a 1D shaper reaches the frame: the GPU LUT pass runs the shaper.
+#[tokio::test]
+async fn a_lut_with_a_1d_shaper_is_applied() {
+    let state = serve::build_state(&small(None)).expect("state");
+    let shaper = format!("LUT_1D_SIZE 3\nLUT_3D_SIZE 2\n0 0 0\n0.7 0.7 0.7\n1 1 1\n{TWO_CUBED}");
+    let answer = send(
+        serve::router(state.clone()),
+        req("PUT", "/api/lut?format=cube", shaper),
+    )
+    .await;
+    assert_eq!(
+        answer.status,
+        StatusCode::OK,
+        "{}",
+        String::from_utf8_lossy(&answer.body)
+    );
+    let json = answer.json();
+    assert_eq!(json["applied"], true, "{json}");
+    assert_eq!(
+        state.live.current().meta.id,
+        json["id"].as_str().expect("id")
+    );
+    assert!(state.live.current().lut.shaper.is_some());
 }

@@ -6,18 +6,29 @@
 // GPU filter's fixed-point weights); otherwise hardware trilinear filtering samples the texture.
 
 override TETRAHEDRAL: bool = true;
+// A 1D shaper per channel between the encode and the cube (Resolve `.cube` shapers, `.csp`
+// pre-LUTs, log2 domains), evaluated as lut-tools' CPU apply does. Off: no shaper code at all.
+override SHAPER: bool = false;
 
 struct Params {
     domain_min: vec4<f32>,
     domain_max: vec4<f32>,
     // x: lattice size N.
     size: vec4<f32>,
+    // The shaper's domain minimum and node-index scale per channel.
+    shaper_min: vec4<f32>,
+    shaper_scale: vec4<f32>,
+    // x: the last node's index; y: its steps (nodes - 1); z: steps per texture row; w: rows per
+    // channel.
+    shaper: vec4<f32>,
 };
 
 @group(0) @binding(0) var hdr: texture_2d<f32>;
 @group(0) @binding(1) var lut: texture_3d<f32>;
 @group(0) @binding(2) var lut_sampler: sampler;
 @group(0) @binding(3) var<uniform> params: Params;
+// Step k of channel c at (k % z, c·w + k / z): x the node's value, y the step to the next.
+@group(0) @binding(4) var shaper_steps: texture_2d<f32>;
 
 @vertex
 fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
@@ -32,6 +43,28 @@ fn srgb_encode(x: vec3<f32>) -> vec3<f32> {
     let curve = 1.055 * pow(max(x, vec3<f32>(0.0031308)), vec3<f32>(1.0 / 2.4)) - 0.055;
     // NaN fails `>` and takes the linear side, which keeps it NaN for lattice_coordinate.
     return select(x * 12.92, curve, x > vec3<f32>(0.0031308));
+}
+
+// Clamp the node coordinate to the table (NaN to 0), then node value + fraction · step.
+fn shape_channel(v: f32, channel: u32, min_value: f32, scale: f32) -> f32 {
+    let idx = (v - min_value) * scale;
+    let clamped = select(0.0, min(idx, params.shaper.x), idx > 0.0);
+    let node = min(u32(clamped), u32(params.shaper.y) - 1u);
+    let f = clamped - f32(node);
+    let per_row = u32(params.shaper.z);
+    let row = channel * u32(params.shaper.w) + node / per_row;
+    let step = textureLoad(shaper_steps, vec2<u32>(node % per_row, row), 0);
+    return step.x + f * step.y;
+}
+
+fn shape(u: vec3<f32>) -> vec3<f32> {
+    let m = params.shaper_min;
+    let k = params.shaper_scale;
+    return vec3<f32>(
+        shape_channel(u.x, 0u, m.x, k.x),
+        shape_channel(u.y, 1u, m.y, k.y),
+        shape_channel(u.z, 2u, m.z, k.z),
+    );
 }
 
 // Fractional lattice coordinate in [0, N-1]; NaN and values below the domain go to 0 (as the
@@ -84,7 +117,11 @@ fn trilinear(idx: vec3<f32>) -> vec3<f32> {
 @fragment
 fn fs_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
     let linear = textureLoad(hdr, vec2<i32>(position.xy), 0);
-    let idx = lattice_coordinate(srgb_encode(linear.rgb));
+    var u = srgb_encode(linear.rgb);
+    if (SHAPER) {
+        u = shape(u);
+    }
+    let idx = lattice_coordinate(u);
     var rgb: vec3<f32>;
     if (TETRAHEDRAL) {
         rgb = tetrahedral(idx);

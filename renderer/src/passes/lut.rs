@@ -19,7 +19,14 @@ struct Params {
     domain_min: [f32; 4],
     domain_max: [f32; 4],
     size: [f32; 4],
+    shaper_min: [f32; 4],
+    shaper_scale: [f32; 4],
+    /// Last node index, steps, steps per texture row, rows per channel.
+    shaper: [f32; 4],
 }
+
+/// Shaper steps per row of the shaper texture (a 2^17-node shaper takes 32 rows a channel).
+const SHAPER_ROW: usize = 4096;
 
 struct LutTexture {
     texture: wgpu::Texture,
@@ -27,14 +34,31 @@ struct LutTexture {
     size: u32,
 }
 
+/// The 1D shaper's (value, step) pairs, Rg32Float, each channel's in its own rows.
+struct ShaperTexture {
+    texture: wgpu::Texture,
+    view: wgpu::TextureView,
+    extent: wgpu::Extent3d,
+}
+
+/// A pipeline per mode, tetrahedral first.
+type Pipelines = [wgpu::RenderPipeline; 2];
+
 pub struct LutPass {
-    tetrahedral: wgpu::RenderPipeline,
-    trilinear: wgpu::RenderPipeline,
+    plain: Pipelines,
+    /// With the shader's shaper stage; built when the first LUT with a shaper arrives.
+    shaped: Option<Pipelines>,
+    module: wgpu::ShaderModule,
+    pipeline_layout: wgpu::PipelineLayout,
+    output_format: wgpu::TextureFormat,
     layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
     params: wgpu::Buffer,
     lut: Option<LutTexture>,
     lut_format: wgpu::TextureFormat,
+    /// The shaper in use, if the LUT has one; a 1×1 stand-in is bound otherwise.
+    shaper: ShaperTexture,
+    has_shaper: bool,
     /// The frame's HDR inputs and a bind group over each and the LUT, rebuilt only when the
     /// LUT texture is replaced (a new size) or the inputs change.
     inputs: Vec<wgpu::TextureView>,
@@ -96,6 +120,7 @@ impl LutPass {
                     },
                     count: None,
                 },
+                texture_entry(4, wgpu::TextureViewDimension::D2, false),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -103,41 +128,16 @@ impl LutPass {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let pipeline = |tetrahedral: bool| {
-            let constants = [("TETRAHEDRAL", if tetrahedral { 1.0 } else { 0.0 })];
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(if tetrahedral {
-                    "lut pass (tetrahedral)"
-                } else {
-                    "lut pass (trilinear)"
-                }),
-                layout: Some(&pipeline_layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs_main"),
-                    compilation_options: wgpu::PipelineCompilationOptions {
-                        constants: &constants,
-                        ..Default::default()
-                    },
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: output_format,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                primitive: wgpu::PrimitiveState::default(),
-                depth_stencil: None,
-                multisample: wgpu::MultisampleState::default(),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
+        let plain = [true, false].map(|tetrahedral| {
+            make_pipeline(
+                gpu,
+                &module,
+                &pipeline_layout,
+                output_format,
+                tetrahedral,
+                false,
+            )
+        });
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("lut trilinear"),
             mag_filter: wgpu::FilterMode::Linear,
@@ -151,8 +151,13 @@ impl LutPass {
             mapped_at_creation: false,
         });
         Self {
-            tetrahedral: pipeline(true),
-            trilinear: pipeline(false),
+            plain,
+            shaped: None,
+            shaper: shaper_texture(gpu, 1, 1),
+            has_shaper: false,
+            module,
+            pipeline_layout,
+            output_format,
             layout,
             sampler,
             params,
@@ -165,11 +170,7 @@ impl LutPass {
 
     /// Uploads `lut`: in place when its size matches the current texture, else into a new one.
     pub fn set_lut(&mut self, gpu: &Gpu, lut: &Lut) -> Result<(), RenderError> {
-        if lut.shaper.is_some() {
-            return Err(RenderError::Unsupported(
-                "the GPU LUT pass does not take LUTs with a 1D shaper yet".into(),
-            ));
-        }
+        let rebind_shaper = self.set_shaper(gpu, lut.shaper.as_ref());
         let cube = &lut.cube;
         let n = cube.size() as u32;
         let new_texture = self.lut.as_ref().is_none_or(|t| t.size != n);
@@ -239,17 +240,91 @@ impl LutPass {
             }
         }
         let pad = |v: [f32; 3], w: f32| [v[0], v[1], v[2], w];
+        let (shaper_min, shaper_scale, shaper) = match &lut.shaper {
+            Some(s) => {
+                let nodes = s.size();
+                let steps = nodes - 1;
+                let per_row = steps.min(SHAPER_ROW);
+                let scale =
+                    [0, 1, 2].map(|c| (nodes - 1) as f32 / (s.domain_max[c] - s.domain_min[c]));
+                (
+                    pad(s.domain_min, 0.0),
+                    pad(scale, 0.0),
+                    [
+                        (nodes - 1) as f32,
+                        steps as f32,
+                        per_row as f32,
+                        steps.div_ceil(per_row) as f32,
+                    ],
+                )
+            }
+            None => ([0.0; 4], [0.0; 4], [1.0, 1.0, 1.0, 1.0]),
+        };
         let params = Params {
             domain_min: pad(cube.domain_min, 0.0),
             domain_max: pad(cube.domain_max, 0.0),
             size: [n as f32, 0.0, 0.0, 0.0],
+            shaper_min,
+            shaper_scale,
+            shaper,
         };
         gpu.queue
             .write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
-        if new_texture {
+        if new_texture || rebind_shaper {
             self.rebind(gpu);
         }
         Ok(())
+    }
+
+    /// Uploads `shaper`'s (value, step) pairs, as lut-tools' CPU apply evaluates them, into a
+    /// texture of their size (in place when it matches), and builds the shaped pipelines the
+    /// first time. Returns whether the bind groups need the texture anew.
+    fn set_shaper(&mut self, gpu: &Gpu, shaper: Option<&lut_tools::lut::Shaper>) -> bool {
+        let Some(shaper) = shaper else {
+            self.has_shaper = false;
+            return false;
+        };
+        self.has_shaper = true;
+        if self.shaped.is_none() {
+            self.shaped = Some([true, false].map(|tetrahedral| {
+                make_pipeline(
+                    gpu,
+                    &self.module,
+                    &self.pipeline_layout,
+                    self.output_format,
+                    tetrahedral,
+                    true,
+                )
+            }));
+        }
+        let data = shaper.data();
+        let steps = data.len() - 1;
+        let per_row = steps.min(SHAPER_ROW);
+        let rows = steps.div_ceil(per_row);
+        let width = per_row as u32;
+        let height = (3 * rows) as u32;
+        let replace = self.shaper.extent.width != width || self.shaper.extent.height != height;
+        if replace {
+            self.shaper = shaper_texture(gpu, width, height);
+        }
+        let mut texels = vec![[0.0f32; 2]; per_row * 3 * rows];
+        for c in 0..3 {
+            for (k, w) in data.windows(2).enumerate() {
+                texels[(c * rows + k / per_row) * per_row + k % per_row] =
+                    [w[0][c], w[1][c] - w[0][c]];
+            }
+        }
+        gpu.queue.write_texture(
+            self.shaper.texture.as_image_copy(),
+            bytemuck::cast_slice(&texels),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(width * 8),
+                rows_per_image: Some(height),
+            },
+            self.shaper.extent,
+        );
+        replace
     }
 
     /// The size of the LUT in use, if any.
@@ -300,6 +375,10 @@ impl LutPass {
                     binding: 3,
                     resource: self.params.as_entire_binding(),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::TextureView(&self.shaper.view),
+                },
             ],
         })
     }
@@ -344,9 +423,13 @@ impl LutPass {
             timestamp_writes: timestamps,
             ..Default::default()
         });
+        let pipelines = match &self.shaped {
+            Some(shaped) if self.has_shaper => shaped,
+            _ => &self.plain,
+        };
         pass.set_pipeline(match mode {
-            LutMode::Tetrahedral => &self.tetrahedral,
-            LutMode::Trilinear => &self.trilinear,
+            LutMode::Tetrahedral => &pipelines[0],
+            LutMode::Trilinear => &pipelines[1],
         });
         pass.set_bind_group(0, bind_group, &[]);
         pass.draw(0..3, 0..1);
@@ -473,5 +556,74 @@ impl LutPass {
             result.extend_from_slice(texels);
         }
         Ok(result)
+    }
+}
+
+fn make_pipeline(
+    gpu: &Gpu,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::PipelineLayout,
+    output_format: wgpu::TextureFormat,
+    tetrahedral: bool,
+    shaper: bool,
+) -> wgpu::RenderPipeline {
+    let flag = |on: bool| if on { 1.0 } else { 0.0 };
+    let constants = [("TETRAHEDRAL", flag(tetrahedral)), ("SHAPER", flag(shaper))];
+    gpu.device
+        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(match (tetrahedral, shaper) {
+                (true, false) => "lut pass (tetrahedral)",
+                (false, false) => "lut pass (trilinear)",
+                (true, true) => "lut pass (shaper, tetrahedral)",
+                (false, true) => "lut pass (shaper, trilinear)",
+            }),
+            layout: Some(layout),
+            vertex: wgpu::VertexState {
+                module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module,
+                entry_point: Some("fs_main"),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &constants,
+                    ..Default::default()
+                },
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: output_format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            multiview_mask: None,
+            cache: None,
+        })
+}
+
+fn shaper_texture(gpu: &Gpu, width: u32, height: u32) -> ShaperTexture {
+    let extent = wgpu::Extent3d {
+        width,
+        height,
+        depth_or_array_layers: 1,
+    };
+    let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("lut shaper"),
+        size: extent,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rg32Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    ShaperTexture {
+        view: texture.create_view(&Default::default()),
+        texture,
+        extent,
     }
 }

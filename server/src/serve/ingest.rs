@@ -169,17 +169,5 @@ pub fn parse(
     let lut = format
         .read(bytes, source_name)
         .map_err(|e| ApiError::from_lut(&e))?;
-    check_for_gpu(&lut)?;
     Ok((lut, format))
-}
-
-/// What the GPU LUT pass refuses: checked before a swap so that a refused LUT never reaches the
-/// render loop.
-pub fn check_for_gpu(lut: &Lut) -> Result<(), ApiError> {
-    if lut.shaper.is_some() {
-        return Err(ApiError::invalid(
-            "the GPU LUT pass does not take LUTs with a 1D shaper yet; bake a 3D-only LUT",
-        ));
-    }
-    Ok(())
 }

@@ -52,7 +52,6 @@ fn startup_lut(args: &ServeArgs) -> Result<Current, KilnError> {
             (bake(&recipe, 33)?.lut, "recipe", Some(recipe.to_json()))
         }
     };
-    ingest::check_for_gpu(&lut).map_err(|e| KilnError::Input(e.detail))?;
     let mut meta = LutMeta::of(&lut, format, Source::Startup);
     meta.recipe = recipe.map(Arc::new);
     Ok(Current {

@@ -160,7 +160,6 @@ pub async fn put_recipe(
         let start = Instant::now();
         let baked = bake(&recipe, size).map_err(|e| ApiError::from_lut(&e))?;
         let bake_ms = start.elapsed().as_secs_f64() * 1e3;
-        ingest::check_for_gpu(&baked.lut)?;
         Ok((baked.lut, baked.warnings, bake_ms, text))
     })
     .await?;
