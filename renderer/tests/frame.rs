@@ -481,15 +481,22 @@ fn lut_only_frames_regrade_the_last_complete_frame(lut_only: LutOnlyFrames) {
 }
 
 /// LUT-only frames graded on the CPU equal the GPU's LUT pass over the same HDR frame within
-/// one code (rounding), in both modes and for LUTs of two sizes, and a scene frame after one
-/// shows the GPU's frame again.
+/// one code (rounding), in both modes, for LUTs of two sizes and one with a 1D shaper, and a
+/// scene frame after one shows the GPU's frame again.
 #[test]
 fn cpu_graded_lut_only_frames_match_the_gpu_lut_pass() {
     let mut r = scene_renderer("default", LutOnlyFrames::Cpu);
     let (a, b, c) = (preset_lut(), gdc_lut(33), gdc_lut(17));
+    let log2 = Recipe::from_json(
+        r#"{"domain": {"shaper": "log2", "max": 2.0}, "ops": [{"op": "tonemap", "preset": "uncharted2-gdc"}]}"#,
+        "log2",
+    )
+    .expect("recipe");
+    let shaped = bake(&log2, 33).expect("bake").lut;
+    assert!(shaped.shaper.is_some());
     for mode in [LutMode::Tetrahedral, LutMode::Trilinear] {
         r.set_lut_mode(mode);
-        for lut in [&b, &c] {
+        for lut in [&b, &c, &shaped] {
             // The scene frame's own LUT pass runs on the GPU.
             r.set_lut(lut).expect("lut");
             r.render().expect("frame");
