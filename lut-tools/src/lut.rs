@@ -161,6 +161,20 @@ impl Shaper {
         &self.data
     }
 
+    /// Per channel, node index per unit of input: the apply's node coordinate is
+    /// `(v - domain_min) · node_scale`.
+    pub fn node_scale(&self) -> Rgb {
+        [0, 1, 2].map(|c| (self.size() - 1) as f32 / (self.domain_max[c] - self.domain_min[c]))
+    }
+
+    /// Channel `c`'s segments as (node value, step to the next node): the apply evaluates
+    /// segment `i` at fraction `f` as `value + f · step`.
+    pub fn steps(&self, c: usize) -> impl Iterator<Item = [f32; 2]> + '_ {
+        self.data
+            .windows(2)
+            .map(move |w| [w[0][c], w[1][c] - w[0][c]])
+    }
+
     pub fn uniform_domain(&self) -> Option<(f32, f32)> {
         let (lo, hi) = (self.domain_min, self.domain_max);
         (lo.iter().all(|v| *v == lo[0]) && hi.iter().all(|v| *v == hi[0])).then_some((lo[0], hi[0]))

@@ -80,39 +80,51 @@ fn gpu_lut_pass_matches_the_cpu_apply() {
     for size in [17, 33] {
         let lut = example_lut(size);
         pass.set_lut(&gpu, &lut).expect("upload");
-        for (mode, interpolation, tolerance) in [
-            (
-                LutMode::Tetrahedral,
-                Interpolation::Tetrahedral,
-                TETRAHEDRAL_TOLERANCE,
-            ),
-            (
-                LutMode::Trilinear,
-                Interpolation::Trilinear,
-                TRILINEAR_TOLERANCE,
-            ),
-        ] {
-            let out = pass
-                .apply_image(&gpu, &pixels, WIDTH, HEIGHT, mode)
-                .expect("gpu apply");
-            let cpu = cpu_apply(&lut, &pixels, interpolation);
-            let (worst, at) = max_difference(&out, &cpu);
-            eprintln!(
-                "{size}³ {mode:?}: max |GPU − CPU| = {worst:e} on {}",
-                gpu.info.name
-            );
-            assert!(
-                worst <= tolerance,
-                "{size}³ {mode:?}: {worst:e} > {tolerance:e} at input {:?}: GPU {:?}, CPU {:?}",
-                pixels[at],
-                out[at],
-                cpu[at]
-            );
-            assert!(
-                out.iter().flatten().all(|v| v.is_finite()),
-                "no NaN or Inf reaches the frame"
-            );
-        }
+        assert_matches_cpu(&gpu, &pass, &lut, &pixels, &format!("{size}³"));
+    }
+}
+
+/// The pass with `lut` set against the CPU apply of `lut`, in both modes, within their bounds;
+/// nothing non-finite reaches the output.
+fn assert_matches_cpu(
+    gpu: &Gpu,
+    pass: &LutPass,
+    lut: &lut_tools::Lut,
+    pixels: &[[f32; 4]],
+    name: &str,
+) {
+    for (mode, interpolation, tolerance) in [
+        (
+            LutMode::Tetrahedral,
+            Interpolation::Tetrahedral,
+            TETRAHEDRAL_TOLERANCE,
+        ),
+        (
+            LutMode::Trilinear,
+            Interpolation::Trilinear,
+            TRILINEAR_TOLERANCE,
+        ),
+    ] {
+        let out = pass
+            .apply_image(gpu, pixels, WIDTH, HEIGHT, mode)
+            .expect("gpu apply");
+        let cpu = cpu_apply(lut, pixels, interpolation);
+        let (worst, at) = max_difference(&out, &cpu);
+        eprintln!(
+            "{name} {mode:?}: max |GPU − CPU| = {worst:e} on {}",
+            gpu.info.name
+        );
+        assert!(
+            worst <= tolerance,
+            "{name} {mode:?}: {worst:e} > {tolerance:e} at input {:?}: GPU {:?}, CPU {:?}",
+            pixels[at],
+            out[at],
+            cpu[at]
+        );
+        assert!(
+            out.iter().flatten().all(|v| v.is_finite()),
+            "{name} {mode:?}: no NaN or Inf reaches the frame"
+        );
     }
 }
 
@@ -197,31 +209,6 @@ fn lut_pass_with_a_shaper_matches_the_cpu_apply() {
         ("no shaper", &example_lut(17)),
     ] {
         pass.set_lut(&gpu, lut).expect("upload");
-        for (mode, interpolation, tolerance) in [
-            (
-                LutMode::Tetrahedral,
-                Interpolation::Tetrahedral,
-                TETRAHEDRAL_TOLERANCE,
-            ),
-            (
-                LutMode::Trilinear,
-                Interpolation::Trilinear,
-                TRILINEAR_TOLERANCE,
-            ),
-        ] {
-            let out = pass
-                .apply_image(&gpu, &pixels, WIDTH, HEIGHT, mode)
-                .expect("gpu apply");
-            let cpu = cpu_apply(lut, &pixels, interpolation);
-            let (worst, at) = max_difference(&out, &cpu);
-            eprintln!("{name} {mode:?}: max |GPU − CPU| = {worst:e}");
-            assert!(
-                worst <= tolerance,
-                "{name} {mode:?}: {worst:e} > {tolerance:e} at input {:?}: GPU {:?}, CPU {:?}",
-                pixels[at],
-                out[at],
-                cpu[at]
-            );
-        }
+        assert_matches_cpu(&gpu, &pass, lut, &pixels, name);
     }
 }

@@ -42,6 +42,15 @@ struct Answer {
 }
 
 impl Answer {
+    fn assert_ok(&self) {
+        assert_eq!(
+            self.status,
+            StatusCode::OK,
+            "{}",
+            String::from_utf8_lossy(&self.body)
+        );
+    }
+
     fn json(&self) -> serde_json::Value {
         serde_json::from_slice(&self.body)
             .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&self.body)))
@@ -351,12 +360,7 @@ async fn with_a_token_every_mutating_route_needs_it() {
         .body(Body::from(lut))
         .expect("request");
     let answer = send(serve::router(state.clone()), right).await;
-    assert_eq!(
-        answer.status,
-        StatusCode::OK,
-        "{}",
-        String::from_utf8_lossy(&answer.body)
-    );
+    answer.assert_ok();
     assert_eq!(answer.json()["applied"], true);
 }
 
@@ -384,12 +388,7 @@ async fn a_65_cubed_text_cube_fits_the_body_limit_and_downloads_back() {
         .body(Body::from(body))
         .expect("request");
     let answer = send(serve::router(state.clone()), request).await;
-    assert_eq!(
-        answer.status,
-        StatusCode::OK,
-        "{}",
-        String::from_utf8_lossy(&answer.body)
-    );
+    answer.assert_ok();
     let json = answer.json();
     assert_eq!(json["size"], 65);
     assert_eq!(json["format"], "cube");
@@ -417,12 +416,7 @@ async fn a_65_cubed_text_cube_fits_the_body_limit_and_downloads_back() {
         req("PUT", "/api/recipe?size=9", recipe.clone()),
     )
     .await;
-    assert_eq!(
-        answer.status,
-        StatusCode::OK,
-        "{}",
-        String::from_utf8_lossy(&answer.body)
-    );
+    answer.assert_ok();
     let json = answer.json();
     assert_eq!(json["size"], 9);
     assert!(json["bake_ms"].as_f64().is_some());
@@ -496,12 +490,7 @@ async fn a_lut_with_a_1d_shaper_is_applied() {
         req("PUT", "/api/lut?format=cube", shaper),
     )
     .await;
-    assert_eq!(
-        answer.status,
-        StatusCode::OK,
-        "{}",
-        String::from_utf8_lossy(&answer.body)
-    );
+    answer.assert_ok();
     let json = answer.json();
     assert_eq!(json["applied"], true, "{json}");
     assert_eq!(

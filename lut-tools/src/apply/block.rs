@@ -36,17 +36,10 @@ pub(super) struct ShaperTable {
 
 impl ShaperTable {
     pub(super) fn new(shaper: &Shaper) -> Self {
-        let data = shaper.data();
         Self {
-            steps: [0, 1, 2].map(|c| {
-                data.windows(2)
-                    .map(|w| [w[0][c], w[1][c] - w[0][c]])
-                    .collect()
-            }),
+            steps: [0, 1, 2].map(|c| shaper.steps(c).collect()),
             min: shaper.domain_min,
-            scale: [0, 1, 2].map(|c| {
-                (shaper.size() - 1) as f32 / (shaper.domain_max[c] - shaper.domain_min[c])
-            }),
+            scale: shaper.node_scale(),
             last: (shaper.size() - 1) as f32,
         }
     }

@@ -28,6 +28,12 @@ struct Params {
 /// Shaper steps per row of the shaper texture (a 2^17-node shaper takes 32 rows a channel).
 const SHAPER_ROW: usize = 4096;
 
+/// Steps per row and rows per channel of the shaper texture for `steps` steps.
+fn shaper_rows(steps: usize) -> (usize, usize) {
+    let per_row = steps.min(SHAPER_ROW);
+    (per_row, steps.div_ceil(per_row))
+}
+
 struct LutTexture {
     texture: wgpu::Texture,
     view: wgpu::TextureView,
@@ -242,20 +248,12 @@ impl LutPass {
         let pad = |v: [f32; 3], w: f32| [v[0], v[1], v[2], w];
         let (shaper_min, shaper_scale, shaper) = match &lut.shaper {
             Some(s) => {
-                let nodes = s.size();
-                let steps = nodes - 1;
-                let per_row = steps.min(SHAPER_ROW);
-                let scale =
-                    [0, 1, 2].map(|c| (nodes - 1) as f32 / (s.domain_max[c] - s.domain_min[c]));
+                let steps = s.size() - 1;
+                let (per_row, rows) = shaper_rows(steps);
                 (
                     pad(s.domain_min, 0.0),
-                    pad(scale, 0.0),
-                    [
-                        (nodes - 1) as f32,
-                        steps as f32,
-                        per_row as f32,
-                        steps.div_ceil(per_row) as f32,
-                    ],
+                    pad(s.node_scale(), 0.0),
+                    [steps as f32, steps as f32, per_row as f32, rows as f32],
                 )
             }
             None => ([0.0; 4], [0.0; 4], [1.0, 1.0, 1.0, 1.0]),
@@ -297,10 +295,7 @@ impl LutPass {
                 )
             }));
         }
-        let data = shaper.data();
-        let steps = data.len() - 1;
-        let per_row = steps.min(SHAPER_ROW);
-        let rows = steps.div_ceil(per_row);
+        let (per_row, rows) = shaper_rows(shaper.size() - 1);
         let width = per_row as u32;
         let height = (3 * rows) as u32;
         let replace = self.shaper.extent.width != width || self.shaper.extent.height != height;
@@ -309,9 +304,8 @@ impl LutPass {
         }
         let mut texels = vec![[0.0f32; 2]; per_row * 3 * rows];
         for c in 0..3 {
-            for (k, w) in data.windows(2).enumerate() {
-                texels[(c * rows + k / per_row) * per_row + k % per_row] =
-                    [w[0][c], w[1][c] - w[0][c]];
+            for (k, step) in shaper.steps(c).enumerate() {
+                texels[(c * rows + k / per_row) * per_row + k % per_row] = step;
             }
         }
         gpu.queue.write_texture(
