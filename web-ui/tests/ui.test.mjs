@@ -47,10 +47,21 @@ test("moving the exposure slider gives a brighter frame", async () => {
   const framesBefore = (await page.evaluate(() => window.__kiln.painted)).frame;
   const scaling = () => page.evaluate(() => getComputedStyle(document.getElementById("after")).imageRendering);
   assert.equal(await scaling(), "auto", "a settled frame scales smoothly");
+  // Record the scaling each time the stage goes live: a LUT-only frame can land before a check
+  // from here would run.
+  await page.evaluate(() => {
+    const stage = document.getElementById("stage"), after = document.getElementById("after");
+    window.__liveScaling = [];
+    new MutationObserver(() => {
+      if (stage.classList.contains("live")) window.__liveScaling.push(getComputedStyle(after).imageRendering);
+    }).observe(stage, { attributes: true, attributeFilter: ["class"] });
+  });
   await page.locator("#exposure").fill("1.5");
-  assert.equal(await scaling(), "pixelated", "while a change streams in, the cheaper scaling");
   await settle(page);
   await page.waitForFunction(() => !document.getElementById("stage").classList.contains("live"));
+  const liveScaling = await page.evaluate(() => window.__liveScaling);
+  assert.ok(liveScaling.length > 0, "the stage went live while the change streamed in");
+  assert.deepEqual(liveScaling, liveScaling.map(() => "pixelated"), "while a change streams in, the cheaper scaling");
   assert.equal(await scaling(), "auto", "smooth again once settled");
   const now = await page.evaluate(() => window.__kiln.painted);
   const brighter = luma(await canvasMean(page));
