@@ -1,12 +1,14 @@
 //! `cargo bench -p renderer --bench frame`: the built-in scenes at 960×540 and 1920×1080 on
 //! this machine's adapter. For each, the median frame time (record, submit, wait) over 15
 //! frames after a warm-up, and the median time of each pass (GPU timestamps where the adapter
-//! has them), printed as a Markdown table.
+//! has them), printed as a Markdown table. Where frames are graded on the CPU (`auto` on a
+//! software adapter), each scene also runs with the LUT pass on the GPU, for comparison; the
+//! CPU's LUT pass time includes reading the HDR frame back.
 
 use std::time::Instant;
 
 use lut_tools::{bake, Recipe};
-use renderer::{Gpu, RenderOptions, Renderer, Scene};
+use renderer::{Gpu, Grading, RenderOptions, Renderer, Scene};
 
 const FRAMES: usize = 15;
 
@@ -20,14 +22,24 @@ fn main() {
         .expect("bake")
         .lut;
     let mut header_done = false;
+    let auto_on_cpu = Grading::Auto.on_cpu(Gpu::new().expect("a GPU adapter").info.device_type);
+    let gradings: &[Grading] = if auto_on_cpu {
+        &[Grading::Cpu, Grading::Gpu]
+    } else {
+        &[Grading::Gpu]
+    };
     for (width, height) in [(960, 540), (1920, 1080)] {
-        for name in ["default", "minimal"] {
+        for (name, &grading) in ["default", "minimal"]
+            .into_iter()
+            .flat_map(|n| gradings.iter().map(move |g| (n, g)))
+        {
             let scene = Scene::load(name).expect("scene");
             let gpu = Gpu::new().expect("a GPU adapter");
             let adapter = format!("{} ({:?})", gpu.info.name, gpu.info.backend);
             let options = RenderOptions {
                 width,
                 height,
+                grading,
                 ..Default::default()
             };
             let mut r = Renderer::new(gpu, &scene, options).expect("renderer");
@@ -60,8 +72,8 @@ fn main() {
                         "CPU submit-and-wait"
                     }
                 );
-                println!("| scene | size | frame ms | per pass ms | LUT share |");
-                println!("|---|---|---|---|---|");
+                println!("| scene | size | LUT pass on | frame ms | per pass ms | LUT share |");
+                println!("|---|---|---|---|---|---|");
                 header_done = true;
             }
             let passes: Vec<(String, f64)> = r
@@ -73,7 +85,8 @@ fn main() {
             let lut_ms = passes.iter().find(|(n, _)| n == "lut").map_or(0.0, |p| p.1);
             let list: Vec<String> = passes.iter().map(|(n, t)| format!("{n} {t:.1}")).collect();
             println!(
-                "| {name} | {width}×{height} | {frame_ms:.1} | {} | {:.0}% |",
+                "| {name} | {width}×{height} | {} | {frame_ms:.1} | {} | {:.0}% |",
+                if r.grades_on_cpu() { "CPU" } else { "GPU" },
                 list.join(", "),
                 100.0 * lut_ms / frame_ms
             );

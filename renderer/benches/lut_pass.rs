@@ -9,7 +9,7 @@
 use std::time::Instant;
 
 use lut_tools::{bake, Recipe};
-use renderer::{Gpu, LutMode, LutOnlyFrames, LutPass, RenderOptions, Renderer, Scene};
+use renderer::{Gpu, Grading, LutMode, LutPass, RenderOptions, Renderer, Scene};
 
 fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
     f();
@@ -97,9 +97,9 @@ fn main() {
 
 fn lut_only_frames(a: &lut_tools::Lut, b: &lut_tools::Lut) {
     let scene = Scene::load("default").expect("scene");
-    for lut_only in [LutOnlyFrames::Gpu, LutOnlyFrames::Cpu] {
+    for grading in [Grading::Gpu, Grading::Cpu] {
         let options = RenderOptions {
-            lut_only,
+            grading,
             ..Default::default()
         };
         let gpu = Gpu::new().expect("a GPU adapter");
@@ -123,7 +123,7 @@ fn lut_only_frames(a: &lut_tools::Lut, b: &lut_tools::Lut) {
         }
         after_scene.sort_by(f64::total_cmp);
         println!(
-            "LUT-only frame 960×540 on the {lut_only:?} (swap, grade, read-back): {alone:.2} ms; first after a scene frame: {:.2} ms",
+            "LUT-only frame 960×540 on the {grading:?} (swap, grade, read-back): {alone:.2} ms; first after a scene frame: {:.2} ms",
             after_scene[after_scene.len() / 2]
         );
     }

@@ -15,7 +15,7 @@ mod sky;
 pub use features::{Feature, FeatureSet, Pass};
 pub use gpu::Gpu;
 pub use passes::lut::{LutMode, LutPass};
-pub use passes::lut_cpu::LutOnlyFrames;
+pub use passes::lut_cpu::Grading;
 pub use renderer::{PassTime, RenderOptions, Renderer};
 pub use scene::{Scene, SceneError};
 

@@ -12,7 +12,7 @@ use crate::passes::gbuffer::GBufferPass;
 use crate::passes::glass::GlassPass;
 use crate::passes::lighting::LightingPass;
 use crate::passes::lut::{LutMode, LutPass};
-use crate::passes::lut_cpu::{CpuLutPass, LutOnlyFrames};
+use crate::passes::lut_cpu::{CpuLutPass, Grading};
 use crate::passes::shadow::ShadowPass;
 use crate::passes::{DEPTH_FORMAT, FINAL_FORMAT, GBUFFER_FORMAT, HDR_FORMAT};
 use crate::scene::{Camera, Scene};
@@ -25,8 +25,8 @@ pub struct RenderOptions {
     pub lut_mode: LutMode,
     /// Features to leave out even though the scene uses them (for comparisons and tests).
     pub disabled: FeatureSet,
-    /// Where [`Renderer::render_lut_only`] grades.
-    pub lut_only: LutOnlyFrames,
+    /// Where frames are graded (the LUT pass): see [`Grading`].
+    pub grading: Grading,
 }
 
 impl Default for RenderOptions {
@@ -36,7 +36,7 @@ impl Default for RenderOptions {
             height: 540,
             lut_mode: LutMode::Tetrahedral,
             disabled: FeatureSet::default(),
-            lut_only: LutOnlyFrames::Auto,
+            grading: Grading::Auto,
         }
     }
 }
@@ -199,7 +199,8 @@ pub struct Renderer {
     front: usize,
     /// Scene frames completed: names the HDR frame in `front`.
     scene_frames: u64,
-    /// Grades LUT-only frames where the CPU does it faster than the adapter.
+    /// Grades every frame, in place of the LUT pass, where the CPU does it faster than the
+    /// adapter.
     cpu_lut: Option<CpuLutPass>,
     /// The latest final frame is `cpu_lut`'s, not the GPU target's.
     final_on_cpu: bool,
@@ -276,11 +277,12 @@ impl Renderer {
             Vec3::from(scene.sun.direction).normalize(),
             Vec3::from(scene.sun.color) * scene.sun.intensity,
         );
-        let timer = Timer::new(&gpu, passes.len());
         let cpu_lut = options
-            .lut_only
+            .grading
             .on_cpu(gpu.info.device_type)
             .then(CpuLutPass::new);
+        // The LUT pass is always last; graded on the CPU, it is timed there.
+        let timer = Timer::new(&gpu, passes.len() - usize::from(cpu_lut.is_some()));
         Ok(Self {
             gpu,
             scene: scene_data,
@@ -355,9 +357,14 @@ impl Renderer {
         Ok(())
     }
 
-    /// Whether [`Renderer::render_lut_only`] grades on the CPU.
-    pub fn lut_only_on_cpu(&self) -> bool {
+    /// Whether frames are graded on the CPU (then [`Renderer::read_final`] returns its frame).
+    pub fn grades_on_cpu(&self) -> bool {
         self.cpu_lut.is_some()
+    }
+
+    /// The passes recorded for the GPU: all but the LUT pass where the CPU grades.
+    fn gpu_passes(&self) -> usize {
+        self.passes.len() - usize::from(self.cpu_lut.is_some())
     }
 
     /// A new scene frame is complete in `back`.
@@ -505,12 +512,20 @@ impl Renderer {
         self.write_uniforms();
         let back = 1 - self.front;
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
-        for i in 0..self.passes.len() {
+        for i in 0..self.gpu_passes() {
             self.encode_pass(&mut encoder, i, false, back)?;
         }
         self.gpu.queue.submit([encoder.finish()]);
         self.wait()?;
         self.flip(back);
+        self.grade_on_cpu_if_asked()
+    }
+
+    /// The new frame's LUT pass, where the CPU grades.
+    fn grade_on_cpu_if_asked(&mut self) -> Result<(), RenderError> {
+        if self.cpu_lut.is_some() {
+            self.grade_on_cpu()?;
+        }
         Ok(())
     }
 
@@ -535,6 +550,9 @@ impl Renderer {
             between(self, lut - i - 1);
         }
         self.flip(back);
+        if self.cpu_lut.is_some() {
+            return self.grade_on_cpu();
+        }
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
         self.encode_pass(&mut encoder, lut, false, back)?;
         self.gpu.queue.submit([encoder.finish()]);
@@ -543,11 +561,11 @@ impl Renderer {
 
     /// Re-runs only the LUT pass over the last complete HDR frame: what a new LUT costs when
     /// the camera and scene have not moved. Needs a frame rendered before. Where
-    /// [`Renderer::lut_only_on_cpu`], `lut-tools` grades the read-back HDR frame instead (read
+    /// [`Renderer::grades_on_cpu`], `lut-tools` grades the read-back HDR frame instead (read
     /// back once per scene frame), and [`Renderer::read_final`] returns that.
     pub fn render_lut_only(&mut self) -> Result<(), RenderError> {
         if self.cpu_lut.is_some() {
-            return self.render_lut_only_on_cpu();
+            return self.grade_on_cpu();
         }
         let lut = self.passes.len() - 1;
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
@@ -556,7 +574,9 @@ impl Renderer {
         self.wait()
     }
 
-    fn render_lut_only_on_cpu(&mut self) -> Result<(), RenderError> {
+    /// Grades the last complete HDR frame on the CPU, reading it back first if this is its
+    /// first grade.
+    fn grade_on_cpu(&mut self) -> Result<(), RenderError> {
         let generation = self.scene_frames;
         let needs_source = self
             .cpu_lut
@@ -575,7 +595,7 @@ impl Renderer {
         let graded = self.cpu_lut.as_mut().and_then(|c| c.grade()).is_some();
         if !graded {
             return Err(RenderError::Gpu(
-                "a LUT-only frame needs a LUT and a frame rendered before".into(),
+                "grading on the CPU needs a LUT and a frame rendered before".into(),
             ));
         }
         self.final_on_cpu = true;
@@ -583,14 +603,29 @@ impl Renderer {
     }
 
     /// Renders a frame and returns each pass's GPU time: timestamp queries where the adapter
-    /// has them, otherwise each pass submitted on its own and timed on the CPU.
+    /// has them, otherwise each pass submitted on its own and timed on the CPU. The LUT pass,
+    /// where the CPU grades, is timed there (read-back included).
     pub fn render_timed(&mut self) -> Result<Vec<PassTime>, RenderError> {
+        let mut times = self.render_gpu_passes_timed()?;
+        if self.cpu_lut.is_some() {
+            let start = Instant::now();
+            self.grade_on_cpu()?;
+            times.push(PassTime {
+                name: Pass::Lut.name(),
+                ms: start.elapsed().as_secs_f64() * 1e3,
+            });
+        }
+        Ok(times)
+    }
+
+    fn render_gpu_passes_timed(&mut self) -> Result<Vec<PassTime>, RenderError> {
         self.write_uniforms();
         let back = 1 - self.front;
         self.flip(back);
+        let count = self.gpu_passes();
         if let Some(timer) = &self.timer {
             let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
-            for i in 0..self.passes.len() {
+            for i in 0..count {
                 self.encode_pass(&mut encoder, i, true, back)?;
             }
             encoder.resolve_query_set(&timer.set, 0..timer.count, &timer.resolve, 0);
@@ -612,8 +647,7 @@ impl Renderer {
                 bytemuck::cast_slice(&mapped).to_vec()
             };
             timer.readback.unmap();
-            return Ok(self
-                .passes
+            return Ok(self.passes[..count]
                 .iter()
                 .enumerate()
                 .map(|(i, p)| PassTime {
@@ -624,7 +658,7 @@ impl Renderer {
                 .collect());
         }
         let mut times = Vec::with_capacity(self.passes.len());
-        for i in 0..self.passes.len() {
+        for i in 0..count {
             let start = Instant::now();
             let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
             self.encode_pass(&mut encoder, i, false, back)?;

@@ -11,7 +11,7 @@ use glam::{Mat4, Vec3};
 use lut_tools::apply::{apply_pixels, ApplyOptions};
 use lut_tools::{bake, Interpolation, Lut, Recipe};
 use renderer::gpu_scene::camera_view_proj;
-use renderer::{Feature, FeatureSet, Gpu, LutMode, LutOnlyFrames, RenderOptions, Renderer, Scene};
+use renderer::{Feature, FeatureSet, Gpu, Grading, LutMode, RenderOptions, Renderer, Scene};
 
 const WIDTH: u32 = 320;
 const HEIGHT: u32 = 180;
@@ -39,7 +39,7 @@ fn render(scene: &Scene, disabled: FeatureSet, lut: &Lut) -> (Frame, FeatureSet)
         height: HEIGHT,
         lut_mode: LutMode::Tetrahedral,
         disabled,
-        lut_only: LutOnlyFrames::Gpu,
+        grading: Grading::Gpu,
     };
     let mut r = Renderer::new(gpu, scene, options).expect("renderer");
     r.set_lut(lut).expect("lut");
@@ -304,17 +304,17 @@ fn each_feature_changes_only_the_pixels_it_should() {
 
 /// `minimal` at the test size, no LUT set yet.
 fn minimal_renderer() -> Renderer {
-    scene_renderer("minimal", LutOnlyFrames::Auto)
+    scene_renderer("minimal", Grading::Auto)
 }
 
 /// A built-in scene at the test size, no LUT set yet, grading LUT-only frames where told.
-fn scene_renderer(name: &str, lut_only: LutOnlyFrames) -> Renderer {
+fn scene_renderer(name: &str, grading: Grading) -> Renderer {
     let scene = Scene::load(name).expect("scene");
     let gpu = Gpu::new().expect("adapter");
     let options = RenderOptions {
         width: WIDTH,
         height: HEIGHT,
-        lut_only,
+        grading,
         ..Default::default()
     };
     Renderer::new(gpu, &scene, options).expect("renderer")
@@ -419,14 +419,14 @@ fn final_vs_cpu(final_: &[[u8; 4]], hdr: &[[f32; 4]], lut: &Lut) -> f32 {
 
 #[test]
 fn a_lut_only_frame_regrades_the_last_complete_frame_even_mid_frame() {
-    for lut_only in [LutOnlyFrames::Gpu, LutOnlyFrames::Cpu] {
-        lut_only_frames_regrade_the_last_complete_frame(lut_only);
+    for grading in [Grading::Gpu, Grading::Cpu] {
+        lut_only_frames_regrade_the_last_complete_frame(grading);
     }
 }
 
-fn lut_only_frames_regrade_the_last_complete_frame(lut_only: LutOnlyFrames) {
-    let mut r = scene_renderer("minimal", lut_only);
-    assert_eq!(r.lut_only_on_cpu(), lut_only == LutOnlyFrames::Cpu);
+fn lut_only_frames_regrade_the_last_complete_frame(grading: Grading) {
+    let mut r = scene_renderer("minimal", grading);
+    assert_eq!(r.grades_on_cpu(), grading == Grading::Cpu);
     let (a, b) = (preset_lut(), gdc_lut(33));
     r.set_lut(&a).expect("lut");
     r.render().expect("frame");
@@ -438,7 +438,7 @@ fn lut_only_frames_regrade_the_last_complete_frame(lut_only: LutOnlyFrames) {
     let worst = final_vs_cpu(&r.read_final().expect("final"), &first_hdr, &b);
     assert!(
         worst <= limit,
-        "{lut_only:?}: LUT-only frame vs CPU: {worst}"
+        "{grading:?}: LUT-only frame vs CPU: {worst}"
     );
 
     // A new frame from another camera; between its passes the last complete frame (the first
@@ -463,10 +463,7 @@ fn lut_only_frames_regrade_the_last_complete_frame(lut_only: LutOnlyFrames) {
     );
     for (i, mid) in mid_frames.iter().enumerate() {
         let worst = final_vs_cpu(mid, &first_hdr, &a);
-        assert!(
-            worst <= limit,
-            "{lut_only:?}: after scene pass {i}: {worst}"
-        );
+        assert!(worst <= limit, "{grading:?}: after scene pass {i}: {worst}");
     }
     let new_hdr = r.read_hdr().expect("hdr");
     assert!(
@@ -474,18 +471,17 @@ fn lut_only_frames_regrade_the_last_complete_frame(lut_only: LutOnlyFrames) {
         "the camera move changed nothing"
     );
     let worst = final_vs_cpu(&r.read_final().expect("final"), &new_hdr, &a);
-    assert!(
-        worst <= limit,
-        "{lut_only:?}: the new frame vs CPU: {worst}"
-    );
+    assert!(worst <= limit, "{grading:?}: the new frame vs CPU: {worst}");
 }
 
-/// LUT-only frames graded on the CPU equal the GPU's LUT pass over the same HDR frame within
-/// one code (rounding), in both modes, for LUTs of two sizes and one with a 1D shaper, and a
-/// scene frame after one shows the GPU's frame again.
+/// Frames graded on the CPU equal the GPU's LUT pass over the same HDR frame within one code
+/// (rounding), scene frames and LUT-only frames, in both modes, for LUTs of two sizes and one
+/// with a 1D shaper.
 #[test]
-fn cpu_graded_lut_only_frames_match_the_gpu_lut_pass() {
-    let mut r = scene_renderer("default", LutOnlyFrames::Cpu);
+fn cpu_grading_matches_the_gpu_lut_pass() {
+    let mut on_gpu = scene_renderer("default", Grading::Gpu);
+    let mut on_cpu = scene_renderer("default", Grading::Cpu);
+    assert!(on_cpu.grades_on_cpu() && !on_gpu.grades_on_cpu());
     let (a, b, c) = (preset_lut(), gdc_lut(33), gdc_lut(17));
     let log2 = Recipe::from_json(
         r#"{"domain": {"shaper": "log2", "max": 2.0}, "ops": [{"op": "tonemap", "preset": "uncharted2-gdc"}]}"#,
@@ -494,44 +490,63 @@ fn cpu_graded_lut_only_frames_match_the_gpu_lut_pass() {
     .expect("recipe");
     let shaped = bake(&log2, 33).expect("bake").lut;
     assert!(shaped.shaper.is_some());
+    // Runs `f` on both and returns their final frames.
+    fn both(r: [&mut Renderer; 2], f: &mut dyn FnMut(&mut Renderer)) -> [Vec<[u8; 4]>; 2] {
+        r.map(|r| {
+            f(r);
+            r.read_final().expect("final")
+        })
+    }
     for mode in [LutMode::Tetrahedral, LutMode::Trilinear] {
-        r.set_lut_mode(mode);
         for lut in [&b, &c, &shaped] {
-            // The scene frame's own LUT pass runs on the GPU.
-            r.set_lut(lut).expect("lut");
-            r.render().expect("frame");
-            let gpu = r.read_final().expect("final");
-            r.set_lut(&a).expect("lut");
-            r.render_lut_only().expect("lut-only frame");
-            let other = r.read_final().expect("final");
-            assert_ne!(other, gpu, "{mode:?}: the LUT-only frame changed nothing");
-            r.set_lut(lut).expect("lut");
-            r.render_lut_only().expect("lut-only frame");
-            let cpu = r.read_final().expect("final");
-            let mut differ = 0;
-            for (g, c) in gpu.iter().zip(&cpu) {
-                for k in 0..4 {
-                    let d = g[k].abs_diff(c[k]);
-                    assert!(
-                        d <= 1,
-                        "{mode:?} {}³: GPU {g:?} vs CPU {c:?}",
-                        lut.cube.size()
-                    );
-                    differ += usize::from(d > 0);
-                }
-            }
-            // Rounding differs only where a value sits within float error of a half code.
-            assert!(
-                differ * 100 <= gpu.len() * 4,
-                "{mode:?}: {differ} channels of {} differ by a code",
-                gpu.len() * 4
-            );
-            r.render().expect("frame");
+            let label = format!("{mode:?} {}³", lut.cube.size());
+            let scene = both([&mut on_gpu, &mut on_cpu], &mut |r| {
+                r.set_lut_mode(mode);
+                r.set_lut(lut).expect("lut");
+                r.render().expect("frame");
+            });
             assert_eq!(
-                r.read_final().expect("final"),
-                gpu,
-                "{mode:?}: a scene frame after a CPU-graded one is not the GPU's"
+                on_gpu.read_hdr().expect("hdr"),
+                on_cpu.read_hdr().expect("hdr"),
+                "{label}: the two renderers drew different HDR frames"
+            );
+            assert_within_a_code(&scene, &format!("{label}, scene frame"));
+            let other = both([&mut on_gpu, &mut on_cpu], &mut |r| {
+                r.set_lut(&a).expect("lut");
+                r.render_lut_only().expect("lut-only frame");
+            });
+            assert_ne!(
+                other[1], scene[1],
+                "{label}: the LUT-only frame changed nothing"
+            );
+            assert_within_a_code(&other, &format!("{label}, LUT-only frame"));
+            let back = both([&mut on_gpu, &mut on_cpu], &mut |r| {
+                r.set_lut(lut).expect("lut");
+                r.render_lut_only().expect("lut-only frame");
+            });
+            assert_eq!(
+                back[1], scene[1],
+                "{label}: a LUT-only frame is not the scene frame's grade"
             );
         }
     }
+}
+
+/// Every channel of the CPU-graded frame `[1]` within one code of the GPU's `[0]`, and at most
+/// 1% of them off by one.
+fn assert_within_a_code([gpu, cpu]: &[Vec<[u8; 4]>; 2], label: &str) {
+    let mut differ = 0;
+    for (g, c) in gpu.iter().zip(cpu) {
+        for k in 0..4 {
+            let d = g[k].abs_diff(c[k]);
+            assert!(d <= 1, "{label}: GPU {g:?} vs CPU {c:?}");
+            differ += usize::from(d > 0);
+        }
+    }
+    // Rounding differs only where a value sits within float error of a half code.
+    assert!(
+        differ * 100 <= gpu.len() * 4,
+        "{label}: {differ} channels of {} differ by a code",
+        gpu.len() * 4
+    );
 }

@@ -1,6 +1,6 @@
 //! Latency benchmark (not a test): drives an in-process `kiln serve` over loopback.
 //!
-//!   cargo bench -p server --bench latency -- [--size 960x540] [--updates 100] [--sustain 10] [--rate 20] [--lut-only-frames auto|gpu|cpu]
+//!   cargo bench -p server --bench latency -- [--size 960x540] [--updates 100] [--sustain 10] [--rate 20] [--grading auto|gpu|cpu]
 //!
 //! 1. PUT a new LUT, wait for the reply, repeat: request → frame-with-new-LUT (server-side, from
 //!    the reply) and request → reply (client-side).
@@ -17,7 +17,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use common::{cube_bytes, request, scaled_lut, TestServer};
-use renderer::LutOnlyFrames;
+use renderer::Grading;
 use server::render::parse_size;
 use server::serve::ingest::lut_id;
 use server::serve::ServeArgs;
@@ -61,7 +61,7 @@ fn main() {
 
     let mut args = ServeArgs::local(size);
     args.watch = Some(watched.clone());
-    args.lut_only_frames = arg("--lut-only-frames", LutOnlyFrames::Auto);
+    args.grading = arg("--grading", Grading::Auto);
     let server = TestServer::start(args);
     println!("kiln serve at {size_text} on {}", server.addr);
 

@@ -3,7 +3,7 @@
 //! rate (the mean of 5 s before and 5 s after the load), and every request that did not
 //! succeed.
 //!
-//!   cargo bench -p server --bench load -- [--size 960x540] [--duration 30] [--pullers 16] [--pushers 4] [--push-rate 5] [--pull next|latest] [--lut-only-frames auto|gpu|cpu]
+//!   cargo bench -p server --bench load -- [--size 960x540] [--duration 30] [--pullers 16] [--pushers 4] [--push-rate 5] [--pull next|latest] [--grading auto|gpu|cpu]
 //!
 //! Pullers alternate PNG and JPEG. `--pull next` (the default): each asks for every new frame
 //! (`/api/frame/next?after=N`, a long poll), as a viewer does. `--pull latest`: each asks
@@ -19,7 +19,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use common::{cube_bytes, scaled_lut, try_request, TestServer};
-use renderer::LutOnlyFrames;
+use renderer::Grading;
 use server::render::parse_size;
 use server::serve::ServeArgs;
 
@@ -62,7 +62,7 @@ fn main() {
         "--pull next|latest, not {pull}"
     );
     let mut args = ServeArgs::local(size);
-    args.lut_only_frames = arg("--lut-only-frames", LutOnlyFrames::Auto);
+    args.grading = arg("--grading", Grading::Auto);
     let server = TestServer::start(args);
     println!("kiln serve at {size_text} on {}", server.addr);
     let bodies: Arc<Vec<Vec<u8>>> = Arc::new(
@@ -188,7 +188,7 @@ fn main() {
     );
     println!(
         "  LUT-only frames graded on the {}: {} in the run, p50 {} ms",
-        after["lut_only_grading"].as_str().unwrap_or("?"),
+        after["grading"].as_str().unwrap_or("?"),
         after["lut_only_frames"].as_u64().unwrap_or(0)
             - before["lut_only_frames"].as_u64().unwrap_or(0),
         after["lut_only_ms"]["p50"]

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use lut_tools::image_io::{write_image, RgbImage};
 use lut_tools::{bake, formats, Lut, Recipe};
-use renderer::{Feature, FeatureSet, Gpu, LutMode, LutOnlyFrames, RenderOptions, Renderer, Scene};
+use renderer::{Feature, FeatureSet, Gpu, Grading, LutMode, RenderOptions, Renderer, Scene};
 use serde::Serialize;
 
 use crate::KilnError;
@@ -43,6 +43,10 @@ pub struct RenderArgs {
     /// A JSON report: adapter, passes, features, frame and per-pass times.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Where the LUT pass runs: `auto` grades on the CPU on a software adapter (lavapipe),
+    /// where lut-tools' apply costs half the rasteriser's LUT pass, and on the GPU otherwise.
+    #[arg(long, default_value = "auto")]
+    grading: Grading,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -86,6 +90,9 @@ struct Report {
     /// Median per-pass GPU time.
     pass_ms: Vec<PassMs>,
     pass_timing: &'static str,
+    /// Where the LUT pass ran: `gpu`, or `cpu` (its time is then wall time on the CPU,
+    /// reading the HDR frame back included).
+    grading: &'static str,
 }
 
 #[derive(Serialize)]
@@ -137,7 +144,7 @@ pub fn run(args: &RenderArgs) -> Result<(), KilnError> {
             Interp::Trilinear => LutMode::Trilinear,
         },
         disabled,
-        lut_only: LutOnlyFrames::Auto,
+        grading: args.grading,
     };
     let mut renderer = Renderer::new(gpu, &scene, options)?;
     renderer.set_lut(&lut)?;
@@ -196,6 +203,11 @@ pub fn run(args: &RenderArgs) -> Result<(), KilnError> {
                 "gpu-timestamps"
             } else {
                 "cpu-submit-wait"
+            },
+            grading: if renderer.grades_on_cpu() {
+                "cpu"
+            } else {
+                "gpu"
             },
         };
         let text =

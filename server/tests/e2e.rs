@@ -11,7 +11,7 @@ use std::time::Duration;
 use common::{
     cube_bytes, final_vs_cpu, final_vs_cpu_with, request, scaled_lut, TestServer, FRAME_TOLERANCE,
 };
-use renderer::LutOnlyFrames;
+use renderer::Grading;
 use server::serve::ingest::lut_id;
 
 #[test]
@@ -143,16 +143,16 @@ fn the_camera_moves_and_shutdown_ends_event_streams() {
 
 #[test]
 fn a_lut_with_the_camera_unmoved_reruns_only_the_lut_pass() {
-    for (lut_only, grading) in [(LutOnlyFrames::Gpu, "gpu"), (LutOnlyFrames::Cpu, "cpu")] {
-        lut_only_frame_with_the_camera_unmoved(lut_only, grading);
+    for (grading, name) in [(Grading::Gpu, "gpu"), (Grading::Cpu, "cpu")] {
+        lut_only_frame_with_the_camera_unmoved(grading, name);
     }
 }
 
-fn lut_only_frame_with_the_camera_unmoved(lut_only: LutOnlyFrames, grading: &str) {
+fn lut_only_frame_with_the_camera_unmoved(grading: Grading, name: &str) {
     // One scene frame a second: a PUT lands between two of them.
     let mut args = TestServer::small();
     args.fps = 1;
-    args.lut_only_frames = lut_only;
+    args.grading = grading;
     let server = TestServer::start(args);
     let mut events = server.events();
     assert!(events.wait_for("frame", Duration::from_secs(10)).is_some());
@@ -169,7 +169,7 @@ fn lut_only_frame_with_the_camera_unmoved(lut_only: LutOnlyFrames, grading: &str
         stats["lut_only_frames"].as_u64().is_some_and(|n| n >= 1),
         "{stats}"
     );
-    assert_eq!(stats["lut_only_grading"], grading, "{stats}");
+    assert_eq!(stats["grading"], name, "{stats}");
     assert!(
         stats["lut_only_ms"]["p50"]
             .as_f64()
@@ -179,7 +179,7 @@ fn lut_only_frame_with_the_camera_unmoved(lut_only: LutOnlyFrames, grading: &str
     // The LUT-only frame is the same as a full render with that LUT.
     let (worst, frame_lut) = final_vs_cpu(&server, &lut);
     assert_eq!(frame_lut, lut_id(&lut));
-    assert!(worst <= FRAME_TOLERANCE, "{grading}: {worst}");
+    assert!(worst <= FRAME_TOLERANCE, "{name}: {worst}");
 }
 
 #[test]

@@ -31,7 +31,16 @@ fn render_writes_the_frame_the_hdr_frame_and_a_report() {
     run_ok(
         kiln()
             .args([
-                "render", "--scene", "minimal", "--size", "160x90", "--frames", "2", "-o",
+                "render",
+                "--scene",
+                "minimal",
+                "--size",
+                "160x90",
+                "--frames",
+                "2",
+                "--grading",
+                "cpu",
+                "-o",
             ])
             .arg(&png)
             .arg("--hdr")
@@ -63,10 +72,18 @@ fn render_writes_the_frame_the_hdr_frame_and_a_report() {
     assert!(passes
         .iter()
         .all(|p| p["ms"].as_f64().is_some_and(|t| t >= 0.0)));
+    // Graded on the CPU, the LUT pass is timed there, and takes some time.
+    assert_eq!(report["grading"], "cpu");
+    assert_eq!(passes[3]["name"], "lut");
+    assert!(
+        passes[3]["ms"].as_f64().is_some_and(|t| t > 0.0),
+        "{report}"
+    );
 }
 
 /// The GL backend (the fallback where Vulkan is missing) renders `default` as Vulkan does: it
 /// lights sky and surfaces in one draw, because GL cannot sample a depth buffer it also tests.
+/// Both run the LUT shader (`--grading gpu`), which GL compiles from its own translation.
 #[test]
 fn the_gl_backend_renders_the_same_frame() {
     let dir = tempfile::tempdir().expect("tmp");
@@ -77,7 +94,15 @@ fn the_gl_backend_renders_the_same_frame() {
             kiln()
                 .env("WGPU_BACKEND", backend)
                 .args([
-                    "render", "--scene", "default", "--size", "160x90", "--frames", "1",
+                    "render",
+                    "--scene",
+                    "default",
+                    "--size",
+                    "160x90",
+                    "--frames",
+                    "1",
+                    "--grading",
+                    "gpu",
                 ])
                 .arg("-o")
                 .arg(&png)
@@ -85,6 +110,7 @@ fn the_gl_backend_renders_the_same_frame() {
                 .arg(&report),
         );
         let report = read_json(&report);
+        assert_eq!(report["grading"], "gpu");
         let frame = lut_tools::image_io::read_image(&png).expect("png");
         (report["adapter"]["backend"].clone(), frame.pixels)
     };
@@ -144,9 +170,9 @@ fn bad_input_is_refused_with_exit_2() {
     std::fs::write(&lut, "LUT_3D_SIZE 2\n0 0 0\n").expect("write");
     let e = refusal(&["render", "--lut", lut.to_str().expect("utf-8"), "-o", png]);
     assert!(e.contains("bad.cube"), "{e}");
-    let e = refusal(&["serve", "--lut-only-frames", "fpga"]);
+    let e = refusal(&["serve", "--grading", "fpga"]);
     assert!(
-        e.contains("--lut-only-frames") && e.contains("auto, gpu or cpu"),
+        e.contains("--grading") && e.contains("auto, gpu or cpu"),
         "{e}"
     );
 }

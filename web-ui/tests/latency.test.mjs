@@ -17,8 +17,8 @@ const FPS = process.env.KILN_UI_LATENCY_FPS ?? "30"; // kiln serve's default
 const RENDER = process.env.KILN_UI_LATENCY_RENDER ?? "on-change";
 // How frames travel: the page's default on loopback (raw RGBA), or KILN_UI_FRAMES=jpeg.
 const FRAMES = process.env.KILN_UI_FRAMES;
-// Where LUT-only frames are graded (kiln serve --lut-only-frames): auto, gpu or cpu.
-const LUT_ONLY = process.env.KILN_UI_LUT_ONLY ?? "auto";
+// Where frames are graded (kiln serve --grading): auto, gpu or cpu.
+const GRADING = process.env.KILN_UI_GRADING ?? "auto";
 let server, browser;
 
 after(async () => {
@@ -28,7 +28,7 @@ after(async () => {
 const pct = (sorted, p) => sorted[Math.min(sorted.length - 1, Math.ceil((p / 100) * sorted.length) - 1)];
 
 test(`slider → painted frame at ${SIZE}: p50 and p99 over a ${STEPS}-step drag`, async () => {
-  server = await startServer({ size: SIZE, args: ["--fps", FPS, "--render", RENDER, "--lut-only-frames", LUT_ONLY] });
+  server = await startServer({ size: SIZE, args: ["--fps", FPS, "--render", RENDER, "--grading", GRADING] });
   browser = await launch();
   const { page, errors } = await openPage(browser, FRAMES ? `${server.url}/?frames=${FRAMES}` : server.url);
   await settle(page);

@@ -1,10 +1,11 @@
-//! The LUT pass on the CPU, for LUT-only frames (a new LUT over the last complete HDR frame)
-//! on a software adapter. There the "GPU" is these same cores running the LUT shader through a
-//! rasteriser, and `lut-tools`' SIMD apply of the read-back HDR frame costs a fraction of that.
+//! The LUT pass on the CPU, for every frame on a software adapter. There the "GPU" is these
+//! same cores running the LUT shader through a rasteriser, and `lut-tools`' SIMD apply of the
+//! read-back HDR frame costs about half of that (`cargo bench -p renderer --bench frame`).
 //! The result is the GPU pass's within one 8-bit code (`renderer/tests/frame.rs`).
 //!
-//! The HDR frame is read back and sRGB-encoded once per scene frame; each LUT-only frame after
-//! that only samples and quantises.
+//! A scene frame's HDR frame is read back and sRGB-encoded once, after its scene passes; each
+//! LUT-only frame (a new LUT over the last complete HDR frame) after that only samples and
+//! quantises.
 
 use lut_tools::apply::{Interpolation, Sampler};
 use lut_tools::color::srgb;
@@ -13,9 +14,9 @@ use rayon::prelude::*;
 
 use super::lut::LutMode;
 
-/// Where LUT-only frames are graded.
+/// Where frames are graded: the LUT stage of scene frames and of LUT-only frames.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum LutOnlyFrames {
+pub enum Grading {
     /// On the CPU where the adapter is a software rasteriser (`wgpu::DeviceType::Cpu`, such as
     /// lavapipe), on the GPU otherwise.
     #[default]
@@ -24,8 +25,8 @@ pub enum LutOnlyFrames {
     Cpu,
 }
 
-impl LutOnlyFrames {
-    /// Whether LUT-only frames go to the CPU on an adapter of this type.
+impl Grading {
+    /// Whether frames are graded on the CPU on an adapter of this type.
     pub fn on_cpu(self, device: wgpu::DeviceType) -> bool {
         match self {
             Self::Auto => device == wgpu::DeviceType::Cpu,
@@ -35,7 +36,7 @@ impl LutOnlyFrames {
     }
 }
 
-impl std::str::FromStr for LutOnlyFrames {
+impl std::str::FromStr for Grading {
     type Err = String;
 
     fn from_str(text: &str) -> Result<Self, String> {

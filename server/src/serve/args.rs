@@ -5,7 +5,7 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 
 use clap::Args;
-use renderer::LutOnlyFrames;
+use renderer::Grading;
 
 use crate::render::parse_size;
 use crate::KilnError;
@@ -56,11 +56,11 @@ pub struct ServeArgs {
     /// Quiet time after a watched file's last change before it is read, in milliseconds.
     #[arg(long, default_value_t = 15)]
     pub debounce_ms: u64,
-    /// Where a LUT-only frame (a new LUT, the camera unmoved) is graded: `auto` takes the CPU
-    /// on a software adapter such as lavapipe, where lut-tools' apply is several times
-    /// cheaper than the rasteriser's LUT pass, and the GPU otherwise.
+    /// Where frames are graded (the LUT stage of scene frames and LUT-only frames): `auto`
+    /// takes the CPU on a software adapter such as lavapipe, where lut-tools' apply costs a
+    /// fraction of the rasteriser's LUT pass, and the GPU otherwise.
     #[arg(long, default_value = "auto")]
-    pub lut_only_frames: LutOnlyFrames,
+    pub grading: Grading,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -86,7 +86,7 @@ impl ServeArgs {
             web_ui: None,
             watch_timeout_ms: 700,
             debounce_ms: 15,
-            lut_only_frames: LutOnlyFrames::Auto,
+            grading: Grading::Auto,
         }
     }
 

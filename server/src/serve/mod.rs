@@ -74,7 +74,7 @@ pub fn build_state(args: &ServeArgs) -> Result<AppState, KilnError> {
             size: args.size,
             fps: args.fps,
             continuous: args.render == args::RenderMode::Continuous,
-            lut_only: args.lut_only_frames,
+            grading: args.grading,
         },
         live.clone(),
     )?;

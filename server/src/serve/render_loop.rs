@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use lut_tools::Lut;
 use renderer::scene::Camera;
-use renderer::{FeatureSet, Gpu, LutMode, LutOnlyFrames, RenderOptions, Renderer, Scene};
+use renderer::{FeatureSet, Gpu, Grading, LutMode, RenderOptions, Renderer, Scene};
 use tokio::sync::{oneshot, watch};
 
 use super::events::Event;
@@ -101,8 +101,8 @@ pub struct Engine {
     thread: Mutex<Option<JoinHandle<()>>>,
     live: Arc<Live>,
     pub size: (u32, u32),
-    /// LUT-only frames are graded on the CPU (see `renderer::LutOnlyFrames`).
-    pub lut_only_on_cpu: bool,
+    /// Frames are graded on the CPU (see `renderer::Grading`).
+    pub grades_on_cpu: bool,
 }
 
 pub struct EngineConfig {
@@ -111,7 +111,7 @@ pub struct EngineConfig {
     pub fps: u32,
     /// Render the scene at `fps` all the time; otherwise only when the camera moves.
     pub continuous: bool,
-    pub lut_only: LutOnlyFrames,
+    pub grading: Grading,
 }
 
 impl Engine {
@@ -134,7 +134,7 @@ impl Engine {
                         return;
                     }
                 };
-                let _ = ready_tx.send(Ok((renderer.camera(), renderer.lut_only_on_cpu())));
+                let _ = ready_tx.send(Ok((renderer.camera(), renderer.grades_on_cpu())));
                 run(
                     &mut renderer,
                     &thread_inbox,
@@ -145,7 +145,7 @@ impl Engine {
                 );
             })
             .map_err(|e| KilnError::Gpu(format!("could not start the render thread: {e}")))?;
-        let (camera, lut_only_on_cpu) = ready_rx
+        let (camera, grades_on_cpu) = ready_rx
             .recv()
             .map_err(|_| KilnError::Gpu("the render thread died while starting".into()))??;
         Ok((
@@ -155,7 +155,7 @@ impl Engine {
                 thread: Mutex::new(Some(thread)),
                 live,
                 size,
-                lut_only_on_cpu,
+                grades_on_cpu,
             },
             camera,
         ))
@@ -267,7 +267,7 @@ fn make_renderer(config: &EngineConfig, live: &Live) -> Result<Renderer, KilnErr
         height: config.size.1,
         lut_mode: LutMode::Tetrahedral,
         disabled: FeatureSet::default(),
-        lut_only: config.lut_only,
+        grading: config.grading,
     };
     let mut renderer = Renderer::new(gpu, &config.scene, options)?;
     let lut = live.current().lut;

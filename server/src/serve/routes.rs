@@ -390,7 +390,7 @@ pub struct StatsResponse {
     pub lut_frame: u64,
     pub watch: Option<String>,
     /// Where LUT-only frames are graded: `cpu` or `gpu`.
-    pub lut_only_grading: &'static str,
+    pub grading: &'static str,
 }
 
 pub async fn get_stats(State(state): State<AppState>) -> Json<StatsResponse> {
@@ -401,7 +401,7 @@ pub async fn get_stats(State(state): State<AppState>) -> Json<StatsResponse> {
         lut: current.meta,
         lut_frame: current.frame,
         watch: state.config.watch.as_ref().map(|p| p.display().to_string()),
-        lut_only_grading: if state.engine.lut_only_on_cpu {
+        grading: if state.engine.grades_on_cpu {
             "cpu"
         } else {
             "gpu"
