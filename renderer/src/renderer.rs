@@ -348,11 +348,11 @@ impl Renderer {
     }
 
     /// Swaps in a new LUT between frames (same size: in place; new size: new texture and bind
-    /// group).
+    /// group). Where the CPU grades, the GPU never sees it.
     pub fn set_lut(&mut self, lut: &Lut) -> Result<(), RenderError> {
-        self.lut.set_lut(&self.gpu, lut)?;
-        if let Some(cpu) = &mut self.cpu_lut {
-            cpu.set_lut(lut);
+        match &mut self.cpu_lut {
+            Some(cpu) => cpu.set_lut(lut),
+            None => self.lut.set_lut(&self.gpu, lut)?,
         }
         Ok(())
     }
