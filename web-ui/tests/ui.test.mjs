@@ -56,22 +56,26 @@ test("moving the exposure slider gives a brighter frame", async () => {
       if (stage.classList.contains("live")) window.__liveScaling.push(getComputedStyle(after).imageRendering);
     }).observe(stage, { attributes: true, attributeFilter: ["class"] });
   });
-  await page.locator("#exposure").fill("1.5");
-  await settle(page);
-  await page.waitForFunction(() => !document.getElementById("stage").classList.contains("live"));
-  const liveScaling = await page.evaluate(() => window.__liveScaling);
-  assert.ok(liveScaling.length > 0, "the stage went live while the change streamed in");
-  assert.deepEqual(liveScaling, liveScaling.map(() => "pixelated"), "while a change streams in, the cheaper scaling");
-  assert.equal(await scaling(), "auto", "smooth again once settled");
-  const now = await page.evaluate(() => window.__kiln.painted);
-  const brighter = luma(await canvasMean(page));
-  assert.ok(now.frame > framesBefore, "a new frame was painted");
-  assert.ok(brighter > before + 10, `brighter: ${before.toFixed(1)} → ${brighter.toFixed(1)}`);
-  assert.equal(await page.textContent("#st-lut"), now.lut);
-  assert.equal(await page.textContent("#st-source"), "(UI)");
-  await shot("02-exposure");
-  await page.click("#reset-grade");
-  await settle(page);
+  try {
+    await page.locator("#exposure").fill("1.5");
+    await settle(page);
+    await page.waitForFunction(() => !document.getElementById("stage").classList.contains("live"));
+    const liveScaling = await page.evaluate(() => window.__liveScaling);
+    assert.ok(liveScaling.length > 0, "the stage went live while the change streamed in");
+    assert.deepEqual(liveScaling, liveScaling.map(() => "pixelated"), "while a change streams in, the cheaper scaling");
+    assert.equal(await scaling(), "auto", "smooth again once settled");
+    const now = await page.evaluate(() => window.__kiln.painted);
+    const brighter = luma(await canvasMean(page));
+    assert.ok(now.frame > framesBefore, "a new frame was painted");
+    assert.ok(brighter > before + 10, `brighter: ${before.toFixed(1)} → ${brighter.toFixed(1)}`);
+    assert.equal(await page.textContent("#st-lut"), now.lut);
+    assert.equal(await page.textContent("#st-source"), "(UI)");
+    await shot("02-exposure");
+  } finally {
+    // The tests share one page: leave it as found even when an assertion fails.
+    await page.click("#reset-grade");
+    await settle(page);
+  }
 });
 
 test("picking a preset gives the frame the server renders for that recipe", async () => {
@@ -102,25 +106,29 @@ test("picking a preset gives the frame the server renders for that recipe", asyn
 
 test("an invalid curve parameter shows the error and sends nothing", async () => {
   let puts = putCount();
-  await page.locator("#tm-toe_denominator-n").fill("0");
-  await page.waitForSelector("#tonemap-error:not([hidden])");
-  assert.match(await page.textContent("#tonemap-error"), /toe_denominator.*must not be 0/);
-  await page.waitForTimeout(500);
-  assert.equal(puts.get(), 0, "no recipe was sent for F = 0");
-  puts.stop();
-  await page.locator("#tm-toe_denominator-n").fill("0.3");
-  await settle(page);
-  puts = putCount();
-  await page.locator("#tm-toe_strength-n").fill("-1");
-  assert.match(await page.textContent("#tonemap-error"), /pole/);
-  assert.equal(await page.getAttribute("#tm-toe_strength-n", "aria-invalid"), "true", "the edited field is marked");
-  assert.equal(await page.getAttribute("#tm-shoulder_strength-n", "aria-invalid"), "true", "the field lut-tools names is marked");
-  await shot("05-invalid");
-  await page.waitForTimeout(500);
-  assert.equal(puts.get(), 0, "no recipe was sent for a pole");
-  puts.stop();
-  await page.locator("#tm-toe_strength-n").fill("0.2");
-  await settle(page);
+  try {
+    await page.locator("#tm-toe_denominator-n").fill("0");
+    await page.waitForSelector("#tonemap-error:not([hidden])");
+    assert.match(await page.textContent("#tonemap-error"), /toe_denominator.*must not be 0/);
+    await page.waitForTimeout(500);
+    assert.equal(puts.get(), 0, "no recipe was sent for F = 0");
+    puts.stop();
+    await page.locator("#tm-toe_denominator-n").fill("0.3");
+    await settle(page);
+    puts = putCount();
+    await page.locator("#tm-toe_strength-n").fill("-1");
+    assert.match(await page.textContent("#tonemap-error"), /pole/);
+    assert.equal(await page.getAttribute("#tm-toe_strength-n", "aria-invalid"), "true", "the edited field is marked");
+    assert.equal(await page.getAttribute("#tm-shoulder_strength-n", "aria-invalid"), "true", "the field lut-tools names is marked");
+    await shot("05-invalid");
+    await page.waitForTimeout(500);
+    assert.equal(puts.get(), 0, "no recipe was sent for a pole");
+  } finally {
+    puts.stop();
+    await page.locator("#tm-toe_denominator-n").fill("0.3");
+    await page.locator("#tm-toe_strength-n").fill("0.2");
+    await settle(page);
+  }
   assert.equal(await page.isHidden("#tonemap-error"), true);
 });
 
@@ -129,14 +137,17 @@ test("a recipe the server refuses (422) is shown in the status bar", async () =>
   // The page would never send this; swap the body on the way so that the server's own check runs.
   const bad = JSON.stringify({ ops: [{ op: "tonemap", preset: "uncharted2-blog", toe_denominator: 0 }] });
   await page.route(isRecipe, async (route) => route.fulfill({ response: await route.fetch({ postData: bad }) }));
-  await page.locator("#exposure").fill("0.25");
-  await page.waitForFunction(() => /422/.test(document.getElementById("st-error").textContent)).catch(async (e) => {
-    throw new Error(`${e.message}; status bar: ${await page.textContent("#status")}`);
-  });
-  assert.match(await page.textContent("#st-error"), /toe_denominator/);
-  await page.unroute(isRecipe);
-  await page.locator("#exposure").fill("0");
-  await settle(page);
+  try {
+    await page.locator("#exposure").fill("0.25");
+    await page.waitForFunction(() => /422/.test(document.getElementById("st-error").textContent)).catch(async (e) => {
+      throw new Error(`${e.message}; status bar: ${await page.textContent("#status")}`);
+    });
+    assert.match(await page.textContent("#st-error"), /toe_denominator/);
+  } finally {
+    await page.unroute(isRecipe);
+    await page.locator("#exposure").fill("0");
+    await settle(page);
+  }
   assert.equal(await page.textContent("#st-error"), "");
 });
 
@@ -167,11 +178,14 @@ test("a recipe's white balance survives the page's next change", async () => {
 
 test("switching the interpolation re-renders the frame with it", async () => {
   const painted = await page.evaluate(() => window.__kiln.painted.frame);
-  await page.selectOption("#interp", "trilinear");
-  await page.waitForFunction((old) => window.__kiln.painted.frame > old, painted, { timeout: 10_000 });
-  const settings = await (await fetch(`${server.url}/api/settings`)).json();
-  assert.equal(settings.interpolation, "trilinear");
-  await page.selectOption("#interp", "tetrahedral");
+  try {
+    await page.selectOption("#interp", "trilinear");
+    await page.waitForFunction((old) => window.__kiln.painted.frame > old, painted, { timeout: 10_000 });
+    const settings = await (await fetch(`${server.url}/api/settings`)).json();
+    assert.equal(settings.interpolation, "trilinear");
+  } finally {
+    await page.selectOption("#interp", "tetrahedral");
+  }
   await page.waitForFunction(async (url) => (await (await fetch(url)).json()).interpolation === "tetrahedral", `${server.url}/api/settings`, { timeout: 10_000 });
   await settle(page);
 });
