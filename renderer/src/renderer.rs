@@ -187,7 +187,8 @@ pub struct Renderer {
     gbuffer: GBufferPass,
     lighting: LightingPass,
     glass: Option<GlassPass>,
-    lut: LutPass,
+    /// The WGSL LUT pass; none where the CPU grades.
+    lut: Option<LutPass>,
     lut_mode: LutMode,
     camera: Camera,
     sun: (Vec3, Vec3),
@@ -250,8 +251,12 @@ impl Renderer {
             glass.bind(&gpu, &scene_data, &targets.scene_copy_view);
             glass
         });
-        let mut lut = LutPass::new(&gpu, FINAL_FORMAT);
-        lut.set_inputs(&gpu, &[&targets.hdr_views[0], &targets.hdr_views[1]]);
+        let grades_on_cpu = options.grading.on_cpu(gpu.info.device_type);
+        let lut = (!grades_on_cpu).then(|| {
+            let mut lut = LutPass::new(&gpu, FINAL_FORMAT);
+            lut.set_inputs(&gpu, &[&targets.hdr_views[0], &targets.hdr_views[1]]);
+            lut
+        });
         let validation = pollster::block_on(validation.pop());
         if let Some(e) = validation.or(pollster::block_on(internal.pop())) {
             return Err(RenderError::Gpu(format!(
@@ -277,10 +282,7 @@ impl Renderer {
             Vec3::from(scene.sun.direction).normalize(),
             Vec3::from(scene.sun.color) * scene.sun.intensity,
         );
-        let cpu_lut = options
-            .grading
-            .on_cpu(gpu.info.device_type)
-            .then(CpuLutPass::new);
+        let cpu_lut = grades_on_cpu.then(CpuLutPass::new);
         // The LUT pass is always last; graded on the CPU, it is timed there.
         let timer = Timer::new(&gpu, passes.len() - usize::from(cpu_lut.is_some()));
         Ok(Self {
@@ -350,9 +352,11 @@ impl Renderer {
     /// Swaps in a new LUT between frames (same size: in place; new size: new texture and bind
     /// group). Where the CPU grades, the GPU never sees it.
     pub fn set_lut(&mut self, lut: &Lut) -> Result<(), RenderError> {
-        match &mut self.cpu_lut {
-            Some(cpu) => cpu.set_lut(lut),
-            None => self.lut.set_lut(&self.gpu, lut)?,
+        if let Some(cpu) = &mut self.cpu_lut {
+            cpu.set_lut(lut);
+        }
+        if let Some(pass) = &mut self.lut {
+            pass.set_lut(&self.gpu, lut)?;
         }
         Ok(())
     }
@@ -488,10 +492,16 @@ impl Renderer {
                     );
                 }
             }
-            Pass::Lut => {
-                self.lut
-                    .encode_bound(encoder, hdr, &targets.final_view, self.lut_mode, t)?
-            }
+            Pass::Lut => match &self.lut {
+                Some(pass) => {
+                    pass.encode_bound(encoder, hdr, &targets.final_view, self.lut_mode, t)?
+                }
+                None => {
+                    return Err(RenderError::Gpu(
+                        "the LUT pass runs on the CPU here, not the GPU".into(),
+                    ))
+                }
+            },
         }
         Ok(())
     }
