@@ -1,6 +1,7 @@
 //! A frame, end to end: the passes the scene needs, recorded into one command buffer, with
 //! per-pass GPU timing and readbacks of the final, HDR and material-index images.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use glam::{Mat4, Vec3};
@@ -741,10 +742,11 @@ impl Renderer {
         })
     }
 
-    /// The final display-sRGB frame, RGBA8, row-major.
-    pub fn read_final(&self) -> Result<Vec<[u8; 4]>, RenderError> {
+    /// The final display-sRGB frame, RGBA8, row-major. Where the CPU grades, the frame itself,
+    /// shared rather than copied.
+    pub fn read_final(&self) -> Result<Arc<Vec<[u8; 4]>>, RenderError> {
         if let Some(cpu) = self.cpu_lut.as_ref().filter(|_| self.final_on_cpu) {
-            return Ok(cpu.final_frame().to_vec());
+            return Ok(cpu.final_frame());
         }
         let width = self.width as usize;
         self.map_texture(&self.targets.final_, 4, |mapped, row| {
@@ -752,7 +754,7 @@ impl Renderer {
             for line in mapped.chunks(row).take(self.height as usize) {
                 out.extend_from_slice(bytemuck::cast_slice(&line[..4 * width]));
             }
-            out
+            Arc::new(out)
         })
     }
 

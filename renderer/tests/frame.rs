@@ -6,6 +6,7 @@
 //! Goldens are re-blessed only on request: `KILN_BLESS=1 cargo test -p renderer --test frame`.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use glam::{Mat4, Vec3};
 use lut_tools::apply::{apply_pixels, ApplyOptions};
@@ -27,7 +28,7 @@ fn preset_lut() -> Lut {
 }
 
 struct Frame {
-    final_: Vec<[u8; 4]>,
+    final_: Arc<Vec<[u8; 4]>>,
     hdr: Vec<[f32; 4]>,
     ids: Vec<u8>,
 }
@@ -491,7 +492,7 @@ fn cpu_grading_matches_the_gpu_lut_pass() {
     let shaped = bake(&log2, 33).expect("bake").lut;
     assert!(shaped.shaper.is_some());
     // Runs `f` on both and returns their final frames.
-    fn both(r: [&mut Renderer; 2], f: &mut dyn FnMut(&mut Renderer)) -> [Vec<[u8; 4]>; 2] {
+    fn both(r: [&mut Renderer; 2], f: &mut dyn FnMut(&mut Renderer)) -> [Arc<Vec<[u8; 4]>>; 2] {
         r.map(|r| {
             f(r);
             r.read_final().expect("final")
@@ -534,9 +535,9 @@ fn cpu_grading_matches_the_gpu_lut_pass() {
 
 /// Every channel of the CPU-graded frame `[1]` within one code of the GPU's `[0]`, and at most
 /// 1% of them off by one.
-fn assert_within_a_code([gpu, cpu]: &[Vec<[u8; 4]>; 2], label: &str) {
+fn assert_within_a_code([gpu, cpu]: &[Arc<Vec<[u8; 4]>>; 2], label: &str) {
     let mut differ = 0;
-    for (g, c) in gpu.iter().zip(cpu) {
+    for (g, c) in gpu.iter().zip(cpu.iter()) {
         for k in 0..4 {
             let d = g[k].abs_diff(c[k]);
             assert!(d <= 1, "{label}: GPU {g:?} vs CPU {c:?}");

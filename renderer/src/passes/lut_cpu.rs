@@ -7,6 +7,8 @@
 //! LUT-only frame (a new LUT over the last complete HDR frame) after that only samples and
 //! quantises.
 
+use std::sync::Arc;
+
 use lut_tools::apply::{Interpolation, Sampler};
 use lut_tools::color::srgb;
 use lut_tools::lut::{Lut, Rgb};
@@ -63,7 +65,7 @@ struct Source {
 pub struct CpuLutPass {
     lut: Option<Lut>,
     mode: LutMode,
-    /// Built on the first LUT-only frame after a LUT or mode change.
+    /// Built on the first grade after a LUT or mode change.
     sampler: Option<Sampler>,
     /// Half-float bits → the extended sRGB encode the shader applies (NaN stays NaN, so the
     /// sampler sends it to the domain minimum, as the shader does).
@@ -71,8 +73,13 @@ pub struct CpuLutPass {
     /// Half-float bits → unorm8, as the Rgba8Unorm target stores the shader's alpha.
     alpha: Vec<u8>,
     source: Option<Source>,
-    final_: Vec<[u8; 4]>,
+    /// Graded frames, the last one latest, shared with their readers. A buffer no reader holds
+    /// any more is graded into again, so a frame costs no 2 MB allocation and no copy.
+    finals: Vec<Arc<Vec<[u8; 4]>>>,
 }
+
+/// Graded frames kept for reuse; past that, a buffer that readers still hold is left to them.
+const KEPT_FINALS: usize = 4;
 
 impl Default for CpuLutPass {
     fn default() -> Self {
@@ -90,7 +97,7 @@ impl CpuLutPass {
             encode: halves().map(encode_like_the_shader).collect(),
             alpha: halves().map(to_unorm8).collect(),
             source: None,
-            final_: Vec::new(),
+            finals: Vec::new(),
         }
     }
 
@@ -141,9 +148,9 @@ impl CpuLutPass {
         self.source = Some(source);
     }
 
-    /// Grades the source frame through the LUT into RGBA8, as the GPU pass writes its target.
-    /// `None` before a LUT and a source are set.
-    pub fn grade(&mut self) -> Option<&[[u8; 4]]> {
+    /// Grades the source frame through the LUT into RGBA8, as the GPU pass writes its target,
+    /// and returns it. `None` before a LUT and a source are set.
+    pub fn grade(&mut self) -> Option<Arc<Vec<[u8; 4]>>> {
         let lut = self.lut.as_ref()?;
         let source = self.source.as_ref()?;
         let mode = self.mode;
@@ -155,9 +162,14 @@ impl CpuLutPass {
             Sampler::new(lut, interpolation)
         });
         let sampler = &*sampler;
-        self.final_.resize(source.rgb.len(), [0; 4]);
-        self.final_
-            .par_chunks_mut(CHUNK)
+        // Only this thread hands out clones, so a buffer held by nobody else stays so.
+        let mut buffer = match self.finals.iter().position(|f| Arc::strong_count(f) == 1) {
+            Some(i) => self.finals.swap_remove(i),
+            None => Arc::default(),
+        };
+        let out = Arc::make_mut(&mut buffer);
+        out.resize(source.rgb.len(), [0; 4]);
+        out.par_chunks_mut(CHUNK)
             .zip(source.rgb.par_chunks(CHUNK))
             .zip(source.alpha.par_chunks(CHUNK))
             .for_each_init(
@@ -169,12 +181,16 @@ impl CpuLutPass {
                     quantise(out, work, alpha);
                 },
             );
-        Some(&self.final_)
+        if self.finals.len() >= KEPT_FINALS {
+            self.finals.remove(0);
+        }
+        self.finals.push(buffer.clone());
+        Some(buffer)
     }
 
-    /// The last graded frame.
-    pub fn final_frame(&self) -> &[[u8; 4]] {
-        &self.final_
+    /// The last graded frame (empty before the first).
+    pub fn final_frame(&self) -> Arc<Vec<[u8; 4]>> {
+        self.finals.last().cloned().unwrap_or_default()
     }
 }
 
@@ -264,8 +280,8 @@ mod tests {
         }
         pass.set_source(1, &bytes, 1024, 100);
         assert!(pass.has_source(1) && !pass.has_source(2));
-        let graded = pass.grade().expect("graded").to_vec();
-        for (t, g) in texels.iter().zip(&graded) {
+        let graded = pass.grade().expect("graded");
+        for (t, g) in texels.iter().zip(graded.iter()) {
             for c in 0..3 {
                 let expected = srgb::encode_f32(half::f16::from_bits(t[c]).to_f32());
                 assert!(
@@ -275,5 +291,43 @@ mod tests {
             }
             assert_eq!(g[3], 255);
         }
+    }
+
+    /// A frame a reader still holds is never graded over; one nobody holds is reused.
+    #[test]
+    fn a_held_frame_is_kept_and_a_released_one_reused() {
+        let mut pass = CpuLutPass::new();
+        let identity = lut_tools::lut::Cube::identity(2, [0.0; 3], [1.0; 3]).expect("identity");
+        pass.set_lut(&Lut::new(identity));
+        let half_bits = |v: f32| half::f16::from_f32(v).to_bits().to_le_bytes();
+        let texel = |v: f32| {
+            [v, v, v, 1.0]
+                .iter()
+                .flat_map(|&c| half_bits(c))
+                .collect::<Vec<u8>>()
+        };
+        pass.set_source(1, &texel(0.25), 8, 1);
+        let held = pass.grade().expect("graded");
+        let first = held[0];
+        pass.set_source(2, &texel(1.0), 8, 1);
+        let second = pass.grade().expect("graded");
+        assert_eq!(held[0], first, "the held frame changed");
+        assert_ne!(second[0], first);
+        assert!(!Arc::ptr_eq(&held, &second));
+        assert!(Arc::ptr_eq(&pass.final_frame(), &second));
+        let released = Arc::as_ptr(&held);
+        drop(held);
+        drop(second);
+        let third = pass.grade().expect("graded");
+        assert!(
+            pass.finals.iter().any(|f| Arc::as_ptr(f) == released)
+                || Arc::as_ptr(&third) == released,
+            "the released buffer was dropped instead of kept"
+        );
+        assert!(
+            pass.finals.len() <= 2,
+            "{} buffers for two frames",
+            pass.finals.len()
+        );
     }
 }

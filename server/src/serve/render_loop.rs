@@ -45,7 +45,8 @@ pub enum Stage {
 
 #[derive(Debug)]
 pub enum Pixels {
-    Final(Vec<[u8; 4]>),
+    /// Shared with the renderer where it grades on the CPU.
+    Final(Arc<Vec<[u8; 4]>>),
     Hdr(Vec<[f32; 4]>),
 }
 

@@ -50,7 +50,7 @@ pub async fn get_frame_before(
             .map(|p| [code(p[0]), code(p[1]), code(p[2]), 255])
             .collect();
         let snapshot = Snapshot {
-            pixels: std::sync::Arc::new(Pixels::Final(display)),
+            pixels: std::sync::Arc::new(Pixels::Final(std::sync::Arc::new(display))),
             ..hdr
         };
         frames::encode(&snapshot, encoding)
