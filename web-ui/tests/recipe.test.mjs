@@ -1,15 +1,16 @@
 // The page's recipe maths (web-ui/recipe.js) against lut-tools itself: `lut bake` of the same
 // recipes, lattice point by lattice point, and the same verdicts on invalid parameters.
-import { test } from "node:test";
+import { test, after } from "node:test";
 import assert from "node:assert/strict";
 import { execFileSync } from "node:child_process";
-import { mkdtempSync, readFileSync, writeFileSync } from "node:fs";
+import { mkdtempSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import os from "node:os";
 import path from "node:path";
 import { ROOT } from "./harness.mjs";
 import { compileRecipe, presetNames, hableCurve, hableCheck, HABLE_PRESETS } from "../recipe.js";
 
 const dir = mkdtempSync(path.join(os.tmpdir(), "kiln-recipe-"));
+after(() => rmSync(dir, { recursive: true, force: true }));
 const LUT = path.join(ROOT, "target/release/lut");
 
 function bake(recipe, size) {

@@ -2,7 +2,7 @@
 // 480×270. Screenshots of the main states go to out/web-ui/.
 import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
-import { mkdtempSync, writeFileSync } from "node:fs";
+import { mkdtempSync, rmSync, writeFileSync } from "node:fs";
 import os from "node:os";
 import path from "node:path";
 import { startServer, launch, openPage, settle, canvasMean, diffAgainst, luma, ARTIFACTS } from "./harness.mjs";
@@ -28,7 +28,12 @@ before(async () => {
 });
 
 after(async () => {
-  try { if (browser) await browser.close(); } finally { if (server) await server.stop(); }
+  try {
+    if (browser) await browser.close();
+  } finally {
+    if (server) await server.stop();
+    rmSync(dir, { recursive: true, force: true });
+  }
 });
 
 test("the page loads with no console errors, every control labelled", async () => {
