@@ -529,11 +529,7 @@ impl Renderer {
         self.gpu.queue.submit([encoder.finish()]);
         self.wait()?;
         self.flip(back);
-        self.grade_on_cpu_if_asked()
-    }
-
-    /// The new frame's LUT pass, where the CPU grades.
-    fn grade_on_cpu_if_asked(&mut self) -> Result<(), RenderError> {
+        // The new frame's LUT pass, where the CPU grades.
         if self.cpu_lut.is_some() {
             self.grade_on_cpu()?;
         }

@@ -178,9 +178,10 @@ fn encode_pool() -> Option<&'static rayon::ThreadPool> {
 }
 
 /// Linux's `SCHED_IDLE` where it can be had: the thread runs only on a core nothing else
-/// wants, and a waking render or rasteriser thread takes the core back at once. Under the
-/// load test that kept 6–12% more of the frame rate than nice 19, which still takes a share
-/// of a busy core. Elsewhere, or if that fails, nice 19.
+/// wants, and a waking render or rasteriser thread takes the core back at once, where nice 19
+/// still takes a share of a busy core (the load test lost 6–15% of its frame rate against
+/// 18–20% at nice 19 in one stretch, and the same in a slower one). Elsewhere, or if that
+/// fails, nice 19.
 fn lower_this_threads_priority() {
     #[cfg(target_os = "linux")]
     {
