@@ -6,7 +6,7 @@
 //! calls that keep the loop scalar. These use only f64 arithmetic and 64-bit integer shifts and
 //! masks (no integer↔float conversions, which AVX2 lacks for 64-bit lanes):
 //! - `ln`: `x = 2^e·m` with `m` in [√½, √2); `ln m = 2·atanh(f)`, `f = (m−1)/(m+1)`, as the odd
-//!   series `2f(1 + f²/3 + f⁴/5 + …)` to `f²³` (|f| ≤ 0.172: the next term is below 1e-19).
+//!   series `2f + f·(Lg1·f² + … + Lg7·f¹⁴)` with fdlibm's minimax coefficients (|f| ≤ 0.172).
 //! - Both series are summed by Estrin's scheme (at most 16 terms).
 //! - `exp`: `y = k·ln2 + r` with `|r| ≤ ln2/2` (Cody–Waite split of ln 2); `e^r` by its Taylor
 //!   series to `r¹⁴`; `2^k` put together in the exponent bits.
@@ -21,16 +21,17 @@ const ROUNDER: f64 = 1.5 * TWO_52;
 const MANTISSA: u64 = 0x000f_ffff_ffff_ffff;
 const ONE_BITS: u64 = 0x3ff0_0000_0000_0000;
 
-/// `1/(2k+1)`: the atanh series.
-const LN_SERIES: [f64; 12] = {
-    let mut c = [0.0; 12];
-    let mut k = 0;
-    while k < 12 {
-        c[k] = 1.0 / (2 * k + 1) as f64;
-        k += 1;
-    }
-    c
-};
+/// The atanh series past its first term, as fdlibm's `e_log.c` fits it (Lg1..Lg7, a minimax
+/// polynomial in `f²` for `|f| ≤ 0.1716`, error below 2^-58.45): `ln m = 2f + f·Σ Lgₖ·f²ᵏ`.
+const LN_SERIES: [f64; 7] = [
+    6.666_666_666_666_735e-1,
+    3.999_999_999_940_942e-1,
+    2.857_142_874_366_239e-1,
+    2.222_219_843_214_978_4e-1,
+    1.818_357_216_161_805e-1,
+    1.531_383_769_920_937_3e-1,
+    1.479_819_860_511_658_6e-1,
+];
 
 /// `1/n!`: the exp series.
 const EXP_SERIES: [f64; 15] = {
@@ -81,8 +82,8 @@ pub fn ln(x: f64) -> f64 {
     let e = biased - 1023.0 + select(high, 1.0, 0.0) - select(tiny, 54.0, 0.0);
     let f = (m - 1.0) / (m + 1.0);
     let s = f * f;
-    let series = estrin(&LN_SERIES, s);
-    e * LN2_HI + (2.0 * f * series + e * LN2_LO)
+    let tail = s * estrin(&LN_SERIES, s);
+    e * LN2_HI + (f * (2.0 + tail) + e * LN2_LO)
 }
 
 /// `e^y`, for `y` clamped to [−708, 709] (results below 1e-307 come out as about 1e-308).

@@ -100,6 +100,42 @@ pub fn guard_entries(
     Ok(())
 }
 
+/// A data line of exactly three finite numbers separated by ASCII blanks, parsed without
+/// tokenizing it first; `None` for anything else (comments, blank lines, errors, non-ASCII
+/// space), which the strict path [`parse_floats`] then reads or rejects with its message.
+/// Whatever this accepts, `parse_floats` accepts with the same bits (both round correctly).
+pub fn fast_triple(line: &[u8]) -> Option<Rgb> {
+    triple_prefix(line).and_then(|(v, rest)| rest.is_empty().then_some(v))
+}
+
+/// Three finite numbers and the blanks after them at the start of `text`, and what follows.
+fn triple_prefix(text: &[u8]) -> Option<(Rgb, &[u8])> {
+    fn blank(b: u8) -> bool {
+        matches!(b, b' ' | b'\t' | b'\r' | b'\x0C')
+    }
+    fn skip_blanks(mut s: &[u8]) -> &[u8] {
+        while let [b, tail @ ..] = s {
+            if !blank(*b) {
+                break;
+            }
+            s = tail;
+        }
+        s
+    }
+    let mut rest = text;
+    let mut out = [0.0f32; 3];
+    for slot in &mut out {
+        rest = skip_blanks(rest);
+        let (v, used) = fast_float2::parse_partial::<f32, _>(rest).ok()?;
+        rest = &rest[used..];
+        if !v.is_finite() || rest.first().is_some_and(|b| !blank(*b) && *b != b'\n') {
+            return None;
+        }
+        *slot = v;
+    }
+    Some((out, skip_blanks(rest)))
+}
+
 /// Reads `count` lines of three numbers starting at `lines`; returns them and the last line seen.
 pub fn read_triples<'a>(
     lines: &mut impl Iterator<Item = (usize, &'a str)>,
@@ -118,7 +154,10 @@ pub fn read_triples<'a>(
                 ),
             ));
         };
-        out.push(parse_floats::<3>(text, line, what)?);
+        out.push(match fast_triple(text.as_bytes()) {
+            Some(v) => v,
+            None => parse_floats::<3>(text, line, what)?,
+        });
         last_line = line;
     }
     Ok((out, last_line))
@@ -171,12 +210,34 @@ pub fn parse_triple_lines(
         .map(|range| {
             let chunk = &data[range.clone()];
             let mut out = Vec::with_capacity(chunk.len() / 16);
-            for (i, line) in chunk.lines().enumerate() {
-                let line = line.trim();
+            // Line by line without splitting first: a line of three numbers is parsed where it
+            // stands, and any other line goes through the strict path.
+            let mut rest = chunk.as_bytes();
+            let mut i = 0;
+            while !rest.is_empty() {
+                if let Some((v, after)) = triple_prefix(rest) {
+                    if let Some(tail) = after
+                        .strip_prefix(b"\n")
+                        .or(after.is_empty().then_some(after))
+                    {
+                        out.push(v);
+                        rest = tail;
+                        i += 1;
+                        continue;
+                    }
+                }
+                let start = chunk.len() - rest.len();
+                let end = rest
+                    .iter()
+                    .position(|b| *b == b'\n')
+                    .map_or(chunk.len(), |n| start + n);
+                rest = chunk.as_bytes().get(end + 1..).unwrap_or_default();
+                let line = chunk[start..end].trim();
+                i += 1;
                 if line.is_empty() || line.starts_with('#') {
                     continue;
                 }
-                out.push(parse_floats::<3>(line, i, what).map_err(|e| (range.start, e))?);
+                out.push(parse_floats::<3>(line, i - 1, what).map_err(|e| (range.start, e))?);
             }
             Ok(out)
         })
@@ -196,4 +257,92 @@ pub fn parse_triple_lines(
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Tokens at the edges of what either parser accepts, as well as plain numbers.
+    fn token() -> impl Strategy<Value = String> {
+        prop_oneof![
+            any::<f32>().prop_map(|v| v.to_string()),
+            any::<f32>().prop_map(|v| format!("{v:e}")),
+            "[-+]?[0-9]{0,12}(\\.[0-9]{0,12})?([eE][-+]?[0-9]{0,3})?",
+            prop::sample::select(vec![
+                "inf",
+                "-infinity",
+                "NaN",
+                "1e39",
+                "1e-46",
+                ".",
+                "-",
+                "1e",
+                "0x1",
+                "1_0",
+                "#",
+                "1,5",
+                "\u{a0}",
+                "1.e5",
+                "٣",
+            ])
+            .prop_map(String::from),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+        #[test]
+        fn the_fast_path_agrees_with_the_strict_one(
+            tokens in prop::collection::vec(token(), 0..5),
+            blanks in prop::collection::vec(prop::sample::select(vec![" ", "\t", "  ", "\r", "\u{b}", "\u{c}"]), 5),
+        ) {
+            let mut line = String::new();
+            for (t, b) in tokens.iter().zip(&blanks) {
+                line.push_str(b);
+                line.push_str(t);
+            }
+            if let Some(fast) = fast_triple(line.as_bytes()) {
+                let strict = parse_floats::<3>(line.trim(), 1, "entry");
+                prop_assert!(strict.is_ok(), "{line:?}: {strict:?}");
+                prop_assert_eq!(fast.map(f32::to_bits), strict.expect("ok").map(f32::to_bits));
+            }
+        }
+    }
+
+    #[test]
+    fn the_fast_path_takes_plain_data_lines_and_nothing_else() {
+        for line in [
+            "0.13396248 0 0.10608233",
+            "  1 -2.5e-3\t1e2\r",
+            "+.5 5. 0.000001",
+        ] {
+            let strict = parse_floats::<3>(line.trim(), 1, "entry").expect("valid");
+            assert_eq!(fast_triple(line.as_bytes()), Some(strict), "{line}");
+        }
+        for line in [
+            "", "# 1 2 3", "1 2", "1 2 3 4", "1 2 nan", "1 2 1e39", "1 2 3 #",
+        ] {
+            assert_eq!(fast_triple(line.as_bytes()), None, "{line}");
+        }
+    }
+
+    #[test]
+    fn data_lines_parse_around_comments_blank_lines_and_crlf() {
+        let text = "1 2 3\r\n# note\n\n  4\t5 6  \n\u{a0}7 8 9\n1e-3 .5 -0\n";
+        let values = parse_triple_lines(text, 0, 1, "entry").expect("valid");
+        assert_eq!(
+            values,
+            [
+                [1.0, 2.0, 3.0],
+                [4.0, 5.0, 6.0],
+                [7.0, 8.0, 9.0],
+                [1e-3, 0.5, -0.0]
+            ]
+        );
+        let bad = "1 2 3\n# note\n4 5\n";
+        let e = parse_triple_lines(bad, 0, 10, "entry").expect_err("two numbers");
+        assert_eq!(e.line, Some(12), "{e:?}");
+    }
 }
