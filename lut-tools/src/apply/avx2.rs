@@ -14,7 +14,8 @@
 //! portable kernel, so the shaped values are the portable kernel's to the bit.
 //!
 //! Gathers are not used: on CPUs with the Gather Data Sampling mitigation they are microcoded
-//! and slower than separate loads. The table holds three floats per entry (a 65³ cube is 3.3 MB
+//! and slower than separate loads, and on a Zen 3, which has none, a kernel that gathered the
+//! entries channel by channel still ran at half this one's speed with the table in L1. The table holds three floats per entry (a 65³ cube is 3.3 MB
 //! instead of 4.4 MB, so more of it stays in L2); a 4-lane load of the last entry reads one
 //! padding float.
 //!
@@ -26,6 +27,10 @@ use std::arch::x86_64::*;
 use super::block::ShaperTable;
 use super::simd::{run_padded, PaddedCube, ENTRY};
 use crate::lut::{Cube, Rgb, Shaper};
+
+/// How far ahead of pass 1 the image is prefetched, in floats (128 pixels, 1.5 KB). On a Zen 3
+/// the hardware prefetchers alone left a 33³ apply 15% slower.
+const PREFETCH_AHEAD: usize = 384;
 
 pub struct Avx2Tetrahedral {
     shaper: Option<ShaperTable>,
@@ -133,6 +138,8 @@ impl Avx2Tetrahedral {
             for (g, group) in block.iter().enumerate() {
                 let flat = group.as_flattened();
                 debug_assert_eq!(flat.len(), 24);
+                // The pixels a block ahead. A prefetch never faults, even past the image's end.
+                _mm_prefetch::<_MM_HINT_T0>(flat.as_ptr().wrapping_add(PREFETCH_AHEAD).cast());
                 // SAFETY: `flat` holds exactly 24 floats (a group of eight pixels).
                 #[allow(unsafe_code)]
                 let (a, b, c) = unsafe {
