@@ -2,7 +2,7 @@
 //! per-pass GPU timing and readbacks of the final, HDR and material-index images.
 
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use glam::{Mat4, Vec3};
 use lut_tools::Lut;
@@ -44,6 +44,9 @@ impl Default for RenderOptions {
 
 /// Largest frame side accepted.
 pub const MAX_SIZE: u32 = 8192;
+/// How often [`Renderer::render_interleaved`] looks for a LUT while a scene pass runs, where
+/// the CPU grades.
+pub const MID_PASS_POLL: Duration = Duration::from_millis(2);
 
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct PassTime {
@@ -542,6 +545,11 @@ impl Renderer {
     /// the LUT pass finishes the new frame with the LUT in use by then. `between` gets the
     /// number of scene passes still to run: after the last (0), the frame's own LUT pass is
     /// next, and a LUT set then is shown as soon as a LUT-only frame would show it.
+    ///
+    /// Where [`Renderer::grades_on_cpu`], a LUT-only frame needs nothing from the GPU, so
+    /// `between` is also called every [`MID_PASS_POLL`] while a scene pass runs, with that
+    /// pass counted as still to run: a LUT then waits for none of the passes (on lavapipe the
+    /// G-buffer pass alone can take 60 ms).
     pub fn render_interleaved(
         &mut self,
         mut between: impl FnMut(&mut Self, usize),
@@ -553,6 +561,11 @@ impl Renderer {
             let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
             self.encode_pass(&mut encoder, i, false, back)?;
             self.gpu.queue.submit([encoder.finish()]);
+            if self.cpu_lut.is_some() {
+                while !self.done_within(MID_PASS_POLL)? {
+                    between(self, lut - i);
+                }
+            }
             self.wait()?;
             between(self, lut - i - 1);
         }
@@ -564,6 +577,19 @@ impl Renderer {
         self.encode_pass(&mut encoder, lut, false, back)?;
         self.gpu.queue.submit([encoder.finish()]);
         self.wait()
+    }
+
+    /// Waits up to `timeout` for the work submitted so far; `false` if it is still running.
+    fn done_within(&self, timeout: Duration) -> Result<bool, RenderError> {
+        let wait = wgpu::PollType::Wait {
+            submission_index: None,
+            timeout: Some(timeout),
+        };
+        match self.gpu.device.poll(wait) {
+            Ok(_) => Ok(true),
+            Err(wgpu::PollError::Timeout) => Ok(false),
+            Err(e) => Err(RenderError::Gpu(e.to_string())),
+        }
     }
 
     /// Re-runs only the LUT pass over the last complete HDR frame: what a new LUT costs when

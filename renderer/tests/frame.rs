@@ -456,12 +456,25 @@ fn lut_only_frames_regrade_the_last_complete_frame(grading: Grading) {
         passes_left.push(left);
     })
     .expect("frame");
-    assert_eq!(mid_frames.len(), r.passes().len() - 1);
-    assert_eq!(
-        passes_left,
-        (0..mid_frames.len()).rev().collect::<Vec<_>>(),
-        "scene passes left after each"
+    // After each scene pass, and where the CPU grades also while one runs (that pass counted
+    // as left): never increasing, every count from the first pass's down to 0.
+    let scene_passes = r.passes().len() - 1;
+    assert!(
+        passes_left.windows(2).all(|w| w[0] >= w[1]),
+        "{passes_left:?}"
     );
+    let mut counts = passes_left.clone();
+    counts.dedup();
+    let after_each: Vec<usize> = (0..scene_passes).rev().collect();
+    if grading == Grading::Cpu {
+        let while_the_first_ran = counts[0] == scene_passes && counts[1..] == after_each[..];
+        assert!(
+            counts == after_each || while_the_first_ran,
+            "{passes_left:?}"
+        );
+    } else {
+        assert_eq!(passes_left, after_each, "scene passes left after each");
+    }
     for (i, mid) in mid_frames.iter().enumerate() {
         let worst = final_vs_cpu(mid, &first_hdr, &a);
         assert!(worst <= limit, "{grading:?}: after scene pass {i}: {worst}");
