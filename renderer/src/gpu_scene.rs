@@ -45,6 +45,24 @@ struct MaterialData {
     flags: [u32; 4],
 }
 
+/// One draw's material, as the G-buffer pass reads it: a uniform at a dynamic offset, so that a
+/// software rasteriser loads it once per draw instead of gathering it per fragment from a
+/// storage buffer by the object index (on lavapipe on a Zen 3 those gathers were two thirds of
+/// the G-buffer pass). Must match `DrawMaterial` in `shaders/passes/gbuffer.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct DrawMaterial {
+    material: MaterialData,
+    /// x: the material index.
+    index: [u32; 4],
+}
+
+/// Bytes from one object's [`DrawMaterial`] to the next: the dynamic-offset alignment every
+/// adapter accepts.
+pub const DRAW_MATERIAL_STRIDE: u32 = 256;
+pub const DRAW_MATERIAL_SIZE: u64 = std::mem::size_of::<DrawMaterial>() as u64;
+const _: () = assert!(DRAW_MATERIAL_SIZE <= DRAW_MATERIAL_STRIDE as u64);
+
 // Must match common.wgsl.
 const FLAG_BAKED: u32 = 1;
 const FLAG_DETAIL: u32 = 2;
@@ -79,6 +97,8 @@ pub struct GpuScene {
     pub indices: wgpu::Buffer,
     pub objects: wgpu::Buffer,
     pub materials: wgpu::Buffer,
+    /// Each object's [`DrawMaterial`], [`DRAW_MATERIAL_STRIDE`] apart, by object index.
+    pub draw_materials: wgpu::Buffer,
     pub frame: wgpu::Buffer,
     pub sky_view: wgpu::TextureView,
     pub sky_sampler: wgpu::Sampler,
@@ -150,6 +170,18 @@ impl GpuScene {
             size(a).total_cmp(&size(b))
         });
         let materials: Vec<MaterialData> = scene.materials.values().map(material_data).collect();
+        let mut draw_materials = vec![0u8; objects.len().max(1) * DRAW_MATERIAL_STRIDE as usize];
+        for (slot, object) in draw_materials
+            .chunks_exact_mut(DRAW_MATERIAL_STRIDE as usize)
+            .zip(&objects)
+        {
+            let index = object.info[0];
+            let entry = DrawMaterial {
+                material: materials[index as usize],
+                index: [index, 0, 0, 0],
+            };
+            slot[..DRAW_MATERIAL_SIZE as usize].copy_from_slice(bytemuck::bytes_of(&entry));
+        }
 
         let buffer = |label, contents: &[u8], usage| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -171,6 +203,11 @@ impl GpuScene {
         );
         let objects = buffer("objects", bytemuck::cast_slice(&objects), storage);
         let materials = buffer("materials", bytemuck::cast_slice(&materials), storage);
+        let draw_materials = buffer(
+            "draw materials",
+            &draw_materials,
+            wgpu::BufferUsages::UNIFORM,
+        );
         let frame = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("frame uniforms"),
             size: std::mem::size_of::<FrameUniforms>() as u64,
@@ -232,6 +269,7 @@ impl GpuScene {
             indices,
             objects,
             materials,
+            draw_materials,
             frame,
             sky_view: sky_texture.create_view(&Default::default()),
             sky_sampler,
@@ -239,6 +277,11 @@ impl GpuScene {
             sky_sh: model.irradiance_sh(),
             draws,
         })
+    }
+
+    /// Where `draw`'s [`DrawMaterial`] starts in `draw_materials`.
+    pub fn draw_material_offset(draw: &Draw) -> u32 {
+        draw.object * DRAW_MATERIAL_STRIDE
     }
 
     pub fn has(&self, kind: DrawKind) -> bool {

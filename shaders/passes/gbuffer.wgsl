@@ -8,7 +8,15 @@
 
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<storage, read> objects: array<ObjectData>;
-@group(0) @binding(2) var<storage, read> materials: array<MaterialData>;
+
+// The draw's material: a uniform at a per-draw offset, read once per draw rather than gathered
+// per fragment by object index (which a software rasteriser pays for in every pixel).
+struct DrawMaterial {
+    material: MaterialData,
+    // x: the material index.
+    index: vec4<u32>,
+};
+@group(1) @binding(0) var<uniform> draw: DrawMaterial;
 
 // A material's inputs at one point, before packing.
 struct MaterialSample {
@@ -29,8 +37,8 @@ fn vs_main(v: VertexIn) -> VertexOut {
 
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<u32> {
-    let index = objects[in.object].info.x;
-    let m = materials[index];
+    let index = draw.index.x;
+    let m = draw.material;
     var vertex_normal = normalize(in.world_normal);
     if (!front) {
         vertex_normal = -vertex_normal;

@@ -2,26 +2,29 @@
 //! `shaders/passes/gbuffer.wgsl`).
 
 use super::*;
-use crate::gpu_scene::{DrawKind, GpuScene};
+use crate::gpu_scene::{DrawKind, GpuScene, DRAW_MATERIAL_SIZE};
 
 pub struct GBufferPass {
     pipeline: wgpu::RenderPipeline,
     bind_group: wgpu::BindGroup,
+    /// The draw's material, at [`GpuScene::draw_material_offset`].
+    draw_group: wgpu::BindGroup,
 }
 
 impl GBufferPass {
     pub fn new(gpu: &Gpu, scene: &GpuScene, features: FeatureSet) -> Self {
         let module = shader(gpu, Program::GBuffer, features);
-        let layout0 = layout(
+        let layout0 = layout(gpu, "gbuffer", &[uniform_entry(0), storage_entry(1)]);
+        let layout1 = layout(
             gpu,
-            "gbuffer",
-            &[uniform_entry(0), storage_entry(1), storage_entry(2)],
+            "gbuffer draw",
+            &[dynamic_uniform_entry(0, DRAW_MATERIAL_SIZE)],
         );
         let pipeline = pipeline(
             gpu,
             PipelineSpec {
                 label: "gbuffer",
-                layouts: &[&layout0],
+                layouts: &[&layout0, &layout1],
                 module: &module,
                 meshes: true,
                 cull: Some(wgpu::Face::Back),
@@ -36,12 +39,22 @@ impl GBufferPass {
             &[
                 scene.frame.as_entire_binding(),
                 scene.objects.as_entire_binding(),
-                scene.materials.as_entire_binding(),
             ],
+        );
+        let draw_group = super::bind_group(
+            gpu,
+            "gbuffer draw",
+            &layout1,
+            &[wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                buffer: &scene.draw_materials,
+                offset: 0,
+                size: wgpu::BufferSize::new(DRAW_MATERIAL_SIZE),
+            })],
         );
         Self {
             pipeline,
             bind_group,
+            draw_group,
         }
     }
 
@@ -70,6 +83,12 @@ impl GBufferPass {
         });
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &self.bind_group, &[]);
-        scene.draw(&mut pass, |d| d.kind == DrawKind::Opaque, |_, _| {});
+        scene.draw(
+            &mut pass,
+            |d| d.kind == DrawKind::Opaque,
+            |pass, d| {
+                pass.set_bind_group(1, &self.draw_group, &[GpuScene::draw_material_offset(d)]);
+            },
+        );
     }
 }
