@@ -55,6 +55,10 @@ struct DrawMaterial {
     material: MaterialData,
     /// x: the material index.
     index: [u32; 4],
+    /// x: the material's ambient occlusion, also `material.base[3]`. Read from here: on
+    /// lavapipe (Mesa 22.3, Zen 3) reading `base.w` in the G-buffer shader made the pass take
+    /// twice as long (50 against 22 ms at 960×540), while any other field cost nothing.
+    occlusion: [f32; 4],
 }
 
 /// Bytes from one object's [`DrawMaterial`] to the next: the dynamic-offset alignment every
@@ -176,9 +180,11 @@ impl GpuScene {
             .zip(&objects)
         {
             let index = object.info[0];
+            let material = materials[index as usize];
             let entry = DrawMaterial {
-                material: materials[index as usize],
+                material,
                 index: [index, 0, 0, 0],
+                occlusion: [material.base[3], 0.0, 0.0, 0.0],
             };
             slot[..DRAW_MATERIAL_SIZE as usize].copy_from_slice(bytemuck::bytes_of(&entry));
         }

@@ -15,6 +15,9 @@ struct DrawMaterial {
     material: MaterialData,
     // x: the material index.
     index: vec4<u32>,
+    // x: the material's ambient occlusion (also material.base.a, which lavapipe reads slowly
+    // here: see gpu_scene.rs).
+    occlusion: vec4<f32>,
 };
 @group(1) @binding(0) var<uniform> draw: DrawMaterial;
 
@@ -49,7 +52,7 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     s.roughness = m.surface.x;
     s.specular = m.surface.y;
     s.metalness = m.surface.z;
-    s.ao = m.base.a * detail.ao;
+    s.ao = draw.occlusion.x * detail.ao;
     s.vertex_normal = vertex_normal;
     s.normal_strength = m.detail.y;
     s = apply_wetness(s, m, in.world_position, detail.height);
