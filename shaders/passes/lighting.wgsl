@@ -32,7 +32,10 @@ fn shade_surface(position: vec4<f32>, depth: f32) -> vec3<f32> {
     let packed = textureLoad(gbuffer, pixel, 0);
     let base_ao = unpack4x8unorm(packed.x);
     let surface = unpack4x8unorm(packed.w);
-    let m = materials[packed.w >> 24u];
+    // One field, not the whole material: lavapipe loads every field of a struct read whole,
+    // per pixel, and that was a third of this pass at 960×540 (on a Zen 3).
+    let material = packed.w >> 24u;
+    let flags = materials[material].flags.x;
 
     // The fog colour: the sky texture along the view ray, at the fog's mip for this distance.
     let position_ws = world_position_of(position.xy, depth);
@@ -50,7 +53,7 @@ fn shade_surface(position: vec4<f32>, depth: f32) -> vec3<f32> {
     s.roughness = surface.x;
     s.specular = surface.y;
     s.metalness = surface.z;
-    s.ao = apply_ao_fresnel(base_ao.a, s.vertex_normal, s.view, m.flags.x);
+    s.ao = apply_ao_fresnel(base_ao.a, s.vertex_normal, s.view, flags);
 
     let l = frame.sun_direction.xyz;
     let shadow = apply_micro_shadow(s.ao, s.normal, l, sun_shadow(s.position, s.vertex_normal));
@@ -58,7 +61,8 @@ fn shade_surface(position: vec4<f32>, depth: f32) -> vec3<f32> {
     let lobes = microfacet_lobes(s, l);
     var direct = (lobes.diffuse + lobes.specular) * (saturate(dot(s.normal, l)) * shadow);
     var occlusion = vec3<f32>(s.ao);
-    if ((m.flags.x & FLAG_MOSS) != 0u) {
+    if ((flags & FLAG_MOSS) != 0u) {
+        let m = materials[material];
         direct = moss_direct(s, m, l, shadow, lobes);
         occlusion = moss_ao(s.ao, s.base_color, m);
     }
