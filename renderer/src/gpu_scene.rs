@@ -47,8 +47,9 @@ struct MaterialData {
 
 /// One draw's material, as the G-buffer pass reads it: a uniform at a dynamic offset, so that a
 /// software rasteriser loads it once per draw instead of gathering it per fragment from a
-/// storage buffer by the object index (on lavapipe on a Zen 3 those gathers were two thirds of
-/// the G-buffer pass). Must match `DrawMaterial` in `shaders/passes/gbuffer.wgsl`.
+/// storage buffer by the object index (on lavapipe on a Zen 3 that alone took the pass from
+/// 60–68 to 46–51 ms at 960×540, and `occlusion` below to 18–23 ms). Must match `DrawMaterial`
+/// in `shaders/passes/gbuffer.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct DrawMaterial {
