@@ -5,9 +5,12 @@
 //! - Pass 1 splits eight interleaved pixels into red, green and blue vectors with two blends and
 //!   a permute each, then computes the cell, the tetrahedron's corners (Kasson, Nin & Plouffe
 //!   1995: step the axis with the largest fraction first) and its four weights in vector
-//!   registers, and stores corners and weights to small arrays.
-//! - Pass 2 loads four table entries per pixel, blends them with one multiply and three FMAs on
-//!   4-lane vectors, and writes four pixels at a time back as three interleaved vectors.
+//!   registers, and stores the corners and the weights (transposed to four per pixel) to small
+//!   arrays.
+//! - Pass 2 takes two pixels a step, each in one 128-bit lane: four table entries per pixel, the
+//!   weights spread over each lane by four in-lane permutes, one multiply and three FMAs. Then
+//!   eight pixels at a time go back as three interleaved vectors. Against one pixel a step on
+//!   4-lane vectors: a third fewer instructions, and on a Zen 3 33³ +5% and 65³ +12%.
 //!
 //! A 1D shaper, where the LUT has one, runs first in pass 1: its index arithmetic eight values
 //! at a time, its table read by eight separate loads, and `node + f·step` unfused as in the
@@ -15,9 +18,9 @@
 //!
 //! Gathers are not used: on CPUs with the Gather Data Sampling mitigation they are microcoded
 //! and slower than separate loads, and on a Zen 3, which has none, a kernel that gathered the
-//! entries channel by channel still ran at half this one's speed with the table in L1. The table holds three floats per entry (a 65³ cube is 3.3 MB
-//! instead of 4.4 MB, so more of it stays in L2); a 4-lane load of the last entry reads one
-//! padding float.
+//! entries channel by channel still ran at half this one's speed with the table in L1. The
+//! table holds three floats per entry (a 65³ cube is 3.3 MB instead of 4.4 MB, so more of it
+//! stays in L2); a 4-lane load of the last entry reads one padding float.
 //!
 //! The clamps that bound every index are the ones the portable kernel applies, so both agree
 //! within an ulp or two (this one fuses multiply-adds).
@@ -129,7 +132,9 @@ impl Avx2Tetrahedral {
             _mm256_add_ps(value, _mm256_mul_ps(f, step))
         };
         let mut corner = [[0i32; B]; 3];
-        let mut weight = [[0.0f32; B]; 4];
+        // Each pixel's four weights side by side, in the order of the pairs pass 2 blends
+        // together: pixels (0, 4), (1, 5), (2, 6), (3, 7) of each group.
+        let mut weight = [[0.0f32; 4]; B];
         let mut block: Vec<&mut [Rgb]> = Vec::with_capacity(B / 8);
         let mut groups = groups.peekable();
         while groups.peek().is_some() {
@@ -221,63 +226,79 @@ impl Avx2Tetrahedral {
                 store_i(&mut corner[0], base);
                 store_i(&mut corner[1], c1);
                 store_i(&mut corner[2], c2);
-                let store_f = |dst: &mut [f32; B], v: __m256| {
-                    let mut lanes = [0.0f32; 8];
-                    // SAFETY: `lanes` holds eight f32.
+                let w0 = _mm256_sub_ps(_mm256_set1_ps(1.0), hi);
+                let w1 = _mm256_sub_ps(hi, mid);
+                let w2 = _mm256_sub_ps(mid, lo);
+                let w3 = lo;
+                // Transposed to one [w0 w1 w2 w3] per pixel: t[k] holds pixels k and k + 4.
+                let a0 = _mm256_unpacklo_ps(w0, w1);
+                let a1 = _mm256_unpackhi_ps(w0, w1);
+                let a2 = _mm256_unpacklo_ps(w2, w3);
+                let a3 = _mm256_unpackhi_ps(w2, w3);
+                let t = [
+                    _mm256_shuffle_ps::<0x44>(a0, a2),
+                    _mm256_shuffle_ps::<0xEE>(a0, a2),
+                    _mm256_shuffle_ps::<0x44>(a1, a3),
+                    _mm256_shuffle_ps::<0xEE>(a1, a3),
+                ];
+                for (k, v) in t.iter().enumerate() {
+                    let dst = &mut weight[at + 2 * k..at + 2 * k + 2];
+                    // SAFETY: `dst` holds eight f32.
                     #[allow(unsafe_code)]
                     unsafe {
-                        _mm256_storeu_ps(lanes.as_mut_ptr(), v)
+                        _mm256_storeu_ps(dst.as_mut_ptr().cast(), *v)
                     };
-                    dst[at..at + 8].copy_from_slice(&lanes);
-                };
-                store_f(&mut weight[0], _mm256_sub_ps(_mm256_set1_ps(1.0), hi));
-                store_f(&mut weight[1], _mm256_sub_ps(hi, mid));
-                store_f(&mut weight[2], _mm256_sub_ps(mid, lo));
-                store_f(&mut weight[3], lo);
+                }
             }
+            // Pass 2, two pixels a step, each in its own 128-bit lane: four table entries per
+            // pixel, blended with one multiply and three FMAs in the portable kernel's order.
             let t = self.cube.table.as_ptr();
             for (g, group) in block.iter_mut().enumerate() {
                 let flat = group.as_flattened_mut();
-                for half in 0..2 {
-                    let mut out = [_mm_setzero_ps(); 4];
-                    for (k, o) in out.iter_mut().enumerate() {
-                        let j = g * 8 + half * 4 + k;
-                        let c0 = corner[0][j] as usize;
-                        // SAFETY: every cell coordinate was clamped to 0..=N-2 above, so
-                        // c0 <= 3·(N-2)(1+N+N²) and c0 + diagonal <= 3·(N³-1): each 4-lane load
-                        // starts at an entry and ends at most one float past the last one,
-                        // which is the padding.
-                        #[allow(unsafe_code)]
-                        let (v0, v1, v2, v3) = unsafe {
-                            (
-                                _mm_loadu_ps(t.add(c0)),
-                                _mm_loadu_ps(t.add(corner[1][j] as usize)),
-                                _mm_loadu_ps(t.add(corner[2][j] as usize)),
-                                _mm_loadu_ps(t.add(c0 + diagonal)),
-                            )
-                        };
-                        let v = _mm_mul_ps(_mm_set1_ps(weight[0][j]), v0);
-                        let v = _mm_fmadd_ps(_mm_set1_ps(weight[1][j]), v1, v);
-                        let v = _mm_fmadd_ps(_mm_set1_ps(weight[2][j]), v2, v);
-                        *o = _mm_fmadd_ps(_mm_set1_ps(weight[3][j]), v3, v);
-                    }
-                    // Four [r g b _] vectors to [r0 g0 b0 r1] [g1 b1 r2 g2] [b2 r3 g3 b3].
-                    let [p0, p1, p2, p3] = out;
-                    let o0 = _mm_blend_ps::<0b1000>(p0, _mm_permute_ps::<0>(p1));
-                    let o1 = _mm_shuffle_ps::<0b01_00_10_01>(p1, p2);
-                    let o2 = _mm_shuffle_ps::<0b10_01_10_00>(
-                        _mm_shuffle_ps::<0b00_00_10_10>(p2, p3),
-                        p3,
-                    );
-                    let dst = &mut flat[half * 12..half * 12 + 12];
-                    // SAFETY: `dst` holds twelve floats.
+                let mut out = [_mm256_setzero_ps(); 4];
+                for (k, o) in out.iter_mut().enumerate() {
+                    let (a, b) = (g * 8 + k, g * 8 + k + 4);
+                    // SAFETY: every cell coordinate was clamped to 0..=N-2 above, so
+                    // c0 <= 3·(N-2)(1+N+N²) and c0 + diagonal <= 3·(N³-1): each 4-lane load
+                    // starts at an entry and ends at most one float past the last one, which
+                    // is the padding. `weight[g * 8 + 2 * k..]` starts with the pair's two
+                    // records (eight floats) and lies in the block.
                     #[allow(unsafe_code)]
                     unsafe {
-                        let q = dst.as_mut_ptr();
-                        _mm_storeu_ps(q, o0);
-                        _mm_storeu_ps(q.add(4), o1);
-                        _mm_storeu_ps(q.add(8), o2);
+                        let entries = |c: [usize; 2]| {
+                            _mm256_insertf128_ps::<1>(
+                                _mm256_castps128_ps256(_mm_loadu_ps(t.add(c[0]))),
+                                _mm_loadu_ps(t.add(c[1])),
+                            )
+                        };
+                        let c0 = [corner[0][a] as usize, corner[0][b] as usize];
+                        let v0 = entries(c0);
+                        let v1 = entries([corner[1][a] as usize, corner[1][b] as usize]);
+                        let v2 = entries([corner[2][a] as usize, corner[2][b] as usize]);
+                        let v3 = entries([c0[0] + diagonal, c0[1] + diagonal]);
+                        let w = _mm256_loadu_ps(weight[g * 8 + 2 * k..].as_ptr().cast());
+                        let v = _mm256_mul_ps(_mm256_permute_ps::<0x00>(w), v0);
+                        let v = _mm256_fmadd_ps(_mm256_permute_ps::<0x55>(w), v1, v);
+                        let v = _mm256_fmadd_ps(_mm256_permute_ps::<0xAA>(w), v2, v);
+                        *o = _mm256_fmadd_ps(_mm256_permute_ps::<0xFF>(w), v3, v);
                     }
+                }
+                // Per lane, four [r g b _] to [r0 g0 b0 r1] [g1 b1 r2 g2] [b2 r3 g3 b3]; the low
+                // lanes hold pixels 0–3 and the high lanes pixels 4–7.
+                let [p0, p1, p2, p3] = out;
+                let o0 = _mm256_blend_ps::<0b1000_1000>(p0, _mm256_permute_ps::<0>(p1));
+                let o1 = _mm256_shuffle_ps::<0b01_00_10_01>(p1, p2);
+                let o2 = _mm256_shuffle_ps::<0b10_01_10_00>(
+                    _mm256_shuffle_ps::<0b00_00_10_10>(p2, p3),
+                    p3,
+                );
+                // SAFETY: `flat` holds exactly 24 floats.
+                #[allow(unsafe_code)]
+                unsafe {
+                    let q = flat.as_mut_ptr();
+                    _mm256_storeu_ps(q, _mm256_permute2f128_ps::<0x20>(o0, o1));
+                    _mm256_storeu_ps(q.add(8), _mm256_permute2f128_ps::<0x30>(o2, o0));
+                    _mm256_storeu_ps(q.add(16), _mm256_permute2f128_ps::<0x31>(o1, o2));
                 }
             }
         }
