@@ -116,19 +116,23 @@ impl HableCurve {
     }
 
     /// `f(x)` of the published formula, for `x >= 0`, evaluated without cancellation or overflow.
-    #[inline]
+    /// Up to 1 it is `x(px + q) / F((ax + b)x + DF)`. Above 1 numerator and denominator are
+    /// divided by x², so that 1e30 (or more) stays finite: `(q/x + p) / F((DF/x + b)/x + a)`.
+    /// Both are one pair of quadratics in `z` (x, or 1/x) with their coefficients swapped, so
+    /// the choice is a select and a slice of these vectorises. The operations, and so the bits,
+    /// are those of the two forms written out, except that a zero result is always +0.
+    #[inline(always)]
     pub fn raw(&self, x: f64) -> f64 {
-        if x <= 1.0 {
-            x * (self.p * x + self.q) / (self.f * ((self.a * x + self.b) * x + self.df))
-        } else {
-            // Divide through by x² so that 1e30 (or more) stays finite.
-            let r = 1.0 / x;
-            (self.q * r + self.p) / (self.f * ((self.df * r + self.b) * r + self.a))
-        }
+        let small = x <= 1.0;
+        let z = if small { x } else { 1.0 / x };
+        let pick = |a: f64, b: f64| if small { a } else { b };
+        let numerator = (pick(self.p, 0.0) * z + self.q) * z + pick(0.0, self.p);
+        let denominator = (pick(self.a, self.df) * z + self.b) * z + pick(self.df, self.a);
+        numerator / (self.f * denominator)
     }
 
     /// The tonemap as baked: `f(max(x,0)·2^bias) / f(W)` (unnormalised when `W` is 0).
-    #[inline]
+    #[inline(always)]
     pub fn eval(&self, x: f64) -> f64 {
         let x = if x > 0.0 { x * self.input_scale } else { 0.0 };
         self.raw(x) * self.output_scale
@@ -252,6 +256,14 @@ impl HableCurve {
             ));
         }
         Ok(warnings)
+    }
+}
+
+/// Slices of the curve for [`crate::color::fastmath::map_in_place`], which vectorises it.
+impl crate::color::fastmath::Map for HableCurve {
+    #[inline(always)]
+    fn map(self, v: f64) -> f64 {
+        self.eval(v)
     }
 }
 

@@ -297,11 +297,7 @@ impl CompiledOp {
                 }
             }
             CompiledOp::Tonemap(Tonemap::Hable(curve)) => {
-                for v in values {
-                    for c in 0..3 {
-                        v[c] = curve.eval(v[c]);
-                    }
-                }
+                map_in_place(values.as_flattened_mut(), *curve);
             }
             CompiledOp::Tonemap(Tonemap::Piecewise(curve)) => {
                 for v in values {
