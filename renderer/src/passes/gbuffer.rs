@@ -32,16 +32,7 @@ impl GBufferPass {
                 depth: Some(depth_test(true, Default::default())),
             },
         );
-        let bind_group = bind_group(
-            gpu,
-            "gbuffer",
-            &layout0,
-            &[
-                scene.frame.as_entire_binding(),
-                scene.objects.as_entire_binding(),
-            ],
-        );
-        let draw_group = super::bind_group(
+        let draw_group = bind_group(
             gpu,
             "gbuffer draw",
             &layout1,
@@ -50,6 +41,15 @@ impl GBufferPass {
                 offset: 0,
                 size: wgpu::BufferSize::new(DRAW_MATERIAL_SIZE),
             })],
+        );
+        let bind_group = bind_group(
+            gpu,
+            "gbuffer",
+            &layout0,
+            &[
+                scene.frame.as_entire_binding(),
+                scene.objects.as_entire_binding(),
+            ],
         );
         Self {
             pipeline,
