@@ -12,6 +12,11 @@
 //!   series to `r¹⁴`; `2^k` put together in the exponent bits.
 //!
 //! Both are within 2 ulps of libm over the tested ranges; `x^a` within `(4 + 2|a ln x|)` ulps.
+//!
+//! Multiply-adds are fused (`mul_add`): one instruction in the AVX2+FMA builds, libm's correctly
+//! rounded `fma` elsewhere, so the bits never depend on the CPU. Fusing shortens the series'
+//! dependency chains, and [`map_powers_in_place`] runs a power in stages so that many of those
+//! chains overlap: together a 65³ bake took a third less time on a Zen 3.
 
 const LN2_HI: f64 = 0.693_147_180_369_123_8;
 const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
@@ -52,11 +57,31 @@ fn estrin<const N: usize>(c: &[f64; N], x: f64) -> f64 {
     let x2 = x * x;
     let x4 = x2 * x2;
     let x8 = x4 * x4;
-    let at = |k: usize| if k < N { c[k] } else { 0.0 };
-    let pair = |k: usize| at(k) + at(k + 1) * x;
-    let quad = |k: usize| pair(k) + pair(k + 2) * x2;
-    let octet = |k: usize| quad(k) + quad(k + 4) * x4;
-    octet(0) + octet(8) * x8
+    // The bounds are constants after inlining, so terms past the series are never computed.
+    let pair = |k: usize| match (k + 1 < N, k < N) {
+        (true, _) => c[k + 1].mul_add(x, c[k]),
+        (false, true) => c[k],
+        _ => 0.0,
+    };
+    let quad = |k: usize| {
+        if k + 2 < N {
+            pair(k + 2).mul_add(x2, pair(k))
+        } else {
+            pair(k)
+        }
+    };
+    let octet = |k: usize| {
+        if k + 4 < N {
+            quad(k + 4).mul_add(x4, quad(k))
+        } else {
+            quad(k)
+        }
+    };
+    if N > 8 {
+        octet(8).mul_add(x8, octet(0))
+    } else {
+        octet(0)
+    }
 }
 
 #[inline(always)]
@@ -83,7 +108,7 @@ pub fn ln(x: f64) -> f64 {
     let f = (m - 1.0) / (m + 1.0);
     let s = f * f;
     let tail = s * estrin(&LN_SERIES, s);
-    e * LN2_HI + (f * (2.0 + tail) + e * LN2_LO)
+    e.mul_add(LN2_HI, f.mul_add(2.0 + tail, e * LN2_LO))
 }
 
 /// `e^y`, for `y` clamped to [−708, 709] (results below 1e-307 come out as about 1e-308).
@@ -91,8 +116,8 @@ pub fn ln(x: f64) -> f64 {
 pub fn exp(y: f64) -> f64 {
     let y = y.clamp(-708.0, 709.0);
     // Round to the nearest integer by adding and removing 1.5·2^52 (no libm call).
-    let k = (y * std::f64::consts::LOG2_E + ROUNDER) - ROUNDER;
-    let r = (y - k * LN2_HI) - k * LN2_LO;
+    let k = y.mul_add(std::f64::consts::LOG2_E, ROUNDER) - ROUNDER;
+    let r = k.mul_add(-LN2_LO, k.mul_add(-LN2_HI, y));
     let p = estrin(&EXP_SERIES, r);
     // k + 1023 is in 1..=2046 here; through the 2^52 trick it lands in the low bits, and a shift
     // by 52 moves it into the exponent field.
@@ -116,8 +141,8 @@ pub trait Map: Copy {
 /// the same IEEE operations, so results do not depend on the CPU.
 pub fn map_in_place(values: &mut [f64], f: impl Map) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: `map_avx2` only needs AVX2, which the CPU has (checked just above).
+    if has_avx2_fma() {
+        // SAFETY: `map_avx2` only needs AVX2 and FMA, which the CPU has (checked just above).
         #[allow(unsafe_code)]
         unsafe {
             map_avx2(values, f)
@@ -125,6 +150,69 @@ pub fn map_in_place(values: &mut [f64], f: impl Map) {
         return;
     }
     map_generic(values, f);
+}
+
+/// Whether the CPU runs the AVX2+FMA builds of the f64 paths. Elsewhere `mul_add` is libm's
+/// `fma`: slower, the same bits.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub fn has_avx2_fma() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+}
+
+/// A function of one value around one power, `finish(v, base(v)^exponent)`, for
+/// [`map_powers_in_place`].
+pub trait PowerMap: Copy {
+    /// The power's base: finite and positive.
+    fn base(self, v: f64) -> f64;
+    fn exponent(self) -> f64;
+    fn finish(self, v: f64, power: f64) -> f64;
+
+    /// One value, with the operations that [`map_powers_in_place`] runs on a slice.
+    #[inline(always)]
+    fn eval(self, v: f64) -> f64 {
+        self.finish(v, pow_positive(self.base(v), self.exponent()))
+    }
+}
+
+/// `*v = f.eval(*v)` for every value, in stages (`ln`, then `exp`, then `finish`) over blocks
+/// that stay in L1. Each stage's loop body is short, so the CPU overlaps many values' dependency
+/// chains; one loop of whole powers kept only one or two in flight.
+pub fn map_powers_in_place(values: &mut [f64], f: impl PowerMap) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2_fma() {
+        // SAFETY: `powers_avx2` only needs AVX2 and FMA, which the CPU has (checked just above).
+        #[allow(unsafe_code)]
+        unsafe {
+            powers_avx2(values, f)
+        };
+        return;
+    }
+    powers_generic(values, f);
+}
+
+#[inline(always)]
+fn powers_generic(values: &mut [f64], f: impl PowerMap) {
+    const STAGE: usize = 256;
+    let mut logs = [0.0f64; STAGE];
+    for block in values.chunks_mut(STAGE) {
+        let logs = &mut logs[..block.len()];
+        for (l, v) in logs.iter_mut().zip(block.iter()) {
+            *l = f.exponent() * ln(f.base(*v));
+        }
+        for l in logs.iter_mut() {
+            *l = exp(*l);
+        }
+        for (v, p) in block.iter_mut().zip(logs.iter()) {
+            *v = f.finish(*v, *p);
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn powers_avx2(values: &mut [f64], f: impl PowerMap) {
+    powers_generic(values, f);
 }
 
 #[inline(always)]
@@ -143,7 +231,7 @@ fn map_generic(values: &mut [f64], f: impl Map) {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn map_avx2(values: &mut [f64], f: impl Map) {
     map_generic(values, f);
 }
@@ -215,6 +303,32 @@ mod tests {
             let err = ulps(pow_positive(x, a), x.powf(a));
             assert!(err <= 4.0 + 2.0 * (a * x.ln()).abs(), "{x}^{a}: {err} ulps");
         }
+    }
+
+    #[test]
+    fn map_powers_in_place_matches_the_scalar_function() {
+        #[derive(Clone, Copy)]
+        struct Shifted(f64);
+        impl PowerMap for Shifted {
+            fn base(self, v: f64) -> f64 {
+                v + 0.5
+            }
+            fn exponent(self) -> f64 {
+                self.0
+            }
+            fn finish(self, v: f64, power: f64) -> f64 {
+                power - v
+            }
+        }
+        // Longer than one stage block, and not a multiple of it.
+        let mut values: Vec<f64> = (0..1000).map(|i| f64::from(i) * 0.013).collect();
+        let expected: Vec<f64> = values
+            .iter()
+            .map(|v| pow_positive(v + 0.5, 2.2) - v)
+            .collect();
+        map_powers_in_place(&mut values, Shifted(2.2));
+        assert_eq!(values, expected);
+        assert_eq!(Shifted(2.2).eval(0.25), pow_positive(0.75, 2.2) - 0.25);
     }
 
     #[test]

@@ -19,10 +19,29 @@ pub fn decode(u: f64) -> f64 {
 /// Branch-free (both sides are computed, one is kept) so that slices of it vectorise.
 #[inline(always)]
 pub fn encode(x: f64) -> f64 {
+    encode_finish(x, pow_positive(encode_base(x), ENCODE_EXPONENT))
+}
+
+/// The exponent of the encode's power, for callers that evaluate the power in stages.
+pub const ENCODE_EXPONENT: f64 = 1.0 / 2.4;
+
+/// The base of the encode's power: `x` above the linear segment, else 1 (any finite positive
+/// value would do; its power is discarded).
+#[inline(always)]
+pub fn encode_base(x: f64) -> f64 {
+    if x > LINEAR_CUTOFF_LINEAR {
+        x
+    } else {
+        1.0
+    }
+}
+
+/// The encode from `x` and `encode_base(x)^ENCODE_EXPONENT`.
+#[inline(always)]
+pub fn encode_finish(x: f64, power: f64) -> f64 {
     let linear = x * 12.92;
-    let above = x > LINEAR_CUTOFF_LINEAR;
-    let curve = 1.055 * pow_positive(if above { x } else { 1.0 }, 1.0 / 2.4) - 0.055;
-    if above {
+    let curve = 1.055 * power - 0.055;
+    if x > LINEAR_CUTOFF_LINEAR {
         curve
     } else {
         linear
@@ -31,6 +50,24 @@ pub fn encode(x: f64) -> f64 {
 
 /// f32 encode for the apply path (`--encode-input srgb`).
 pub fn encode_f32(x: f32) -> f32 {
+    #[cfg(target_arch = "x86_64")]
+    if super::fastmath::has_avx2_fma() {
+        // SAFETY: `encode_f32_fma` only needs AVX2 and FMA, which the CPU has.
+        #[allow(unsafe_code)]
+        return unsafe { encode_f32_fma(x) };
+    }
+    encode_f32_generic(x)
+}
+
+/// The power's `mul_add`s as instructions rather than libm calls (the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn encode_f32_fma(x: f32) -> f32 {
+    encode_f32_generic(x)
+}
+
+#[inline(always)]
+fn encode_f32_generic(x: f32) -> f32 {
     if x.is_nan() {
         return 0.0;
     }

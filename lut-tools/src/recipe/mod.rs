@@ -166,11 +166,30 @@ impl Recipe {
 #[derive(Clone, Copy)]
 struct EncodeDisplay;
 
-impl crate::color::fastmath::Map for EncodeDisplay {
+impl EncodeDisplay {
     #[inline(always)]
-    fn map(self, v: f64) -> f64 {
+    fn clamp(v: f64) -> f64 {
         let v = if v > 0.0 { v } else { 0.0 };
-        srgb::encode(if v < 1.0 { v } else { 1.0 })
+        if v < 1.0 {
+            v
+        } else {
+            1.0
+        }
+    }
+}
+
+impl crate::color::fastmath::PowerMap for EncodeDisplay {
+    #[inline(always)]
+    fn base(self, v: f64) -> f64 {
+        srgb::encode_base(Self::clamp(v))
+    }
+    #[inline(always)]
+    fn exponent(self) -> f64 {
+        srgb::ENCODE_EXPONENT
+    }
+    #[inline(always)]
+    fn finish(self, v: f64, power: f64) -> f64 {
+        srgb::encode_finish(Self::clamp(v), power)
     }
 }
 
@@ -215,7 +234,7 @@ impl Compiled {
     /// The output encoding: clamp to [0, 1] and sRGB-encode, or nothing for linear output.
     pub fn finish_slice(&self, values: &mut [[f64; 3]]) {
         if self.output == Output::Srgb {
-            crate::color::fastmath::map_in_place(values.as_flattened_mut(), EncodeDisplay);
+            crate::color::fastmath::map_powers_in_place(values.as_flattened_mut(), EncodeDisplay);
         }
     }
 

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::tonemap::{Tonemap, TonemapSpec};
 use crate::color::delta_e::bt709_to_xyz;
-use crate::color::fastmath::{map_in_place, pow_positive, Map};
+use crate::color::fastmath::{map_in_place, map_powers_in_place, pow_positive, PowerMap};
 
 /// Rec.709 luma weights, used by `saturation` and by the CDL saturation (as in OpenColorIO).
 pub const LUMA_709: [f64; 3] = [0.2126, 0.7152, 0.0722];
@@ -235,6 +235,27 @@ impl CompiledOp {
     /// Applies the op to every value; the match on the op is outside the loop, which is what
     /// makes baking a large lattice fast.
     pub fn apply_slice(&self, values: &mut [[f64; 3]]) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::color::fastmath::has_avx2_fma() {
+            // SAFETY: `apply_slice_fma` only needs AVX2 and FMA, which the CPU has.
+            #[allow(unsafe_code)]
+            unsafe {
+                self.apply_slice_fma(values)
+            };
+            return;
+        }
+        self.apply_slice_generic(values);
+    }
+
+    /// The powers' `mul_add`s as instructions rather than libm calls (the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn apply_slice_fma(&self, values: &mut [[f64; 3]]) {
+        self.apply_slice_generic(values);
+    }
+
+    #[inline(always)]
+    fn apply_slice_generic(&self, values: &mut [[f64; 3]]) {
         match self {
             CompiledOp::Scale(s) => {
                 for v in values {
@@ -266,7 +287,7 @@ impl CompiledOp {
             }
             CompiledOp::Contrast { amount, pivot } => {
                 // Over the flat slice, so that the power vectorises.
-                map_in_place(
+                map_powers_in_place(
                     values.as_flattened_mut(),
                     Contrast {
                         amount: *amount,
@@ -336,13 +357,23 @@ struct Contrast {
     pivot: f64,
 }
 
-impl Map for Contrast {
+impl PowerMap for Contrast {
     #[inline(always)]
-    fn map(self, v: f64) -> f64 {
-        let positive = v > 0.0;
-        let raised =
-            self.pivot * pow_positive(if positive { v / self.pivot } else { 1.0 }, self.amount);
-        if positive {
+    fn base(self, v: f64) -> f64 {
+        if v > 0.0 {
+            v / self.pivot
+        } else {
+            1.0
+        }
+    }
+    #[inline(always)]
+    fn exponent(self) -> f64 {
+        self.amount
+    }
+    #[inline(always)]
+    fn finish(self, v: f64, power: f64) -> f64 {
+        let raised = self.pivot * power;
+        if v > 0.0 {
             raised
         } else {
             0.0
