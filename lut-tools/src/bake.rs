@@ -56,14 +56,15 @@ pub fn bake_compiled(compiled: &Compiled, size: usize) -> Result<Baked> {
         .collect();
 
     let mut data: Vec<Rgb> = vec![[0.0; 3]; size * size * size];
-    data.par_chunks_mut(size * size)
+    let first_non_finite = data
+        .par_chunks_mut(size * size)
         .enumerate()
-        .for_each(|(b, slice)| {
+        .filter_map(|(b, slice)| {
             // One blue slice at a time, op by op over the whole slice.
-            let mut values: Vec<[f64; 3]> = Vec::with_capacity(size * size);
-            for g in 0..size {
-                for r in 0..size {
-                    values.push([axis_out[r][0], axis_out[g][1], axis_out[b][2]]);
+            let mut values = vec![[0.0f64; 3]; size * size];
+            for (g, row) in values.chunks_exact_mut(size).enumerate() {
+                for (r, v) in row.iter_mut().enumerate() {
+                    *v = [axis_out[r][0], axis_out[g][1], axis_out[b][2]];
                 }
             }
             if !all_per_channel {
@@ -72,11 +73,22 @@ pub fn bake_compiled(compiled: &Compiled, size: usize) -> Result<Baked> {
                 }
                 compiled.finish_slice(&mut values);
             }
+            // Checked while the slice is in cache; the scan for where runs only on failure.
+            let mut finite = true;
             for (out, v) in slice.iter_mut().zip(&values) {
                 *out = [v[0] as f32, v[1] as f32, v[2] as f32];
+                finite &= out.iter().all(|c| c.is_finite());
             }
-        });
-    if let Some(i) = data.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
+            if finite {
+                return None;
+            }
+            let i = slice
+                .iter()
+                .position(|v| !v.iter().all(|c| c.is_finite()))?;
+            Some(b * size * size + i)
+        })
+        .min();
+    if let Some(i) = first_non_finite {
         return Err(explain_non_finite(compiled, &axis, size, i));
     }
 
@@ -101,7 +113,7 @@ pub fn bake_compiled(compiled: &Compiled, size: usize) -> Result<Baked> {
             )
         }
     };
-    let cube = Cube::new(size, cube_min, cube_max, data)?;
+    let cube = Cube::new_finite(size, cube_min, cube_max, data)?;
     Ok(Baked {
         lut: Lut {
             title: None,
@@ -128,7 +140,7 @@ fn explain_non_finite(compiled: &Compiled, axis: &[f64], size: usize, index: usi
     }
     Error::recipe(
         "output",
-        format!("is not finite at lattice node ({r}, {g}, {b})"),
+        format!("is {v:?} at lattice node ({r}, {g}, {b}), beyond the f32 range of a LUT"),
     )
 }
 
@@ -174,6 +186,33 @@ mod tests {
             baked.lut.cube.at(1, 2, 4),
             compiled.eval_code(u).map(|c| c as f32)
         );
+    }
+
+    #[test]
+    fn a_non_finite_entry_is_an_error_naming_the_op_and_the_node() {
+        // Compilation refuses such recipes, so the compiled ops are set by hand here.
+        let compiled = |ops: Vec<crate::recipe::CompiledOp>| {
+            let mut c = Recipe {
+                output: crate::recipe::Output::Linear,
+                ..Recipe::from_preset("uncharted2-blog")
+            }
+            .compile()
+            .expect("compile");
+            c.source = (0..ops.len()).collect();
+            c.ops = ops;
+            c
+        };
+        let message = |c: &Compiled| match bake_compiled(c, 5) {
+            Ok(_) => panic!("a non-finite entry was baked"),
+            Err(e) => e.to_string(),
+        };
+        use crate::recipe::CompiledOp::{Saturation, Scale};
+        // Per channel: f64 overflow in the second scale, first at red's second node.
+        let m = message(&compiled(vec![Scale([1e200; 3]), Scale([1e200; 3])]));
+        assert!(m.contains("ops[1]") && m.contains("node (1, 0, 0)"), "{m}");
+        // Mixing channels (the per-slice path): finite in f64, beyond f32 at red's second node.
+        let m = message(&compiled(vec![Scale([1e300; 3]), Saturation(1.5)]));
+        assert!(m.contains("node (1, 0, 0)") && m.contains("f32"), "{m}");
     }
 
     #[test]

@@ -62,6 +62,19 @@ fn check_finite(data: &[Rgb], what: &str) -> Result<()> {
 impl Cube {
     /// A lattice of `size³` red-fastest entries; every entry must be finite.
     pub fn new(size: usize, domain_min: Rgb, domain_max: Rgb, data: Vec<Rgb>) -> Result<Self> {
+        let cube = Self::new_finite(size, domain_min, domain_max, data)?;
+        check_finite(&cube.data, "3D")?;
+        Ok(cube)
+    }
+
+    /// [`Cube::new`] for entries the caller has already checked to be finite (the bake checks
+    /// each slice while it is in cache).
+    pub(crate) fn new_finite(
+        size: usize,
+        domain_min: Rgb,
+        domain_max: Rgb,
+        data: Vec<Rgb>,
+    ) -> Result<Self> {
         if !(2..=MAX_CUBE_SIZE).contains(&size) {
             return Err(Error::Usage(format!(
                 "3D size {size} is outside 2..={MAX_CUBE_SIZE}"
@@ -75,7 +88,6 @@ impl Cube {
             )));
         }
         check_domain(domain_min, domain_max, "3D")?;
-        check_finite(&data, "3D")?;
         Ok(Self {
             size,
             domain_min,
