@@ -1,5 +1,5 @@
-//! Tetrahedral lookups with AVX2 and FMA, eight pixels per step (x86-64 only, chosen at run
-//! time by [`Avx2Tetrahedral::new`]).
+//! Tetrahedral and trilinear lookups with AVX2 and FMA, eight pixels per step (x86-64 only,
+//! chosen at run time by [`Avx2Lut::new`]).
 //!
 //! Per block of pixels:
 //! - Pass 1 splits eight interleaved pixels into red, green and blue vectors with two blends and
@@ -11,6 +11,8 @@
 //!   weights spread over each lane by four in-lane permutes, one multiply and three FMAs. Then
 //!   eight pixels at a time go back as three interleaved vectors. Against one pixel a step on
 //!   4-lane vectors: a third fewer instructions, and on a Zen 3 33³ +5% and 65³ +12%.
+//! - Trilinear stores the cell's base and its three fractions in pass 1, and lerps the eight
+//!   corners in pass 2 unfused, in the portable kernel's order: the same bits as that kernel.
 //!
 //! A 1D shaper, where the LUT has one, runs first in pass 1: its index arithmetic eight values
 //! at a time, its table read by eight separate loads, and `node + f·step` unfused as in the
@@ -22,8 +24,8 @@
 //! table holds three floats per entry (a 65³ cube is 3.3 MB instead of 4.4 MB, so more of it
 //! stays in L2); a 4-lane load of the last entry reads one padding float.
 //!
-//! The clamps that bound every index are the ones the portable kernel applies, so both agree
-//! within an ulp or two (this one fuses multiply-adds).
+//! The clamps that bound every index are the ones the portable kernel applies, so tetrahedral
+//! results agree with it within an ulp or two (they fuse multiply-adds).
 
 use std::arch::x86_64::*;
 
@@ -35,18 +37,21 @@ use crate::lut::{Cube, Rgb, Shaper};
 /// the hardware prefetchers alone left a 33³ apply 15% slower.
 const PREFETCH_AHEAD: usize = 384;
 
-pub struct Avx2Tetrahedral {
+pub struct Avx2Lut {
+    /// Trilinear instead of tetrahedral in pass 2.
+    trilinear: bool,
     shaper: Option<ShaperTable>,
     cube: PaddedCube,
 }
 
-impl Avx2Tetrahedral {
+impl Avx2Lut {
     /// `None` unless the CPU has AVX2 and FMA. Runs `shaper` first, if given.
-    pub fn new(cube: &Cube, shaper: Option<&Shaper>) -> Option<Self> {
+    pub fn new(cube: &Cube, shaper: Option<&Shaper>, trilinear: bool) -> Option<Self> {
         if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
             return None;
         }
         Some(Self {
+            trilinear,
             shaper: shaper.map(ShaperTable::new),
             cube: PaddedCube::new(cube),
         })
@@ -57,24 +62,33 @@ impl Avx2Tetrahedral {
         // SAFETY: `new` returned `Some`, so the CPU has AVX2 and FMA.
         #[allow(unsafe_code)]
         unsafe {
-            if self.cube.fits_l2() {
-                self.run_blocks::<128>(groups.by_ref());
-            } else {
-                self.run_blocks::<1024>(groups.by_ref());
+            match (self.cube.fits_l2(), self.trilinear) {
+                (true, false) => self.run_blocks::<128, false>(groups.by_ref()),
+                (false, false) => self.run_blocks::<1024, false>(groups.by_ref()),
+                (true, true) => self.run_blocks::<128, true>(groups.by_ref()),
+                (false, true) => self.run_blocks::<1024, true>(groups.by_ref()),
             }
         }
         run_padded::<8>(groups.into_remainder(), |group| {
             // SAFETY: as above.
             #[allow(unsafe_code)]
             unsafe {
-                self.run_blocks::<8>(std::iter::once(group))
+                if self.trilinear {
+                    self.run_blocks::<8, true>(std::iter::once(group))
+                } else {
+                    self.run_blocks::<8, false>(std::iter::once(group))
+                }
             }
         });
     }
 
-    /// Runs every group of exactly eight pixels, `B / 8` groups per block.
+    /// Runs every group of exactly eight pixels, `B / 8` groups per block, tetrahedral or
+    /// (`TRILINEAR`) trilinear.
     #[target_feature(enable = "avx2,fma")]
-    fn run_blocks<'a, const B: usize>(&self, groups: impl Iterator<Item = &'a mut [Rgb]>) {
+    fn run_blocks<'a, const B: usize, const TRILINEAR: bool>(
+        &self,
+        groups: impl Iterator<Item = &'a mut [Rgb]>,
+    ) {
         let n = self.cube.size as i32;
         let last = _mm256_set1_ps((self.cube.size - 1) as f32);
         let top = _mm256_set1_epi32(n - 2);
@@ -82,7 +96,8 @@ impl Avx2Tetrahedral {
         let scale = self.cube.scale.map(|s| _mm256_set1_ps(s));
         let stride = [1, n, n * n].map(|s| _mm256_set1_epi32(s * ENTRY as i32));
         let stride_ps = stride.map(|s| _mm256_castsi256_ps(s));
-        let diagonal = ENTRY * (1 + self.cube.size + self.cube.size * self.cube.size);
+        let axis = [1, self.cube.size, self.cube.size * self.cube.size].map(|s| s * ENTRY);
+        let diagonal = axis[0] + axis[1] + axis[2];
         // Deinterleave: after the blends, lane k holds channel c of some pixel; these permutes
         // put pixels back in order.
         let order = [
@@ -178,6 +193,50 @@ impl Avx2Tetrahedral {
                 let (ir, fr) = cell(shape(red, 0), 0);
                 let (ig, fg) = cell(shape(green, 1), 1);
                 let (ib, fb) = cell(shape(blue, 2), 2);
+                let base = _mm256_add_epi32(
+                    _mm256_mullo_epi32(ir, stride[0]),
+                    _mm256_add_epi32(
+                        _mm256_mullo_epi32(ig, stride[1]),
+                        _mm256_mullo_epi32(ib, stride[2]),
+                    ),
+                );
+                let at = g * 8;
+                let store_i = |dst: &mut [i32; B], v: __m256i| {
+                    let mut lanes = [0i32; 8];
+                    // SAFETY: `lanes` holds eight i32.
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        _mm256_storeu_si256(lanes.as_mut_ptr().cast(), v)
+                    };
+                    dst[at..at + 8].copy_from_slice(&lanes);
+                };
+                // Transposed to one [w0 w1 w2 w3] per pixel: t[k] holds pixels k and k + 4.
+                let mut store_weights = |[w0, w1, w2, w3]: [__m256; 4]| {
+                    let a0 = _mm256_unpacklo_ps(w0, w1);
+                    let a1 = _mm256_unpackhi_ps(w0, w1);
+                    let a2 = _mm256_unpacklo_ps(w2, w3);
+                    let a3 = _mm256_unpackhi_ps(w2, w3);
+                    let t = [
+                        _mm256_shuffle_ps::<0x44>(a0, a2),
+                        _mm256_shuffle_ps::<0xEE>(a0, a2),
+                        _mm256_shuffle_ps::<0x44>(a1, a3),
+                        _mm256_shuffle_ps::<0xEE>(a1, a3),
+                    ];
+                    for (k, v) in t.iter().enumerate() {
+                        let dst = &mut weight[at + 2 * k..at + 2 * k + 2];
+                        // SAFETY: `dst` holds eight f32.
+                        #[allow(unsafe_code)]
+                        unsafe {
+                            _mm256_storeu_ps(dst.as_mut_ptr().cast(), *v)
+                        };
+                    }
+                };
+                store_i(&mut corner[0], base);
+                if TRILINEAR {
+                    // The fractions take the weights' place.
+                    store_weights([fr, fg, fb, _mm256_setzero_ps()]);
+                    continue;
+                }
                 let rg = _mm256_cmp_ps::<_CMP_GT_OQ>(fr, fg);
                 let gb = _mm256_cmp_ps::<_CMP_GT_OQ>(fg, fb);
                 let rb = _mm256_cmp_ps::<_CMP_GT_OQ>(fr, fb);
@@ -204,51 +263,16 @@ impl Avx2Tetrahedral {
                     _mm256_min_ps(fr, fg),
                     _mm256_min_ps(_mm256_max_ps(fr, fg), fb),
                 );
-                let base = _mm256_add_epi32(
-                    _mm256_mullo_epi32(ir, stride[0]),
-                    _mm256_add_epi32(
-                        _mm256_mullo_epi32(ig, stride[1]),
-                        _mm256_mullo_epi32(ib, stride[2]),
-                    ),
-                );
                 let c1 = _mm256_add_epi32(base, _mm256_castps_si256(first));
                 let c2 = _mm256_add_epi32(c1, _mm256_castps_si256(second));
-                let at = g * 8;
-                let store_i = |dst: &mut [i32; B], v: __m256i| {
-                    let mut lanes = [0i32; 8];
-                    // SAFETY: `lanes` holds eight i32.
-                    #[allow(unsafe_code)]
-                    unsafe {
-                        _mm256_storeu_si256(lanes.as_mut_ptr().cast(), v)
-                    };
-                    dst[at..at + 8].copy_from_slice(&lanes);
-                };
-                store_i(&mut corner[0], base);
                 store_i(&mut corner[1], c1);
                 store_i(&mut corner[2], c2);
-                let w0 = _mm256_sub_ps(_mm256_set1_ps(1.0), hi);
-                let w1 = _mm256_sub_ps(hi, mid);
-                let w2 = _mm256_sub_ps(mid, lo);
-                let w3 = lo;
-                // Transposed to one [w0 w1 w2 w3] per pixel: t[k] holds pixels k and k + 4.
-                let a0 = _mm256_unpacklo_ps(w0, w1);
-                let a1 = _mm256_unpackhi_ps(w0, w1);
-                let a2 = _mm256_unpacklo_ps(w2, w3);
-                let a3 = _mm256_unpackhi_ps(w2, w3);
-                let t = [
-                    _mm256_shuffle_ps::<0x44>(a0, a2),
-                    _mm256_shuffle_ps::<0xEE>(a0, a2),
-                    _mm256_shuffle_ps::<0x44>(a1, a3),
-                    _mm256_shuffle_ps::<0xEE>(a1, a3),
-                ];
-                for (k, v) in t.iter().enumerate() {
-                    let dst = &mut weight[at + 2 * k..at + 2 * k + 2];
-                    // SAFETY: `dst` holds eight f32.
-                    #[allow(unsafe_code)]
-                    unsafe {
-                        _mm256_storeu_ps(dst.as_mut_ptr().cast(), *v)
-                    };
-                }
+                store_weights([
+                    _mm256_sub_ps(_mm256_set1_ps(1.0), hi),
+                    _mm256_sub_ps(hi, mid),
+                    _mm256_sub_ps(mid, lo),
+                    lo,
+                ]);
             }
             // Pass 2, two pixels a step, each in its own 128-bit lane: four table entries per
             // pixel, blended with one multiply and three FMAs in the portable kernel's order.
@@ -272,15 +296,33 @@ impl Avx2Tetrahedral {
                             )
                         };
                         let c0 = [corner[0][a] as usize, corner[0][b] as usize];
-                        let v0 = entries(c0);
-                        let v1 = entries([corner[1][a] as usize, corner[1][b] as usize]);
-                        let v2 = entries([corner[2][a] as usize, corner[2][b] as usize]);
-                        let v3 = entries([c0[0] + diagonal, c0[1] + diagonal]);
                         let w = _mm256_loadu_ps(weight[g * 8 + 2 * k..].as_ptr().cast());
-                        let v = _mm256_mul_ps(_mm256_permute_ps::<0x00>(w), v0);
-                        let v = _mm256_fmadd_ps(_mm256_permute_ps::<0x55>(w), v1, v);
-                        let v = _mm256_fmadd_ps(_mm256_permute_ps::<0xAA>(w), v2, v);
-                        *o = _mm256_fmadd_ps(_mm256_permute_ps::<0xFF>(w), v3, v);
+                        *o = if TRILINEAR {
+                            // The cell's eight corners, all at most `diagonal` past c0, lerped
+                            // unfused in the portable kernel's order: the same bits.
+                            let at = |offset: usize| entries([c0[0] + offset, c0[1] + offset]);
+                            let lerp = |a: __m256, b: __m256, f: __m256| {
+                                _mm256_add_ps(a, _mm256_mul_ps(f, _mm256_sub_ps(b, a)))
+                            };
+                            let fr = _mm256_permute_ps::<0x00>(w);
+                            let fg = _mm256_permute_ps::<0x55>(w);
+                            let fb = _mm256_permute_ps::<0xAA>(w);
+                            let [sr, sg, sb] = axis;
+                            let x00 = lerp(at(0), at(sr), fr);
+                            let x10 = lerp(at(sg), at(sr + sg), fr);
+                            let x01 = lerp(at(sb), at(sr + sb), fr);
+                            let x11 = lerp(at(sg + sb), at(sr + sg + sb), fr);
+                            lerp(lerp(x00, x10, fg), lerp(x01, x11, fg), fb)
+                        } else {
+                            let v0 = entries(c0);
+                            let v1 = entries([corner[1][a] as usize, corner[1][b] as usize]);
+                            let v2 = entries([corner[2][a] as usize, corner[2][b] as usize]);
+                            let v3 = entries([c0[0] + diagonal, c0[1] + diagonal]);
+                            let v = _mm256_mul_ps(_mm256_permute_ps::<0x00>(w), v0);
+                            let v = _mm256_fmadd_ps(_mm256_permute_ps::<0x55>(w), v1, v);
+                            let v = _mm256_fmadd_ps(_mm256_permute_ps::<0xAA>(w), v2, v);
+                            _mm256_fmadd_ps(_mm256_permute_ps::<0xFF>(w), v3, v)
+                        };
                     }
                 }
                 // Per lane, four [r g b _] to [r0 g0 b0 r1] [g1 b1 r2 g2] [b2 r3 g3 b3]; the low

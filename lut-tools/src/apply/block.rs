@@ -1,6 +1,6 @@
 //! The portable kernel of `lut apply`: lookups (after the 1D shaper, if any), a block of pixels
-//! at a time, in two passes. Trilinear always runs here; tetrahedral does where the CPU lacks
-//! AVX2 and FMA (see `avx2.rs` and `avx512.rs`), and so does the shaper for the AVX2 kernel.
+//! at a time, in two passes. It runs where the CPU lacks AVX2 and FMA (see `avx2.rs` and
+//! `avx512.rs`), and is the reference that those kernels are tested against.
 //!
 //! - Pass 1 works on structure-of-arrays copies of the block: lattice cell, fractions, the
 //!   tetrahedron and its four weights, all branch-free so that the compiler turns each loop into
@@ -9,8 +9,8 @@
 //!   term. It is short, so the CPU keeps many cache misses in flight on large cubes.
 //!
 //! The same code is compiled twice: for the baseline target, and with AVX2 enabled, chosen at run
-//! time. Both give bit-identical results (no fused multiply-adds); the AVX2 tetrahedral kernel
-//! agrees with them within an ulp or two.
+//! time. Both give bit-identical results (no fused multiply-adds); the SIMD tetrahedral kernels
+//! agree with them within an ulp or two, and the SIMD trilinear ones to the bit.
 
 use crate::lut::{Cube, Rgb, Shaper};
 

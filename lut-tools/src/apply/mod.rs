@@ -25,7 +25,7 @@ pub enum Interpolation {
 }
 
 /// A LUT ready to sample: the portable block kernel, and the widest SIMD kernel the CPU has
-/// for the interpolation (AVX-512 for both, AVX2 for tetrahedral).
+/// for the interpolation (AVX-512, else AVX2 with FMA).
 pub struct Sampler {
     block: block::BlockKernel,
     /// Boxed: the kernels carry their own tables, and a sampler is moved around by value.
@@ -36,7 +36,7 @@ pub struct Sampler {
 #[cfg(target_arch = "x86_64")]
 enum SimdKernel {
     Avx512(avx512::Avx512Lut),
-    Avx2(avx2::Avx2Tetrahedral),
+    Avx2(avx2::Avx2Lut),
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -46,10 +46,7 @@ impl SimdKernel {
         if let Some(k) = avx512::Avx512Lut::new(&lut.cube, lut.shaper.as_ref(), trilinear) {
             return Some(Self::Avx512(k));
         }
-        if trilinear {
-            return None;
-        }
-        avx2::Avx2Tetrahedral::new(&lut.cube, lut.shaper.as_ref()).map(Self::Avx2)
+        avx2::Avx2Lut::new(&lut.cube, lut.shaper.as_ref(), trilinear).map(Self::Avx2)
     }
 
     /// Each runs the LUT's shaper itself.
@@ -255,7 +252,7 @@ mod tests {
             let mut kernels: Vec<(&str, Kernel)> = Vec::new();
             #[cfg(target_arch = "x86_64")]
             {
-                if let Some(k) = avx2::Avx2Tetrahedral::new(&lut.cube, lut.shaper.as_ref()) {
+                if let Some(k) = avx2::Avx2Lut::new(&lut.cube, lut.shaper.as_ref(), false) {
                     kernels.push(("avx2", Box::new(move |p| k.run(p))));
                 }
                 if let Some(k) = avx512::Avx512Lut::new(&lut.cube, lut.shaper.as_ref(), false) {
@@ -277,18 +274,32 @@ mod tests {
                     }
                 }
             }
-            // Trilinear: the SIMD kernel lerps in the portable kernel's order, unfused, so the
+            // Trilinear: the SIMD kernels lerp in the portable kernel's order, unfused, so the
             // results are the same bits.
             let mut expected = pixels.clone();
             block::BlockKernel::new(&lut.cube, lut.shaper.as_ref(), true).run(&mut expected);
-            let mut got = pixels.clone();
-            Sampler::new(&lut, Interpolation::Trilinear).sample_slice(&mut got);
-            for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
-                assert!(
-                    g.map(f32::to_bits) == e.map(f32::to_bits),
-                    "trilinear, size {size} pixel {i} {:?}: {g:?} vs {e:?}",
-                    pixels[i]
-                );
+            let mut kernels: Vec<(&str, Kernel)> = Vec::new();
+            #[cfg(target_arch = "x86_64")]
+            {
+                if let Some(k) = avx2::Avx2Lut::new(&lut.cube, lut.shaper.as_ref(), true) {
+                    kernels.push(("avx2", Box::new(move |p| k.run(p))));
+                }
+                if let Some(k) = avx512::Avx512Lut::new(&lut.cube, lut.shaper.as_ref(), true) {
+                    kernels.push(("avx512", Box::new(move |p| k.run(p))));
+                }
+            }
+            let sampler = Sampler::new(&lut, Interpolation::Trilinear);
+            kernels.push(("sampler", Box::new(move |p| sampler.sample_slice(p))));
+            for (name, kernel) in &kernels {
+                let mut got = pixels.clone();
+                kernel(&mut got);
+                for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
+                    assert!(
+                        g.map(f32::to_bits) == e.map(f32::to_bits),
+                        "{name} trilinear, size {size} pixel {i} {:?}: {g:?} vs {e:?}",
+                        pixels[i]
+                    );
+                }
             }
         }
     }
