@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::tonemap::{Tonemap, TonemapSpec};
 use crate::color::delta_e::bt709_to_xyz;
-use crate::color::fastmath::{map_in_place, map_powers_in_place, pow_positive, PowerMap};
+use crate::color::fastmath::{map_in_place, map_powers_in_place, PowerMap};
 
 /// Rec.709 luma weights, used by `saturation` and by the CDL saturation (as in OpenColorIO).
 pub const LUMA_709: [f64; 3] = [0.2126, 0.7152, 0.0722];
@@ -271,14 +271,10 @@ impl CompiledOp {
             } => {
                 for v in values.iter_mut() {
                     for c in 0..3 {
-                        let y = slope[c] * v[c] + offset[c];
-                        v[c] = if y > 0.0 && power[c] != 1.0 {
-                            pow_positive(y, power[c])
-                        } else {
-                            y
-                        };
+                        v[c] = slope[c] * v[c] + offset[c];
                     }
                 }
+                positive_powers(values, *power);
             }
             CompiledOp::Saturation(amount) => {
                 for v in values {
@@ -300,17 +296,13 @@ impl CompiledOp {
                 inv_gamma,
                 gain,
             } => {
-                for v in values {
+                for v in values.iter_mut() {
                     for c in 0..3 {
                         // x + lift(1 − x) written as (1 − lift)x + lift: no cancellation near x = 1.
-                        let y = gain[c] * ((1.0 - lift[c]) * v[c] + lift[c]);
-                        v[c] = if y > 0.0 && inv_gamma[c] != 1.0 {
-                            pow_positive(y, inv_gamma[c])
-                        } else {
-                            y
-                        };
+                        v[c] = gain[c] * ((1.0 - lift[c]) * v[c] + lift[c]);
                     }
                 }
+                positive_powers(values, *inv_gamma);
             }
             CompiledOp::Matrix(m) => {
                 for v in values {
@@ -346,6 +338,51 @@ impl CompiledOp {
                 }
                 out
             }
+        }
+    }
+}
+
+/// `v[c] = v[c]^power[c]` where `v[c] > 0` and `power[c] != 1` (other values pass through),
+/// a channel at a time over blocks of the slice copied out, so that the powers run in stages.
+fn positive_powers(values: &mut [[f64; 3]], power: [f64; 3]) {
+    let mut channel = [0.0f64; 256];
+    for block in values.chunks_mut(channel.len()) {
+        let channel = &mut channel[..block.len()];
+        for c in (0..3).filter(|&c| power[c] != 1.0) {
+            for (x, v) in channel.iter_mut().zip(block.iter()) {
+                *x = v[c];
+            }
+            map_powers_in_place(channel, PositivePower(power[c]));
+            for (x, v) in channel.iter().zip(block.iter_mut()) {
+                v[c] = *x;
+            }
+        }
+    }
+}
+
+/// `y^a` for `y > 0`, else `y`.
+#[derive(Clone, Copy)]
+struct PositivePower(f64);
+
+impl PowerMap for PositivePower {
+    #[inline(always)]
+    fn base(self, y: f64) -> f64 {
+        if y > 0.0 {
+            y
+        } else {
+            1.0
+        }
+    }
+    #[inline(always)]
+    fn exponent(self) -> f64 {
+        self.0
+    }
+    #[inline(always)]
+    fn finish(self, y: f64, power: f64) -> f64 {
+        if y > 0.0 {
+            power
+        } else {
+            y
         }
     }
 }
@@ -478,6 +515,53 @@ mod tests {
         assert_eq!(out[0], -0.25);
         assert_eq!(out[1], 0.25);
         assert!((out[2] - 0.09).abs() < 1e-15);
+    }
+
+    #[test]
+    fn cdl_and_lift_gamma_gain_slices_equal_their_formulas_per_value() {
+        use crate::color::fastmath::pow_positive;
+        // More values than one block of the staged powers, with a power of 1 in one channel
+        // and values on both sides of 0.
+        let values: Vec<[f64; 3]> = (0..700)
+            .map(|i| {
+                let t = f64::from(i) / 350.0 - 0.4;
+                [t, 1.7 * t, 0.3 - t]
+            })
+            .collect();
+        let powered = |y: f64, a: f64| {
+            if y > 0.0 && a != 1.0 {
+                pow_positive(y, a)
+            } else {
+                y
+            }
+        };
+        let check = |op: &CompiledOp, f: &dyn Fn(usize, f64) -> f64| {
+            let mut slice = values.clone();
+            op.apply_slice(&mut slice);
+            for (got, v) in slice.iter().zip(&values) {
+                for c in 0..3 {
+                    assert_eq!(got[c], f(c, v[c]), "{op:?} at {v:?}");
+                }
+            }
+        };
+        let (slope, offset, power) = ([1.1, 0.9, 1.0], [0.01, -0.02, 0.0], [1.3, 1.0, 0.8]);
+        check(
+            &CompiledOp::Cdl {
+                slope,
+                offset,
+                power,
+            },
+            &|c, v| powered(slope[c] * v + offset[c], power[c]),
+        );
+        let (lift, inv_gamma, gain) = ([0.02, 0.0, -0.01], [1.0, 0.9, 1.2], [1.0, 1.1, 0.95]);
+        check(
+            &CompiledOp::LiftGammaGain {
+                lift,
+                inv_gamma,
+                gain,
+            },
+            &|c, v| powered(gain[c] * ((1.0 - lift[c]) * v + lift[c]), inv_gamma[c]),
+        );
     }
 
     #[test]
