@@ -24,7 +24,8 @@ struct GlassShading {
     specular: vec3<f32>,
 };
 
-fn surface_of(in: VertexOut, front: bool, m: MaterialData) -> Surface {
+// Takes the material's fields one by one: lavapipe loads every field of a struct read whole.
+fn surface_of(in: VertexOut, front: bool, base: vec4<f32>, surface: vec4<f32>) -> Surface {
     var s: Surface;
     s.position = in.world_position;
     var n = normalize(in.world_normal);
@@ -34,11 +35,11 @@ fn surface_of(in: VertexOut, front: bool, m: MaterialData) -> Surface {
     s.normal = n;
     s.vertex_normal = n;
     s.view = normalize(frame.camera.xyz - s.position);
-    s.base_color = m.base.rgb;
-    s.roughness = m.surface.x;
-    s.specular = m.surface.y;
-    s.metalness = m.surface.z;
-    s.ao = m.base.a;
+    s.base_color = base.rgb;
+    s.roughness = surface.x;
+    s.specular = surface.y;
+    s.metalness = surface.z;
+    s.ao = base.a;
     return s;
 }
 
@@ -54,10 +55,10 @@ fn shade_glass(s: Surface) -> GlassShading {
 
 @fragment
 fn fs_window(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    let m = materials[objects[in.object].info.x];
-    let s = surface_of(in, front, m);
+    let material = objects[in.object].info.x;
+    let s = surface_of(in, front, materials[material].base, materials[material].surface);
     let g = shade_glass(s);
-    let opacity = 1.0 - m.glass.y;
+    let opacity = 1.0 - materials[material].glass.y;
     let color = g.diffuse * opacity + g.specular;
     return vec4<f32>(apply_fog(color, s.position) * frame.camera.w, opacity);
 }
@@ -70,25 +71,27 @@ fn screen_uv(world: vec3<f32>) -> vec2<f32> {
 
 @fragment
 fn fs_refraction(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    let o = objects[in.object];
-    let m = materials[o.info.x];
-    let s = surface_of(in, front, m);
-    let ior = m.glass.x;
+    let info = objects[in.object].info;
+    let material = info.x;
+    let s = surface_of(in, front, materials[material].base, materials[material].surface);
+    let glass = materials[material].glass;
+    let ior = glass.x;
     let eta = 1.0 / ior;
     let incident = -s.view;
     let refracted = refract(incident, s.normal, eta);
     let cos_in = max(-dot(refracted, s.normal), 1e-3);
     var travel: f32;
-    var absorption = m.glass_tint.rgb;
-    if (m.flags.y == GLASS_SOLID) {
+    let tint = materials[material].glass_tint.rgb;
+    var absorption = tint;
+    if (materials[material].flags.y == GLASS_SOLID) {
         // Treat the object as a sphere of its bounding radius: the chord the refracted ray
         // crosses is 2·r·cos. The tint is the colour after one radius of the medium.
-        let radius = bitcast<f32>(o.info.y);
+        let radius = bitcast<f32>(info.y);
         travel = 2.0 * radius * cos_in;
-        absorption = pow(max(m.glass_tint.rgb, vec3<f32>(1e-4)), vec3<f32>(travel / max(radius, 1e-4)));
+        absorption = pow(max(tint, vec3<f32>(1e-4)), vec3<f32>(travel / max(radius, 1e-4)));
     } else {
         // A thin shell offsets the ray by its thickness and sends it on unbent.
-        travel = m.glass.z / cos_in;
+        travel = glass.z / cos_in;
     }
     // The offset d between the bent and the straight ray, as a screen-UV shift.
     let shift = screen_uv(s.position + refracted * travel) - screen_uv(s.position + incident * travel);
@@ -99,6 +102,6 @@ fn fs_refraction(in: VertexOut, @builtin(front_facing) front: bool) -> @location
     let f0 = (ior - 1.0) / (ior + 1.0);
     let fresnel = fresnel_schlick(vec3<f32>(f0 * f0), dot(s.normal, s.view));
     let transmitted = behind * absorption * (1.0 - fresnel);
-    let color = mix(g.diffuse, transmitted, m.glass.y) + g.specular;
+    let color = mix(g.diffuse, transmitted, glass.y) + g.specular;
     return vec4<f32>(apply_fog(color, s.position) * frame.camera.w, 1.0);
 }
