@@ -214,6 +214,26 @@ mod tests {
 
     /// The SIMD kernels (those this CPU has) against the portable one, on random cubes with
     /// odd domains, a shaper, lengths that are not a multiple of sixteen, and non-finite inputs.
+    type Kernel<'a> = Box<dyn Fn(&mut [Rgb]) + 'a>;
+
+    /// Each SIMD kernel this CPU has for `interpolation`, and the sampler's choice.
+    fn simd_kernels(lut: &Lut, interpolation: Interpolation) -> Vec<(&'static str, Kernel<'_>)> {
+        let mut kernels: Vec<(&str, Kernel)> = Vec::new();
+        #[cfg(target_arch = "x86_64")]
+        {
+            let trilinear = interpolation == Interpolation::Trilinear;
+            if let Some(k) = avx2::Avx2Lut::new(&lut.cube, lut.shaper.as_ref(), trilinear) {
+                kernels.push(("avx2", Box::new(move |p| k.run(p))));
+            }
+            if let Some(k) = avx512::Avx512Lut::new(&lut.cube, lut.shaper.as_ref(), trilinear) {
+                kernels.push(("avx512", Box::new(move |p| k.run(p))));
+            }
+        }
+        let sampler = Sampler::new(lut, interpolation);
+        kernels.push(("sampler", Box::new(move |p| sampler.sample_slice(p))));
+        kernels
+    }
+
     #[test]
     fn every_kernel_agrees_with_the_portable_one() {
         let mut rng = fastrand::Rng::with_seed(5);
@@ -247,21 +267,7 @@ mod tests {
             let portable = block::BlockKernel::new(&lut.cube, lut.shaper.as_ref(), false);
             let mut expected = pixels.clone();
             portable.run(&mut expected);
-            // Each SIMD kernel this CPU has, and the sampler's choice.
-            type Kernel<'a> = Box<dyn Fn(&mut [Rgb]) + 'a>;
-            let mut kernels: Vec<(&str, Kernel)> = Vec::new();
-            #[cfg(target_arch = "x86_64")]
-            {
-                if let Some(k) = avx2::Avx2Lut::new(&lut.cube, lut.shaper.as_ref(), false) {
-                    kernels.push(("avx2", Box::new(move |p| k.run(p))));
-                }
-                if let Some(k) = avx512::Avx512Lut::new(&lut.cube, lut.shaper.as_ref(), false) {
-                    kernels.push(("avx512", Box::new(move |p| k.run(p))));
-                }
-            }
-            let sampler = Sampler::new(&lut, Interpolation::Tetrahedral);
-            kernels.push(("sampler", Box::new(move |p| sampler.sample_slice(p))));
-            for (name, kernel) in &kernels {
+            for (name, kernel) in &simd_kernels(&lut, Interpolation::Tetrahedral) {
                 let mut got = pixels.clone();
                 kernel(&mut got);
                 for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
@@ -278,19 +284,7 @@ mod tests {
             // results are the same bits.
             let mut expected = pixels.clone();
             block::BlockKernel::new(&lut.cube, lut.shaper.as_ref(), true).run(&mut expected);
-            let mut kernels: Vec<(&str, Kernel)> = Vec::new();
-            #[cfg(target_arch = "x86_64")]
-            {
-                if let Some(k) = avx2::Avx2Lut::new(&lut.cube, lut.shaper.as_ref(), true) {
-                    kernels.push(("avx2", Box::new(move |p| k.run(p))));
-                }
-                if let Some(k) = avx512::Avx512Lut::new(&lut.cube, lut.shaper.as_ref(), true) {
-                    kernels.push(("avx512", Box::new(move |p| k.run(p))));
-                }
-            }
-            let sampler = Sampler::new(&lut, Interpolation::Trilinear);
-            kernels.push(("sampler", Box::new(move |p| sampler.sample_slice(p))));
-            for (name, kernel) in &kernels {
+            for (name, kernel) in &simd_kernels(&lut, Interpolation::Trilinear) {
                 let mut got = pixels.clone();
                 kernel(&mut got);
                 for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
