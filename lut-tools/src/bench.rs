@@ -104,7 +104,13 @@ pub fn run(
         cube::read(&text).map_err(|e| e.in_source("<bench>"))?;
         Ok(())
     })?;
-    let input = random_image(recipe.domain.max as f32, 42);
+    // Linear input spans what the encode maps onto the domain.
+    let top = if options.encode_input_srgb {
+        crate::color::srgb::decode(recipe.domain.max)
+    } else {
+        recipe.domain.max
+    };
+    let input = random_image(top as f32, 42);
     let apply_ms = time_apply(&lut, &input, options, runs)?;
     let floor_ms = time_memory_floor(&input, runs)?;
     let mpix_s = |ms: f64| (BENCH_WIDTH * BENCH_HEIGHT) as f64 / 1e6 / (ms / 1e3);

@@ -130,9 +130,7 @@ impl Sampler {
         let rows_per_chunk = row_len.max(1) * 16;
         let apply_rows = |rows: &mut [Rgb]| {
             if encode_input_srgb {
-                for px in rows.iter_mut() {
-                    *px = px.map(srgb::encode_f32);
-                }
+                srgb::encode_f32_slice(rows.as_flattened_mut());
             }
             self.sample_slice(rows);
             progress(rows.len() / row_len.max(1));

@@ -1,7 +1,7 @@
 //! The IEC 61966-2-1 sRGB transfer curve, extended past 1 so that the 0–2 LUT domain of the talk is
 //! well defined. Negative values use the linear segment, so both directions are finite.
 
-use super::fastmath::pow_positive;
+use super::fastmath::{map_powers_in_place, pow_positive, PowerMap};
 
 const LINEAR_CUTOFF_ENCODED: f64 = 0.04045;
 const LINEAR_CUTOFF_LINEAR: f64 = 0.003_130_8;
@@ -74,9 +74,69 @@ fn encode_f32_generic(x: f32) -> f32 {
     encode(f64::from(x)) as f32
 }
 
+/// [`encode_f32`] of every value, with the powers in stages over blocks (see
+/// [`map_powers_in_place`]): the same bits, about four times as fast.
+pub fn encode_f32_slice(values: &mut [f32]) {
+    let mut wide = [0.0f64; 256];
+    for block in values.chunks_mut(wide.len()) {
+        let wide = &mut wide[..block.len()];
+        for (w, v) in wide.iter_mut().zip(block.iter()) {
+            *w = f64::from(*v);
+        }
+        map_powers_in_place(wide, EncodeF32);
+        for (v, w) in block.iter_mut().zip(wide.iter()) {
+            *v = *w as f32;
+        }
+    }
+}
+
+/// [`encode`], with NaN to 0 as in [`encode_f32`].
+#[derive(Clone, Copy)]
+struct EncodeF32;
+
+impl PowerMap for EncodeF32 {
+    #[inline(always)]
+    fn base(self, x: f64) -> f64 {
+        encode_base(x)
+    }
+    #[inline(always)]
+    fn exponent(self) -> f64 {
+        ENCODE_EXPONENT
+    }
+    #[inline(always)]
+    fn finish(self, x: f64, power: f64) -> f64 {
+        if x.is_nan() {
+            0.0
+        } else {
+            encode_finish(x, power)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_slice_encode_equals_the_scalar_one_bit_for_bit() {
+        let mut rng = fastrand::Rng::with_seed(11);
+        let mut values: Vec<f32> = (0..1000).map(|_| rng.f32() * 6.0 - 1.0).collect();
+        values.extend([
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            0.0,
+            -0.0,
+            1e-40,
+            0.003_130_8,
+            1.0,
+            f32::MAX,
+        ]);
+        let expected: Vec<u32> = values.iter().map(|v| encode_f32(*v).to_bits()).collect();
+        encode_f32_slice(&mut values);
+        let got: Vec<u32> = values.iter().map(|v| v.to_bits()).collect();
+        assert_eq!(got, expected);
+    }
 
     #[test]
     fn encode_inverts_decode_across_the_extended_domain() {

@@ -151,6 +151,10 @@ pub enum Command {
         size: usize,
         #[arg(long, value_enum, default_value_t = Interpolation::Tetrahedral)]
         interp: Interpolation,
+        /// Apply to a linear image (values up to the domain's top, decoded), sRGB-encoding it
+        /// first as `lut apply --encode-input srgb` does.
+        #[arg(long, value_enum)]
+        encode_input: Option<InputEncoding>,
         #[arg(long, default_value_t = 0)]
         threads: usize,
         #[arg(long)]

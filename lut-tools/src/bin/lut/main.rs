@@ -243,6 +243,7 @@ fn run(command: Command) -> Result<Exit> {
             recipe,
             size,
             interp,
+            encode_input,
             threads,
             json,
             runs,
@@ -253,7 +254,7 @@ fn run(command: Command) -> Result<Exit> {
             };
             let options = ApplyOptions {
                 interpolation: interp,
-                encode_input_srgb: false,
+                encode_input_srgb: encode_input.is_some(),
                 threads,
             };
             let result = bench::run(&recipe, size, options, runs)?;
