@@ -1,6 +1,6 @@
 //! Branch-free f64 `ln`, `exp` and `x^a`, written so that the compiler vectorises them across a
-//! slice, and [`map_in_place`], which runs such a function over a slice with AVX2 when the CPU
-//! has it.
+//! slice, and [`map_in_place`] and [`map_powers_in_place`], which run such functions over a slice
+//! with AVX2 and FMA when the CPU has them.
 //!
 //! Baking spends most of its time in powers (contrast, the sRGB encode): libm's `ln`/`exp` are
 //! calls that keep the loop scalar. These use only f64 arithmetic and 64-bit integer shifts and
@@ -167,15 +167,9 @@ pub trait PowerMap: Copy {
     fn base(self, v: f64) -> f64;
     fn exponent(self) -> f64;
     fn finish(self, v: f64, power: f64) -> f64;
-
-    /// One value, with the operations that [`map_powers_in_place`] runs on a slice.
-    #[inline(always)]
-    fn eval(self, v: f64) -> f64 {
-        self.finish(v, pow_positive(self.base(v), self.exponent()))
-    }
 }
 
-/// `*v = f.eval(*v)` for every value, in stages (`ln`, then `exp`, then `finish`) over blocks
+/// `*v = f.finish(*v, pow_positive(f.base(*v), f.exponent()))` for every value, in stages (`ln`, then `exp`, then `finish`) over blocks
 /// that stay in L1. Each stage's loop body is short, so the CPU overlaps many values' dependency
 /// chains; one loop of whole powers kept only one or two in flight.
 pub fn map_powers_in_place(values: &mut [f64], f: impl PowerMap) {
@@ -328,7 +322,6 @@ mod tests {
             .collect();
         map_powers_in_place(&mut values, Shifted(2.2));
         assert_eq!(values, expected);
-        assert_eq!(Shifted(2.2).eval(0.25), pow_positive(0.75, 2.2) - 0.25);
     }
 
     #[test]
