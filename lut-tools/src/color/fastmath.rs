@@ -163,7 +163,7 @@ pub fn has_avx2_fma() -> bool {
 /// A function of one value around one power, `finish(v, base(v)^exponent)`, for
 /// [`map_powers_in_place`].
 pub trait PowerMap: Copy {
-    /// The power's base: finite and positive.
+    /// The power's base: positive (`ln` takes +∞ as 2^1024, so its power is finite but huge).
     fn base(self, v: f64) -> f64;
     fn exponent(self) -> f64;
     fn finish(self, v: f64, power: f64) -> f64;

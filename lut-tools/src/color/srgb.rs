@@ -90,7 +90,7 @@ pub fn encode_f32_slice(values: &mut [f32]) {
     }
 }
 
-/// [`encode`], with NaN to 0 as in [`encode_f32`].
+/// [`encode`], with NaN to 0 as in [`encode_f32`]; +∞ comes out huge in f64, so ∞ in f32.
 #[derive(Clone, Copy)]
 struct EncodeF32;
 
