@@ -22,7 +22,12 @@
 //! and slower than separate loads, and on a Zen 3, which has none, a kernel that gathered the
 //! entries channel by channel still ran at half this one's speed with the table in L1. The
 //! table holds three floats per entry (a 65³ cube is 3.3 MB instead of 4.4 MB, so more of it
-//! stays in L2); a 4-lane load of the last entry reads one padding float.
+//! stays in L2); a 4-lane load of the last entry reads one padding float. On a Zen 3, 16-byte
+//! entries, or five entries to a cache line so that none straddles two, ran no faster.
+//!
+//! The passes stay apart on purpose: pass 2's cache misses bound large cubes, and staging the
+//! next block between its lookups (software pipelining) left fewer of them in flight, 25–48%
+//! slower on a Zen 3. Prefetching the corners ahead was slower too.
 //!
 //! The clamps that bound every index are the ones the portable kernel applies, so tetrahedral
 //! results agree with it within an ulp or two (they fuse multiply-adds).
