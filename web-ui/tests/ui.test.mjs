@@ -158,8 +158,10 @@ test("a recipe the server refuses (422) is shown in the status bar", async () =>
 
 test("uploading a .cube changes the frame", async () => {
   const before = luma(await canvasMean(page));
+  // Read before the upload: a fast server paints the new LUT before setInputFiles returns.
+  const old = await page.evaluate(() => window.__kiln.painted.lut);
   await page.setInputFiles("#lut-file", { name: "dark.cube", mimeType: "text/plain", buffer: Buffer.from(darkCube()) });
-  await page.waitForFunction((old) => window.__kiln.painted.lut !== old, (await page.evaluate(() => window.__kiln.painted.lut)));
+  await page.waitForFunction((id) => window.__kiln.painted.lut !== id, old);
   await settle(page);
   const dark = luma(await canvasMean(page));
   assert.ok(dark < before * 0.6, `darker: ${before.toFixed(1)} → ${dark.toFixed(1)}`);
