@@ -247,7 +247,8 @@ impl CompiledOp {
         self.apply_slice_generic(values);
     }
 
-    /// The powers' `mul_add`s as instructions rather than libm calls (the same bits).
+    /// The linear ops' loops four lanes wide. The powers and curves dispatch on their own
+    /// (`map_powers_in_place`, `map_in_place`), so this changes no bits.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     fn apply_slice_fma(&self, values: &mut [[f64; 3]]) {
