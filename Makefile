@@ -7,7 +7,7 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 # Mesa's device-select layer prints a harmless warning without this.
 export NODEVICE_SELECT := 1
 
-.PHONY: all build run test lint rust-test reference bench report clean gpu-driver web-ui-test chromium node
+.PHONY: all build run test lint rust-test reference bench report clean gpu-driver web-ui-test chromium node imagemagick
 
 all: build
 
@@ -59,8 +59,15 @@ node:
 	@node -e 'process.exit(+process.versions.node.split(".")[0] >= 20 ? 0 : 1)' || { \
 		echo "playwright-core needs Node.js 20 or newer; this is $$(node --version)"; exit 1; }
 
-reference: build
+reference: build imagemagick
 	tests/reference/run.sh
+
+# ImageMagick 6 is the reference for Hald CLUTs (its `hald:` identity and `-hald-clut`).
+imagemagick:
+	@[ -x /usr/bin/convert-im6.q16 ] || { \
+		echo "installing imagemagick"; \
+		$(SUDO) apt-get update -q && \
+		$(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends imagemagick; }
 
 # Benchmarks (not tests): Kiln beside OpenColorIO in one run, the renderer's frame and pass
 # times, and the error/run-time report. The server's: cargo bench -p server (see the README).

@@ -181,6 +181,13 @@ def image_inputs():
     write("png-nasty-65536x256-interlaced-truncated", png(65536, 256, 16, 6, 1, tiny))
     write("png-nasty-65536x256-no-idat", png(65536, 256, 16, 2, 0, None))
     write("png-nasty-huge-not-a-strip", png(0x7FFFFFFF, 0x7FFFFFFF, 16, 6, 0, tiny))
+    # Hald CLUTs: a level-16 square (4096×4096, a 256³ cube) over a tiny body, read by the Hald
+    # target and by the PNG one (which reads square images as Hald CLUTs); and a square that is
+    # no level's size.
+    for target in ("hald", "png"):
+        write(f"{target}-nasty-4096-square-truncated-idat", png(4096, 4096, 16, 2, 0, tiny))
+        write(f"{target}-nasty-4096-square-interlaced-truncated", png(4096, 4096, 16, 6, 1, tiny))
+    write("hald-nasty-huge-square", png(0x7FFFFFFF, 0x7FFFFFFF, 16, 2, 0, tiny))
     domain = chunk_bytes(b"tEXt", b"kiln:domain\0nan inf")
     rows = b"".join(b"\0" + b"\0" * (4 * 6) for _ in range(2))
     write("png-nasty-domain-not-finite", png(4, 2, 16, 2, 0, zlib.compress(rows), domain))

@@ -302,3 +302,113 @@ fn formats_that_cannot_hold_the_domain_say_which_can() {
     ]);
     assert!(unit.status.success());
 }
+
+#[test]
+fn a_hald_identity_applies_as_identity_and_reads_under_any_png_name() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let hald = path(dir.path(), "id.hald.png");
+    let run = lut(&["identity", "--size", "16", "--input-max", "1", "-o", &hald]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    // Level 4: a 64×64 image.
+    let bytes = std::fs::read(&hald).expect("read");
+    assert_eq!(&bytes[16..24], &[0, 0, 0, 64, 0, 0, 0, 64]);
+    let renamed = path(dir.path(), "film.png");
+    std::fs::copy(&hald, &renamed).expect("copy");
+    let info = lut(&["info", &renamed, "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&info.stdout).expect("json");
+    assert_eq!(
+        (v["format"].as_str(), v["size"].as_u64()),
+        (Some("hald"), Some(16))
+    );
+    let pixels: Vec<[f32; 3]> = (0..64)
+        .map(|i| [i as f32 / 63.0, 1.0 - i as f32 / 63.0, (i % 7) as f32 / 6.0])
+        .collect();
+    let image = lut_tools::image_io::RgbImage {
+        width: 8,
+        height: 8,
+        pixels: pixels.clone(),
+        alpha: None,
+    };
+    let input = dir.path().join("in.exr");
+    lut_tools::image_io::write_image(&input, &image).expect("write");
+    let output = path(dir.path(), "out.exr");
+    let run = lut(&["apply", &renamed, &input.display().to_string(), &output]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let back = lut_tools::image_io::read_image(Path::new(&output)).expect("read");
+    for (a, b) in back.pixels.iter().zip(&pixels) {
+        for c in 0..3 {
+            // 16-bit codes: half a code of quantisation.
+            assert!(
+                (a[c] - b[c]).abs() <= 0.5 / 65535.0 + 1e-7,
+                "{a:?} vs {b:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn hald_clut_refusals_say_what_would_work() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = path(dir.path(), "x.hald.png");
+    expect_refusal(
+        &[
+            "bake",
+            "--preset",
+            "uncharted2-blog",
+            "--input-max",
+            "1",
+            "-o",
+            &out,
+        ],
+        &["33³", "--size 25 or 36"],
+    );
+    expect_refusal(
+        &[
+            "bake",
+            "--preset",
+            "uncharted2-blog",
+            "--size",
+            "36",
+            "-o",
+            &out,
+        ],
+        &["0–1", "--input-max 1"],
+    );
+    // A strip under a Hald name is refused by its shape.
+    let strip = path(dir.path(), "strip.png");
+    assert!(lut(&["identity", "--size", "4", "-o", &strip])
+        .status
+        .success());
+    let misnamed = path(dir.path(), "strip.hald.png");
+    std::fs::copy(&strip, &misnamed).expect("copy");
+    expect_refusal(&["info", &misnamed], &["strip.hald.png", "L³×L³", "16×4"]);
+}
+
+#[test]
+fn output_to_a_closed_pipe_ends_quietly_instead_of_panicking() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cube = path(dir.path(), "a.cube");
+    assert!(lut(&[
+        "bake",
+        "--preset",
+        "uncharted2-blog",
+        "--size",
+        "5",
+        "-o",
+        &cube
+    ])
+    .status
+    .success());
+    for args in [vec!["info", &cube], vec!["info", &cube, "--json"]] {
+        // The read end is closed before `lut` starts, so its first write fails with EPIPE.
+        let (reader, writer) = std::io::pipe().expect("pipe");
+        drop(reader);
+        let out = Command::new(env!("CARGO_BIN_EXE_lut"))
+            .args(&args)
+            .stdout(writer)
+            .output()
+            .expect("run lut");
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {}", stderr(&out));
+        assert!(out.stderr.is_empty(), "{args:?}: {}", stderr(&out));
+    }
+}

@@ -100,6 +100,22 @@ proptest! {
     }
 
     #[test]
+    fn hald_cluts_are_stable_after_one_trip(level in 2usize..4, seed in any::<u64>()) {
+        let n = level * level;
+        let mut rng = fastrand::Rng::with_seed(seed);
+        let data = (0..n * n * n).map(|_| [rng.f32(), rng.f32(), rng.f32()]).collect();
+        let lut = Lut::new(Cube::new(n, [0.0; 3], [1.0; 3], data).expect("cube"));
+        let once = round_trip(&lut, Format::Hald, WriteOptions::default());
+        let twice = round_trip(&once, Format::Hald, WriteOptions::default());
+        assert_same_table(&once, &twice, Format::Hald);
+        for (a, b) in lut.cube.data().iter().zip(once.cube.data()) {
+            for c in 0..3 {
+                prop_assert!((a[c] - b[c]).abs() <= 0.5 / 65535.0 + 1e-7, "{a:?} {b:?}");
+            }
+        }
+    }
+
+    #[test]
     fn damaged_files_error_and_never_panic(lut in lut_strategy(1.0), cut in 0.0f64..1.0, flip in any::<(usize, u8)>()) {
         for format in Format::ALL {
             let Ok(bytes) = format.write(&lut, WriteOptions::default()) else { continue };
@@ -289,11 +305,74 @@ fn strips_lay_out_blue_tiles_with_red_across_and_green_down() {
     assert_eq!(back.cube.domain_max, [2.0; 3]);
 }
 
+/// Hald pixel i is lattice entry i (red fastest, then green, then blue), so every layout reads
+/// back to the same cube: a strip of the same entries differs from the Hald only in where
+/// pixels sit.
+#[test]
+fn hald_scanline_order_is_the_lattice_order() {
+    let n = 4;
+    let code = |i: usize| (i as f32 * 1000.0).round() / 65535.0;
+    let data = (0..n * n * n)
+        .map(|i| [code(i % n), code(i / n % n + 4), code(i / (n * n) + 8)])
+        .collect();
+    let lut = Lut::new(Cube::new(n, [0.0; 3], [1.0; 3], data).expect("cube"));
+    let hald = Format::Hald
+        .write(&lut, WriteOptions::default())
+        .expect("hald");
+    // Read as a Hald under both names; the strip of the same LUT reads to the same cube.
+    for format in [Format::Hald, Format::Png] {
+        assert_eq!(
+            format.read(&hald, "x.png").expect("read").cube.data(),
+            lut.cube.data()
+        );
+    }
+    let strip = Format::Png
+        .write(&lut, WriteOptions::default())
+        .expect("strip");
+    assert_ne!(strip, hald);
+    let from_strip = Format::Png.read(&strip, "s.png").expect("strip");
+    assert_eq!(from_strip.cube.data(), lut.cube.data());
+    // A strip handed to the Hald reader is refused by its shape.
+    let e = Format::Hald
+        .read(&strip, "s.png")
+        .expect_err("strip")
+        .to_string();
+    assert!(e.contains("16×4"), "{e}");
+}
+
 #[test]
 fn sniffing_finds_every_format() {
-    let lut = Lut::new(Cube::identity(2, [0.0; 3], [1.0; 3]).expect("identity"));
+    // Size 4: the smallest a Hald CLUT holds (level 2).
+    let lut = Lut::new(Cube::identity(4, [0.0; 3], [1.0; 3]).expect("identity"));
     for format in Format::ALL {
         let bytes = format.write(&lut, WriteOptions::default()).expect("write");
         assert_eq!(Format::sniff(&bytes), Some(format), "{format:?}");
+    }
+}
+
+/// A PNG header that declares more rows than its bytes can decode to (deflate expands at most
+/// 1032-fold) is refused from the header, before the rows are allocated.
+#[test]
+fn png_headers_that_declare_more_than_the_file_holds_are_refused() {
+    let cases: [(Format, &[u8]); 3] = [
+        (
+            Format::Hald,
+            include_bytes!("fuzz-regressions/hald-nasty-4096-square-truncated-idat"),
+        ),
+        (
+            Format::Png,
+            include_bytes!("fuzz-regressions/png-nasty-4096-square-truncated-idat"),
+        ),
+        (
+            Format::Png,
+            include_bytes!("fuzz-regressions/png-nasty-65536x256-truncated-idat"),
+        ),
+    ];
+    for (format, bytes) in cases {
+        let e = format
+            .read(bytes, "lying.png")
+            .expect_err("lying header")
+            .to_string();
+        assert!(e.contains("lying.png") && e.contains("can hold"), "{e}");
     }
 }

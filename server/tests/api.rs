@@ -426,6 +426,54 @@ async fn a_65_cubed_text_cube_fits_the_body_limit_and_downloads_back() {
 }
 
 #[tokio::test]
+async fn a_hald_clut_uploads_as_a_png_and_downloads_back() {
+    // Its own server: the other tests' downloads must see their own uploads.
+    let state = &serve::build_state(&small(None)).expect("state");
+    let base = scaled_lut(0.9, 16);
+    let unit =
+        lut_tools::lut::Cube::new(16, [0.0; 3], [1.0; 3], base.cube.data().to_vec()).expect("cube");
+    let hald = lut_tools::formats::Format::Hald
+        .write(&lut_tools::Lut::new(unit), Default::default())
+        .expect("hald");
+    let request = Request::builder()
+        .method("PUT")
+        .uri("/api/lut")
+        .header(header::CONTENT_TYPE, "image/png")
+        .body(Body::from(hald.clone()))
+        .expect("request");
+    let answer = send(serve::router(state.clone()), request).await;
+    answer.assert_ok();
+    let json = answer.json();
+    assert_eq!(
+        (json["format"].as_str(), json["size"].as_u64()),
+        (Some("hald"), Some(16))
+    );
+    let back = send(
+        serve::router(state.clone()),
+        req("GET", "/api/lut?format=hald", ""),
+    )
+    .await;
+    back.assert_ok();
+    assert_eq!(
+        back.headers.get(header::CONTENT_TYPE).map(|v| v.as_bytes()),
+        Some(&b"image/png"[..])
+    );
+    let disposition = back
+        .headers
+        .get(header::CONTENT_DISPOSITION)
+        .expect("disposition");
+    assert!(
+        disposition
+            .to_str()
+            .expect("ascii")
+            .ends_with(".hald.png\""),
+        "{disposition:?}"
+    );
+    // 16-bit codes read back to the same codes.
+    assert_eq!(back.body, hald);
+}
+
+#[tokio::test]
 async fn documents_and_probes() {
     let state = ok_state();
     let health = send(serve::router(state.clone()), req("GET", "/healthz", "")).await;

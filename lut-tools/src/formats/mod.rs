@@ -4,6 +4,7 @@
 pub mod clf;
 pub mod csp;
 pub mod cube;
+pub mod hald;
 pub mod spi3d;
 pub mod strip;
 mod text;
@@ -25,6 +26,7 @@ pub enum Format {
     Clf,
     Exr,
     Png,
+    Hald,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -35,7 +37,7 @@ pub struct WriteOptions {
 }
 
 impl Format {
-    pub const ALL: [Format; 7] = [
+    pub const ALL: [Format; 8] = [
         Format::Cube,
         Format::Spi3d,
         Format::ThreeDl,
@@ -43,6 +45,7 @@ impl Format {
         Format::Clf,
         Format::Exr,
         Format::Png,
+        Format::Hald,
     ];
 
     pub fn name(self) -> &'static str {
@@ -54,6 +57,15 @@ impl Format {
             Format::Clf => "clf",
             Format::Exr => "exr",
             Format::Png => "png",
+            Format::Hald => "hald",
+        }
+    }
+
+    /// The file name ending that picks the format.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Format::Hald => "hald.png",
+            other => other.name(),
         }
     }
 
@@ -67,6 +79,7 @@ impl Format {
             Format::Clf => "ACES CLF: Range + optional LUT1D + LUT3D",
             Format::Exr => "EXR image strip (half or float), domain in a header attribute",
             Format::Png => "16-bit PNG image strip, 0–1 values",
+            Format::Hald => "Hald CLUT (square PNG, cube size L²): 0–1 domain only",
         }
     }
 
@@ -82,24 +95,46 @@ impl Format {
     }
 
     pub fn from_path(path: &Path) -> Result<Format> {
+        let name = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        if name.ends_with(".hald.png") {
+            return Ok(Format::Hald);
+        }
         let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
-        Format::from_name(ext).ok_or_else(|| {
-            let known: Vec<_> = Format::ALL
-                .iter()
-                .map(|f| format!(".{}", f.name()))
-                .collect();
-            Error::Usage(format!(
-                "{}: unknown LUT extension `.{ext}`; known: {}",
-                path.display(),
-                known.join(", ")
-            ))
-        })
+        Format::from_name(ext)
+            .filter(|f| *f != Format::Hald)
+            .ok_or_else(|| {
+                let known: Vec<_> = Format::ALL
+                    .iter()
+                    .map(|f| format!(".{}", f.extension()))
+                    .collect();
+                Error::Usage(format!(
+                    "{}: unknown LUT extension `.{ext}`; known: {}",
+                    path.display(),
+                    known.join(", ")
+                ))
+            })
+    }
+
+    /// The format of `bytes` that were named as this one: a square PNG is a Hald CLUT whatever
+    /// its name.
+    pub fn of_content(self, bytes: &[u8]) -> Format {
+        match self {
+            Format::Png if hald::is_square_png(bytes) => Format::Hald,
+            other => other,
+        }
     }
 
     /// Guesses the format from the first bytes.
     pub fn sniff(bytes: &[u8]) -> Option<Format> {
         if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
             return Some(Format::Exr);
+        }
+        if hald::is_square_png(bytes) {
+            return Some(Format::Hald);
         }
         if bytes.starts_with(b"\x89PNG") {
             return Some(Format::Png);
@@ -146,6 +181,7 @@ impl Format {
             Format::Clf => clf::read(text()?),
             Format::Exr => strip::read_exr(bytes),
             Format::Png => strip::read_png(bytes),
+            Format::Hald => hald::read(bytes),
         };
         result.map_err(|e| e.in_source(source))
     }
@@ -159,6 +195,7 @@ impl Format {
             Format::Clf => clf::write(lut)?.into_bytes(),
             Format::Exr => strip::write_exr(lut, options.exr_half)?,
             Format::Png => strip::write_png(lut)?,
+            Format::Hald => hald::write(lut)?,
         })
     }
 }

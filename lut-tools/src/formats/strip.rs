@@ -17,6 +17,8 @@ use crate::recipe::DEFAULT_INPUT_MAX;
 const DOMAIN_MIN_ATTR: &str = "kilnDomainMin";
 const DOMAIN_MAX_ATTR: &str = "kilnDomainMax";
 const PNG_DOMAIN_KEY: &str = "kiln:domain";
+/// The most bytes that one byte of deflate data can decode to.
+const DEFLATE_MAX_EXPANSION: usize = 1032;
 
 fn strip_size(width: usize, height: usize) -> Result<usize, ParseError> {
     if !(2..=MAX_CUBE_SIZE).contains(&height) || width != height * height {
@@ -156,13 +158,36 @@ fn encode_strip<T: exr::image::IntoSample>(
     Ok(out.into_inner())
 }
 
-pub fn read_png(bytes: &[u8]) -> Result<Lut, ParseError> {
+/// A decoded RGB(A) PNG: its pixels as 0–1 values in scanline order, and the `kiln:domain`
+/// text, if any.
+pub(super) struct PngPixels {
+    pub(super) pixels: Vec<Rgb>,
+    pub(super) domain: Option<String>,
+}
+
+/// Decodes an 8- or 16-bit RGB or RGBA PNG (palettes and low bit depths expanded). `layout`
+/// checks the header's width and height before any pixel is allocated.
+pub(super) fn decode_png(
+    bytes: &[u8],
+    layout: impl FnOnce(usize, usize) -> Result<(), ParseError>,
+) -> Result<PngPixels, ParseError> {
     let bad = |e: png::DecodingError| ParseError::whole(format!("not a readable PNG: {e}"));
     let mut decoder = png::Decoder::new(Cursor::new(bytes));
     decoder.set_transformations(png::Transformations::EXPAND);
     let mut reader = decoder.read_info().map_err(bad)?;
     let info = reader.info();
-    let n = strip_size(info.width as usize, info.height as usize)?;
+    let (width, height) = (info.width as usize, info.height as usize);
+    layout(width, height)?;
+    // Deflate expands at most 1032-fold (zlib's technical notes), so a file this short cannot
+    // hold the rows its header declares: refuse before allocating them.
+    let rows = info.raw_row_length().saturating_mul(height);
+    if rows / DEFLATE_MAX_EXPANSION > bytes.len() {
+        return Err(ParseError::whole(format!(
+            "the header declares {width}×{height} pixels ({rows} bytes of rows), more than a \
+             {}-byte PNG can hold",
+            bytes.len()
+        )));
+    }
     let domain = info
         .uncompressed_latin1_text
         .iter()
@@ -173,24 +198,18 @@ pub fn read_png(bytes: &[u8]) -> Result<Lut, ParseError> {
     let channels = frame.color_type.samples();
     if channels < 3 {
         return Err(ParseError::whole(
-            "a LUT strip must be RGB or RGBA, not greyscale",
+            "a LUT image must be RGB or RGBA, not greyscale",
         ));
     }
-    let bytes_per = if frame.bit_depth == png::BitDepth::Sixteen {
-        2
-    } else {
-        1
-    };
-    let max = if bytes_per == 2 { 65535.0 } else { 255.0 };
+    let sixteen = frame.bit_depth == png::BitDepth::Sixteen;
     let sample = |i: usize| -> f32 {
-        let v = if bytes_per == 2 {
-            u16::from_be_bytes([buffer[2 * i], buffer[2 * i + 1]]) as f32
+        if sixteen {
+            u16::from_be_bytes([buffer[2 * i], buffer[2 * i + 1]]) as f32 / 65535.0
         } else {
-            buffer[i] as f32
-        };
-        v / max
+            buffer[i] as f32 / 255.0
+        }
     };
-    let pixels: Vec<Rgb> = (0..n * n * n)
+    let pixels = (0..width * height)
         .map(|p| {
             [
                 sample(p * channels),
@@ -199,6 +218,20 @@ pub fn read_png(bytes: &[u8]) -> Result<Lut, ParseError> {
             ]
         })
         .collect();
+    Ok(PngPixels { pixels, domain })
+}
+
+/// Reads a PNG strip, or a Hald CLUT when the image is square (a strip never is).
+pub fn read_png(bytes: &[u8]) -> Result<Lut, ParseError> {
+    if super::hald::is_square_png(bytes) {
+        return super::hald::read(bytes);
+    }
+    let mut size = 0;
+    let PngPixels { pixels, domain } = decode_png(bytes, |width, height| {
+        size = strip_size(width, height)?;
+        Ok(())
+    })?;
+    let n = size;
     let (lo, hi) = match domain {
         None => (0.0, DEFAULT_INPUT_MAX as f32),
         Some(text) => {

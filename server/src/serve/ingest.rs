@@ -158,7 +158,7 @@ pub fn parse(
         return Err(ApiError::malformed("the body is empty"));
     }
     let format = match hint {
-        Some(f) => f,
+        Some(f) => f.of_content(bytes),
         None => Format::sniff(bytes).ok_or_else(|| {
             ApiError::unknown_format(format!(
                 "could not tell the LUT format from the content; name it with ?format= or Content-Type ({})",

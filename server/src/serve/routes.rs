@@ -204,14 +204,14 @@ pub async fn get_lut(
         .map_err(|e| ApiError::from_lut(&e))?;
     let content_type = match format {
         Format::Exr => "image/x-exr",
-        Format::Png => "image/png",
+        Format::Png | Format::Hald => "image/png",
         Format::Clf => "application/xml",
         _ => "text/plain; charset=utf-8",
     };
     let disposition = format!(
         "attachment; filename=\"kiln-{}.{}\"",
         current.meta.id,
-        format.name()
+        format.extension()
     );
     let mut response = bytes.into_response();
     let h = response.headers_mut();

@@ -21,6 +21,22 @@ use lut_tools::{bench, report, Error, Result, Sampler};
 
 use cli::{Cli, Command, Exit};
 
+/// `println!` for the program's output: a reader that has gone (`lut info x.cube | head -1`)
+/// ends the program quietly instead of panicking; any other write error is reported.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        write_stdout(&format!("{}\n", format_args!($($arg)*)))?
+    };
+}
+
+fn write_stdout(text: &str) -> Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => std::process::exit(0),
+        result => result.map_err(|e| Error::io(Path::new("<stdout>"), e)),
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli.command) {
@@ -130,15 +146,16 @@ fn run(command: Command) -> Result<Exit> {
             formats::write_file(&lut, &output, write_options(half, threedl_bits)?)?;
         }
         Command::Info { lut, json } => {
-            let format = Format::from_path(&lut)?;
-            let value = info(&formats::read_file(&lut)?, format);
+            let bytes = std::fs::read(&lut).map_err(|e| Error::io(&lut, e))?;
+            let format = Format::from_path(&lut)?.of_content(&bytes);
+            let value = info(&format.read(&bytes, &lut.display().to_string())?, format);
             if json {
-                println!(
+                outln!(
                     "{}",
                     serde_json::to_string_pretty(&value).unwrap_or_default()
                 );
             } else {
-                print_info(&value);
+                print_info(&value)?;
             }
         }
         Command::Identity {
@@ -156,7 +173,7 @@ fn run(command: Command) -> Result<Exit> {
             let format = Format::from_path(&output)?;
             let max = input_max as f32;
             let mut cube = Cube::identity(size, [0.0; 3], [max; 3])?;
-            if format == Format::Png {
+            if matches!(format, Format::Png | Format::Hald) {
                 // PNG holds 0–1: the lattice coordinate as a fraction of the domain.
                 let data = cube.data().iter().map(|v| v.map(|c| c / max)).collect();
                 cube = Cube::new(size, [0.0; 3], [max; 3], data)?;
@@ -201,29 +218,36 @@ fn run(command: Command) -> Result<Exit> {
             if json {
                 let mut value = serde_json::to_value(&result).unwrap_or_default();
                 value["pass"] = pass.into();
-                println!(
+                outln!(
                     "{}",
                     serde_json::to_string_pretty(&value).unwrap_or_default()
                 );
             } else {
-                println!(
+                outln!(
                     "{} samples, {} interpolation",
-                    result.samples, result.interpolation
+                    result.samples,
+                    result.interpolation
                 );
-                println!(
+                outln!(
                     "abs code value  max {:.3e}  mean {:.3e}  p99 {:.3e}",
-                    result.abs.max, result.abs.mean, result.abs.p99
+                    result.abs.max,
+                    result.abs.mean,
+                    result.abs.p99
                 );
-                println!(
+                outln!(
                     "ΔE2000          max {:.4}  mean {:.4}  p99 {:.4}",
-                    result.delta_e_2000.max, result.delta_e_2000.mean, result.delta_e_2000.p99
+                    result.delta_e_2000.max,
+                    result.delta_e_2000.mean,
+                    result.delta_e_2000.p99
                 );
-                println!(
+                outln!(
                     "ΔE ITP          max {:.4}  mean {:.4}  p99 {:.4}",
-                    result.delta_e_itp.max, result.delta_e_itp.mean, result.delta_e_itp.p99
+                    result.delta_e_itp.max,
+                    result.delta_e_itp.mean,
+                    result.delta_e_itp.p99
                 );
-                println!("worst input     {:?}", result.worst_input);
-                println!("{}", if pass { "PASS" } else { "FAIL: over threshold" });
+                outln!("worst input     {:?}", result.worst_input);
+                outln!("{}", if pass { "PASS" } else { "FAIL: over threshold" });
             }
             if !pass {
                 return Ok(Exit::OverThreshold);
@@ -236,7 +260,7 @@ fn run(command: Command) -> Result<Exit> {
             let result = report::run(&recipe, &sizes, &|done, _| bar.set_position(done as u64))?;
             bar.finish_and_clear();
             report::write(&result, &out)?;
-            print!("{}", report::markdown(&result));
+            write_stdout(&report::markdown(&result))?;
             eprintln!("wrote {}/report.json, report.md, report.svg", out.display());
         }
         Command::Bench {
@@ -259,9 +283,9 @@ fn run(command: Command) -> Result<Exit> {
             };
             let result = bench::run(&recipe, size, options, runs)?;
             if json {
-                println!("{}", serde_json::to_string(&result).unwrap_or_default());
+                outln!("{}", serde_json::to_string(&result).unwrap_or_default());
             } else {
-                println!(
+                outln!(
                     "{}³ {}, {} threads: bake {:.2} ms, parse .cube {:.2} ms, apply {:.1} Mpix/s (1920×1080; one thread only reading and writing it: {:.1} Mpix/s)",
                     result.size, result.interpolation, result.threads, result.bake_ms, result.parse_ms, result.apply_mpix_s, result.memory_floor_mpix_s
                 );
@@ -287,21 +311,24 @@ fn info(lut: &Lut, format: Format) -> serde_json::Value {
     })
 }
 
-fn print_info(v: &serde_json::Value) {
-    println!("format        {}", v["format"].as_str().unwrap_or(""));
+fn print_info(v: &serde_json::Value) -> Result<()> {
+    outln!("format        {}", v["format"].as_str().unwrap_or(""));
     if let Some(title) = v["title"].as_str() {
-        println!("title         {title}");
+        outln!("title         {title}");
     }
-    println!("size          {}³", v["size"]);
-    println!(
+    outln!("size          {}³", v["size"]);
+    outln!(
         "input domain  {} – {}",
-        v["domain"]["min"], v["domain"]["max"]
+        v["domain"]["min"],
+        v["domain"]["max"]
     );
     if !v["shaper_size"].is_null() {
-        println!("1D shaper     {} entries", v["shaper_size"]);
+        outln!("1D shaper     {} entries", v["shaper_size"]);
     }
-    println!(
+    outln!(
         "output range  {} – {}",
-        v["output_range"]["min"], v["output_range"]["max"]
+        v["output_range"]["min"],
+        v["output_range"]["max"]
     );
+    Ok(())
 }
