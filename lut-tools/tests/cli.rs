@@ -360,7 +360,7 @@ fn hald_clut_refusals_say_what_would_work() {
             "-o",
             &out,
         ],
-        &["33³", "--size 25 or 36"],
+        &["33³", "convert it with --size 25 or 36"],
     );
     expect_refusal(
         &[

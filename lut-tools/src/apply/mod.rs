@@ -15,7 +15,7 @@ use rayon::prelude::*;
 
 use crate::color::srgb;
 use crate::error::{Error, Result};
-use crate::lut::{Lut, Rgb};
+use crate::lut::{Cube, Lut, Rgb};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Interpolation {
@@ -88,6 +88,18 @@ impl Sampler {
         }
         self.block.run(pixels);
     }
+}
+
+/// `lut` sampled at the nodes of a `size`³ lattice over its input domain, as OpenColorIO's Baker
+/// samples a transform: the shaper, where there is one, is folded into the new cube.
+pub fn resample(lut: &Lut, size: usize, interpolation: Interpolation) -> Result<Lut> {
+    let (lo, hi) = lut.input_domain();
+    let nodes = Cube::identity(size, lo, hi)?;
+    let mut data = nodes.data().to_vec();
+    Sampler::new(lut, interpolation).sample_slice(&mut data);
+    let mut out = Lut::new(Cube::new(size, lo, hi, data)?);
+    out.title.clone_from(&lut.title);
+    Ok(out)
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -306,5 +318,43 @@ mod tests {
         lut.shaper = Some(Shaper::new([0.0; 3], [1.0; 3], table).expect("shaper"));
         let out = Sampler::new(&lut, Interpolation::Trilinear).sample([0.5, 0.25, 1.0]);
         assert!((out[0] - 0.25).abs() < 1e-6 && (out[1] - 0.0625).abs() < 1e-6 && out[2] == 1.0);
+    }
+
+    #[test]
+    fn resampling_to_the_same_size_changes_no_bit() {
+        let lut = crate::bake::bake(&crate::Recipe::from_preset("uncharted2-blog"), 9)
+            .expect("bake")
+            .lut;
+        for interp in [Interpolation::Tetrahedral, Interpolation::Trilinear] {
+            let same = resample(&lut, 9, interp).expect("resample");
+            assert_eq!(same.cube.data(), lut.cube.data(), "{interp:?}");
+            assert_eq!(same.input_domain(), lut.input_domain());
+        }
+    }
+
+    #[test]
+    fn resampling_folds_the_shaper_into_the_new_cube() {
+        // The squaring shaper of `shaper_feeds_the_cube`, before a cube that doubles its input.
+        let table: Vec<Rgb> = (0..1025)
+            .map(|i| [(i as f32 / 1024.0).powi(2); 3])
+            .collect();
+        let data = Cube::identity(2, [0.0; 3], [1.0; 3])
+            .expect("identity")
+            .data()
+            .iter()
+            .map(|v| v.map(|c| 2.0 * c))
+            .collect();
+        let mut lut = Lut::new(Cube::new(2, [0.0; 3], [1.0; 3], data).expect("cube"));
+        lut.shaper = Some(Shaper::new([0.0; 3], [1.0; 3], table).expect("shaper"));
+        let out = resample(&lut, 5, Interpolation::Tetrahedral).expect("resample");
+        assert!(out.shaper.is_none());
+        assert_eq!(out.cube.size(), 5);
+        for (i, v) in out.cube.data().iter().enumerate() {
+            let node = [i % 5, i / 5 % 5, i / 25].map(|k| k as f32 / 4.0);
+            for c in 0..3 {
+                let want = 2.0 * node[c] * node[c];
+                assert!((v[c] - want).abs() < 1e-5, "node {node:?}: {v:?}");
+            }
+        }
     }
 }

@@ -63,7 +63,7 @@ pub fn write(lut: &Lut) -> Result<Vec<u8>> {
         sizes.dedup();
         return Err(Error::Unsupported(format!(
             "a Hald CLUT's cube size is a square, L² for level L (16, 25, 36, 49, 64, …); this LUT \
-             is {n}³: bake it with --size {}",
+             is {n}³: bake or convert it with --size {}",
             sizes.join(" or ")
         )));
     }

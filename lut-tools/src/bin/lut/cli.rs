@@ -89,10 +89,16 @@ pub enum Command {
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
-    /// Convert a LUT between formats (by extension).
+    /// Convert a LUT between formats (by extension), optionally resampled to another size.
     Convert {
         input: PathBuf,
         output: PathBuf,
+        /// Resample to this many lattice points per axis, 2..=129 (a shaper is folded in).
+        #[arg(long, value_parser = parse_size)]
+        size: Option<usize>,
+        /// How the resampling interpolates the input LUT.
+        #[arg(long, value_enum, default_value_t = Interpolation::Tetrahedral)]
+        interp: Interpolation,
         #[arg(long)]
         half: bool,
         #[arg(long = "3dl-bits")]

@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
-use lut_tools::apply::{apply_pixels, ApplyOptions};
+use lut_tools::apply::{apply_pixels, resample, ApplyOptions};
 use lut_tools::bake::bake;
 use lut_tools::check::{check, sample_domain, Reference};
 use lut_tools::formats::{self, Format, WriteOptions};
@@ -139,10 +139,15 @@ fn run(command: Command) -> Result<Exit> {
         Command::Convert {
             input,
             output,
+            size,
+            interp,
             half,
             threedl_bits,
         } => {
-            let lut = formats::read_file(&input)?;
+            let mut lut = formats::read_file(&input)?;
+            if let Some(size) = size {
+                lut = resample(&lut, size, interp)?;
+            }
             formats::write_file(&lut, &output, write_options(half, threedl_bits)?)?;
         }
         Command::Info { lut, json } => {
