@@ -13,7 +13,8 @@
 import { HABLE_PRESETS, PIECEWISE_PRESETS, HABLE_FIELDS, PIECEWISE_FIELDS, presetNames, compileRecipe, resolveTonemap, srgbDecode, srgbEncode, displayEncode } from "./recipe.js";
 
 const $ = (id) => document.getElementById(id);
-const FORMATS = ["cube", "spi3d", "3dl", "csp", "clf", "exr", "png"];
+const FORMATS = ["cube", "spi3d", "3dl", "csp", "clf", "exr", "png", "hald"];
+const EXTENSION = { hald: "hald.png" };
 
 // ---------------------------------------------------------------- state and the recipe
 // White balance at D65's correlated colour temperature is left out of the recipe.
@@ -503,7 +504,7 @@ function setupStage() {
 function setupLutPanel() {
   $("cube-size").addEventListener("change", (e) => { state.size = +$("cube-size").value; changed(e); });
   $("interp").addEventListener("change", () => sendInterpolation($("interp").value));
-  $("downloads").append(...FORMATS.map((f) => { const a = document.createElement("a"); a.href = `/api/lut?format=${f}`; a.textContent = `.${f}`; a.download = ""; return a; }));
+  $("downloads").append(...FORMATS.map((f) => { const a = document.createElement("a"); a.href = `/api/lut?format=${f}`; a.textContent = `.${EXTENSION[f] ?? f}`; a.download = ""; return a; }));
   const identity = $("identity");
   for (const f of ["png", "exr"]) {
     const a = document.createElement("a");
