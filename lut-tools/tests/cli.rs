@@ -76,7 +76,10 @@ fn usage_and_input_errors_exit_2_and_say_where() {
     );
     expect_refusal(
         &["bake", "--preset", "nope", "-o", &out],
-        &["unknown preset `nope`"],
+        &[
+            "'nope' for '--preset",
+            "unknown preset; known: uncharted2-blog",
+        ],
     );
     let bad_op = write(
         dir.path(),

@@ -169,7 +169,7 @@ impl HableCurve {
         ];
         for (name, value) in fields {
             if !value.is_finite() {
-                return Err((name, format!("must be finite, got {value}")));
+                return Err((name, format!("must be finite, got {value:?}")));
             }
         }
         if p.toe_denominator == 0.0 {
@@ -182,7 +182,7 @@ impl HableCurve {
             return Err((
                 "white_point",
                 format!(
-                    "must be 0 (unnormalised) or positive, got {}",
+                    "must be 0 (unnormalised) or positive, got {:?}",
                     p.white_point
                 ),
             ));

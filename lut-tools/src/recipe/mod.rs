@@ -117,13 +117,13 @@ impl Recipe {
         if !(d.max.is_finite() && d.max > 0.0 && d.max <= 16.0) {
             return Err(Error::recipe(
                 "domain.max",
-                format!("must be in (0, 16], got {}", d.max),
+                format!("must be in (0, 16], got {:?}", d.max),
             ));
         }
         if !(d.log2_offset.is_finite() && d.log2_offset > 0.0) {
             return Err(Error::recipe(
                 "domain.log2_offset",
-                format!("must be > 0, got {}", d.log2_offset),
+                format!("must be > 0, got {:?}", d.log2_offset),
             ));
         }
         let x_max = srgb::decode(d.max);

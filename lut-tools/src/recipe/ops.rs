@@ -107,7 +107,7 @@ pub enum CompiledOp {
 
 fn check_finite(field: &str, values: &[f64]) -> Result<(), (String, String)> {
     match values.iter().find(|v| !v.is_finite()) {
-        Some(v) => Err((field.to_string(), format!("must be finite, got {v}"))),
+        Some(v) => Err((field.to_string(), format!("must be finite, got {v:?}"))),
         None => Ok(()),
     }
 }
@@ -126,7 +126,7 @@ fn check_range(
             } else {
                 String::new()
             };
-            return Err((format!("{field}{at}"), format!("must be {rule}, got {v}")));
+            return Err((format!("{field}{at}"), format!("must be {rule}, got {v:?}")));
         }
     }
     Ok(())

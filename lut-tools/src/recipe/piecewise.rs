@@ -123,7 +123,7 @@ impl PiecewiseCurve {
         ];
         for (name, value, lo, hi) in ranges {
             if !(value.is_finite() && (lo..=hi).contains(&value)) {
-                return Err((name, format!("must be in {lo}..={hi}, got {value}")));
+                return Err((name, format!("must be in {lo}..={hi}, got {value:?}")));
             }
         }
         // User parameters to direct parameters.

@@ -29,6 +29,18 @@ pub enum InputEncoding {
     Srgb,
 }
 
+fn parse_preset(s: &str) -> Result<String, String> {
+    let known: Vec<&str> = lut_tools::recipe::preset_names()
+        .into_iter()
+        .map(|(name, _)| name)
+        .collect();
+    if known.contains(&s) {
+        Ok(s.to_string())
+    } else {
+        Err(format!("unknown preset; known: {}", known.join(", ")))
+    }
+}
+
 fn parse_size(s: &str) -> Result<usize, String> {
     let n: usize = s.parse().map_err(|_| format!("`{s}` is not a size"))?;
     if (2..=lut_tools::lut::MAX_BAKE_SIZE).contains(&n) {
@@ -55,7 +67,7 @@ pub enum Command {
     /// Bake a preset or a recipe into a LUT; OUT's extension picks the format.
     Bake {
         /// A tonemap preset (uncharted2-blog, uncharted2-gdc, uncharted4-talk, piecewise-default, …).
-        #[arg(long, conflicts_with = "recipe")]
+        #[arg(long, conflicts_with = "recipe", value_parser = parse_preset)]
         preset: Option<String>,
         /// A recipe JSON file.
         #[arg(long)]
