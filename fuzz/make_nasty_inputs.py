@@ -32,6 +32,12 @@ def text_inputs():
     write("cube-nasty-size-overflows-usize", "LUT_3D_SIZE 18446744073709551616\n0 0 0\n")
     write("cube-nasty-size-1mb-digits", "LUT_3D_SIZE " + MEGA_DIGITS + "\n0 0 0\n")
     write("cube-nasty-1mb-digit-data-line", "LUT_3D_SIZE 2\n" + MEGA_DIGITS + "\n" + identity_lines(2)[6:])
+    # .spi1d: the longest Length over a one-entry body, a Length past it, a megabyte entry line,
+    # and entries that never close.
+    write("spi1d-nasty-length-131072-tiny-body", "Version 1\nFrom 0 1\nLength 131072\nComponents 3\n{\n0 0 0\n}\n")
+    write("spi1d-nasty-length-overflows-usize", "Version 1\nFrom 0 1\nLength 18446744073709551616\nComponents 1\n{\n0\n}\n")
+    write("spi1d-nasty-1mb-digit-entry", "Version 1\nFrom 0 1\nLength 2\nComponents 1\n{\n" + MEGA_DIGITS + "\n1\n}\n")
+    write("spi1d-nasty-never-closes", "Version 1\nFrom 0 1\nLength 2\nComponents 1\n{\n0\n1\n" + "0\n" * 1000)
     # .spi3d
     write("spi3d-nasty-size-256-tiny-body", "SPILUT 1.0\n3 3\n256 256 256\n0 0 0 0 0 0\n")
     write("spi3d-nasty-sizes-overflow", "SPILUT 1.0\n3 3\n4294967296 4294967296 4294967296\n0 0 0 0 0 0\n")

@@ -202,6 +202,34 @@ impl Lut {
         }
     }
 
+    /// A 1D LUT: `shaper` in front of a size-2 identity cube that spans its outputs, which is
+    /// exact (linear interpolation of an identity).
+    pub fn one_dimensional(shaper: Shaper) -> Result<Self> {
+        let data = shaper.data();
+        let lo = [0, 1, 2].map(|c| data.iter().map(|v| v[c]).fold(f32::INFINITY, f32::min));
+        let mut hi = [0, 1, 2].map(|c| data.iter().map(|v| v[c]).fold(f32::NEG_INFINITY, f32::max));
+        for c in 0..3 {
+            if hi[c] <= lo[c] {
+                hi[c] = lo[c] + 1.0;
+            }
+        }
+        Ok(Self {
+            title: None,
+            shaper: Some(shaper),
+            cube: Cube::identity(2, lo, hi)?,
+        })
+    }
+
+    /// The shaper of a 1D LUT: one whose cube is a size-2 identity, as
+    /// [`Lut::one_dimensional`] builds.
+    pub fn as_one_dimensional(&self) -> Option<&Shaper> {
+        let cube = &self.cube;
+        let identity = Cube::identity(2, cube.domain_min, cube.domain_max).ok()?;
+        (cube.size() == 2 && identity.data() == cube.data())
+            .then_some(self.shaper.as_ref())
+            .flatten()
+    }
+
     /// The range of input values the LUT covers (the shaper's when there is one).
     pub fn input_domain(&self) -> (Rgb, Rgb) {
         match &self.shaper {

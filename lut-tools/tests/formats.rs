@@ -100,6 +100,26 @@ proptest! {
     }
 
     #[test]
+    fn one_dimensional_luts_round_trip_through_spi1d_and_cube(
+        values in proptest::collection::vec(proptest::array::uniform3(-1.0f32..4.0), 2..64),
+        lo in -1.0f32..0.5,
+        width in 0.01f32..8.0,
+        per_channel in any::<bool>(),
+    ) {
+        let data = values.iter().map(|v| if per_channel { *v } else { [v[0]; 3] }).collect();
+        let shaper = Shaper::new([lo; 3], [lo + width; 3], data).expect("shaper");
+        let lut = Lut::one_dimensional(shaper.clone()).expect("1D");
+        for format in [Format::Spi1d, Format::Cube] {
+            let back = round_trip(&lut, format, WriteOptions::default());
+            let got = back.as_one_dimensional().expect("still 1D");
+            prop_assert_eq!(got.data(), shaper.data(), "{:?}", format);
+            prop_assert_eq!((got.domain_min, got.domain_max), (shaper.domain_min, shaper.domain_max));
+        }
+        // A 3D LUT has no .spi1d form.
+        prop_assert!(Format::Spi1d.write(&Lut::new(Cube::identity(3, [0.0; 3], [1.0; 3]).expect("id")), WriteOptions::default()).is_err());
+    }
+
+    #[test]
     fn hald_cluts_are_stable_after_one_trip(level in 2usize..4, seed in any::<u64>()) {
         let n = level * level;
         let mut rng = fastrand::Rng::with_seed(seed);
@@ -157,11 +177,21 @@ fn a_lying_size_header_is_refused_before_allocating() {
     let err =
         read_text(Format::Spi3d, "SPILUT 1.0\n3 3\n200 200 200\n0 0 0 0 0 0\n").expect_err("spi3d");
     assert!(err.contains("test.lut:3"), "{err}");
+    let err = read_text(
+        Format::Spi1d,
+        "Version 1\nFrom 0 1\nLength 131072\nComponents 3\n{\n0 0 0\n}\n",
+    )
+    .expect_err("spi1d");
+    assert!(err.contains("test.lut:3") && err.contains("bytes"), "{err}");
 }
 
 #[test]
 fn errors_name_the_line_and_the_problem() {
-    let cases: [(Format, &str, &str, &str); 8] = [
+    let cases: [(Format, &str, &str, &str); 12] = [
+        (Format::Spi1d, "Version 1\nFrom 0 1\nLength 3\nComponents 1\n{\n0\n0.5\n}\n", "test.lut:8", "2 entries, but `Length` declares 3"),
+        (Format::Spi1d, "Version 1\nFrom 0 1\nLength 2\nComponents 3\n{\n0 0 0\n1 1\n}\n", "test.lut:7", "expected 3 numbers, found 2"),
+        (Format::Spi1d, "Version 1\nFrom 0 1\nComponents 1\n{\n0\n1\n}\n", "test.lut:4", "no `Length` line"),
+        (Format::Spi1d, "Version 1\nFrom 0 1\nLength 2\nComponents 1\nGamma 2\n", "test.lut:5", "found `Gamma 2`"),
         (Format::Cube, "LUT_3D_SIZE 2\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n0 0 1\n1 0 nan\n0 1 1\n1 1 1\n", "test.lut:7", "not finite"),
         (Format::Cube, "LUT_3D_SIZE 2\n0.00000 0 0\n1.00000 0 0\n0.00000 1 0\n1.00000 1 0\n0.00000 0 1\n1.00000 0 1\n0.00000 1 1\n", "test.lut:8", "expected 8 entries"),
         (Format::Cube, "LUT_3D_SIZE 2\nDOMAIN_MAX 1 1\n", "test.lut:2", "DOMAIN_MAX"),
@@ -342,10 +372,19 @@ fn hald_scanline_order_is_the_lattice_order() {
 
 #[test]
 fn sniffing_finds_every_format() {
-    // Size 4: the smallest a Hald CLUT holds (level 2).
+    // Size 4: the smallest a Hald CLUT holds (level 2). `.spi1d` holds only 1D LUTs.
     let lut = Lut::new(Cube::identity(4, [0.0; 3], [1.0; 3]).expect("identity"));
+    let curve = Lut::one_dimensional(
+        Shaper::new([0.0; 3], [1.0; 3], vec![[0.0; 3], [1.0; 3]]).expect("shaper"),
+    )
+    .expect("1D");
     for format in Format::ALL {
-        let bytes = format.write(&lut, WriteOptions::default()).expect("write");
+        let lut = if format == Format::Spi1d {
+            &curve
+        } else {
+            &lut
+        };
+        let bytes = format.write(lut, WriteOptions::default()).expect("write");
         assert_eq!(Format::sniff(&bytes), Some(format), "{format:?}");
     }
 }

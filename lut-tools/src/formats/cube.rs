@@ -146,25 +146,15 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         }
         None => None,
     };
-    let cube = match header.size_3d {
-        Some(n) => {
-            let (lo, hi) = domain(header.range_3d);
-            Cube::new(n, lo, hi, cube_data).map_err(at_line(first_data_line))?
-        }
-        None => {
-            // 1D only: the shaper's outputs go through an identity cube spanning them.
-            let data = shaper.as_ref().map(|s| s.data()).unwrap_or_default();
-            let lo = [0, 1, 2].map(|c| data.iter().map(|v| v[c]).fold(f32::INFINITY, f32::min));
-            let mut hi =
-                [0, 1, 2].map(|c| data.iter().map(|v| v[c]).fold(f32::NEG_INFINITY, f32::max));
-            for c in 0..3 {
-                if hi[c] <= lo[c] {
-                    hi[c] = lo[c] + 1.0;
-                }
-            }
-            Cube::identity(2, lo, hi).map_err(at_line(first_data_line))?
-        }
+    let Some(n) = header.size_3d else {
+        // 1D only: the shaper's outputs go through an identity cube spanning them.
+        let shaper = shaper.ok_or_else(|| ParseError::whole("no LUT_1D_SIZE or LUT_3D_SIZE"))?;
+        let mut lut = Lut::one_dimensional(shaper).map_err(at_line(first_data_line))?;
+        lut.title = header.title;
+        return Ok(lut);
     };
+    let (lo, hi) = domain(header.range_3d);
+    let cube = Cube::new(n, lo, hi, cube_data).map_err(at_line(first_data_line))?;
     Ok(Lut {
         title: header.title,
         shaper,
@@ -203,6 +193,18 @@ pub fn write(lut: &Lut) -> Result<String> {
                 r.ok_or_else(|| Error::Unsupported(format!("Resolve .cube holds one {what} input range for all channels; this LUT's differs per channel (use .clf or .csp)")))
             };
             let (s_lo, s_hi) = range(shaper.uniform_domain(), "1D")?;
+            if lut.as_one_dimensional().is_some() {
+                // A 1D LUT: the curves alone, as Resolve writes them.
+                out.push_str(&format!(
+                    "LUT_1D_SIZE {}\nLUT_1D_INPUT_RANGE ",
+                    shaper.size()
+                ));
+                push_pair(&mut out, s_lo, s_hi);
+                for v in shaper.data() {
+                    push_triple(&mut out, *v);
+                }
+                return Ok(out);
+            }
             let (c_lo, c_hi) = range(cube.uniform_domain(), "3D")?;
             out.push_str(&format!(
                 "LUT_1D_SIZE {}\nLUT_1D_INPUT_RANGE ",

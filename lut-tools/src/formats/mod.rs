@@ -5,6 +5,7 @@ pub mod clf;
 pub mod csp;
 pub mod cube;
 pub mod hald;
+pub mod spi1d;
 pub mod spi3d;
 pub mod strip;
 mod text;
@@ -21,6 +22,7 @@ use crate::lut::Lut;
 pub enum Format {
     Cube,
     Spi3d,
+    Spi1d,
     ThreeDl,
     Csp,
     Clf,
@@ -37,9 +39,10 @@ pub struct WriteOptions {
 }
 
 impl Format {
-    pub const ALL: [Format; 8] = [
+    pub const ALL: [Format; 9] = [
         Format::Cube,
         Format::Spi3d,
+        Format::Spi1d,
         Format::ThreeDl,
         Format::Csp,
         Format::Clf,
@@ -52,6 +55,7 @@ impl Format {
         match self {
             Format::Cube => "cube",
             Format::Spi3d => "spi3d",
+            Format::Spi1d => "spi1d",
             Format::ThreeDl => "3dl",
             Format::Csp => "csp",
             Format::Clf => "clf",
@@ -74,6 +78,7 @@ impl Format {
         match self {
             Format::Cube => "Iridas/Resolve .cube: any domain, optional 1D shaper",
             Format::Spi3d => "Imageworks .spi3d: 0–1 domain only",
+            Format::Spi1d => "Imageworks .spi1d: 1D LUTs only (one curve, or one per channel)",
             Format::ThreeDl => "Lustre/Flame .3dl: 0–1 domain only, integer or float",
             Format::Csp => "Cinespace .csp: any domain through its pre-LUT, optional shaper",
             Format::Clf => "ACES CLF: Range + optional LUT1D + LUT3D",
@@ -144,6 +149,8 @@ impl Format {
             .trim_start();
         if head.starts_with("SPILUT") {
             Some(Format::Spi3d)
+        } else if head.starts_with("Version") && head.contains("From") {
+            Some(Format::Spi1d)
         } else if head.starts_with("CSPLUTV100") {
             Some(Format::Csp)
         } else if head.starts_with("<?xml") || head.starts_with("<ProcessList") {
@@ -176,6 +183,7 @@ impl Format {
         let result = match self {
             Format::Cube => cube::read(text()?),
             Format::Spi3d => spi3d::read(text()?),
+            Format::Spi1d => spi1d::read(text()?),
             Format::ThreeDl => threedl::read(text()?),
             Format::Csp => csp::read(text()?),
             Format::Clf => clf::read(text()?),
@@ -190,6 +198,7 @@ impl Format {
         Ok(match self {
             Format::Cube => cube::write(lut)?.into_bytes(),
             Format::Spi3d => spi3d::write(lut)?.into_bytes(),
+            Format::Spi1d => spi1d::write(lut)?.into_bytes(),
             Format::ThreeDl => threedl::write(lut, options.threedl_depth)?.into_bytes(),
             Format::Csp => csp::write(lut)?.into_bytes(),
             Format::Clf => clf::write(lut)?.into_bytes(),

@@ -312,6 +312,7 @@ fn info(lut: &Lut, format: Format) -> serde_json::Value {
         "domain": {"min": lo, "max": hi},
         "cube_domain": {"min": lut.cube.domain_min, "max": lut.cube.domain_max},
         "shaper_size": lut.shaper.as_ref().map(|s| s.size()),
+        "one_dimensional": lut.as_one_dimensional().is_some(),
         "output_range": {"min": out_min, "max": out_max},
     })
 }
@@ -321,13 +322,17 @@ fn print_info(v: &serde_json::Value) -> Result<()> {
     if let Some(title) = v["title"].as_str() {
         outln!("title         {title}");
     }
-    outln!("size          {}³", v["size"]);
+    if v["one_dimensional"].as_bool() == Some(true) {
+        outln!("size          1D, {} entries", v["shaper_size"]);
+    } else {
+        outln!("size          {}³", v["size"]);
+    }
     outln!(
         "input domain  {} – {}",
         v["domain"]["min"],
         v["domain"]["max"]
     );
-    if !v["shaper_size"].is_null() {
+    if !v["shaper_size"].is_null() && v["one_dimensional"].as_bool() != Some(true) {
         outln!("1D shaper     {} entries", v["shaper_size"]);
     }
     outln!(
