@@ -61,7 +61,7 @@ proptest! {
             assert_same_table(&lut, &back, format);
         }
         let float_3dl = WriteOptions { threedl_depth: ThreeDlDepth::Float, ..Default::default() };
-        for (format, options) in [(Format::Spi3d, WriteOptions::default()), (Format::ThreeDl, float_3dl)] {
+        for (format, options) in [(Format::Spi3d, WriteOptions::default()), (Format::Itx, WriteOptions::default()), (Format::ThreeDl, float_3dl)] {
             let back = round_trip(&unit, format, options);
             assert_same_table(&unit, &back, format);
         }
@@ -385,7 +385,13 @@ fn sniffing_finds_every_format() {
             &lut
         };
         let bytes = format.write(lut, WriteOptions::default()).expect("write");
-        assert_eq!(Format::sniff(&bytes), Some(format), "{format:?}");
+        // `.itx` is a subset of `.cube`'s grammar, and reads the same through it.
+        let expected = if format == Format::Itx {
+            Format::Cube
+        } else {
+            format
+        };
+        assert_eq!(Format::sniff(&bytes), Some(expected), "{format:?}");
     }
 }
 

@@ -130,11 +130,7 @@ class ForeignLuts(RefCase):
         self.compare(ocio_bake(self.tmp / "o.spi3d", "spi3d", 33))
 
     def test_ocio_iridas_itx(self):
-        path = ocio_bake(self.tmp / "o.itx", "iridas_itx", 33)
-        probe = common.run_lut("info", path, check=False)
-        if probe.returncode != 0:
-            self.skipTest(f"lut does not read .itx (lut info: {probe.stderr.strip()[:200]})")
-        self.compare(path)
+        self.compare(ocio_bake(self.tmp / "o.itx", "iridas_itx", 33))
 
     def test_ocio_flame_3dl(self):
         self.compare(ocio_bake(self.tmp / "o_flame.3dl", "flame", 17))

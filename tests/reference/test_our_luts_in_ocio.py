@@ -28,10 +28,11 @@ SOURCES = {
     "preset": dict(preset="uncharted2-gdc"),
     "recipe": dict(recipe=EXAMPLE_RECIPE),
 }
-# format -> (file extension, --input-max, extra bake args); spi3d and 3dl hold a 0..1 domain only.
+# format -> (file extension, --input-max, extra bake args); spi3d, itx and 3dl hold a 0..1 domain only.
 FORMATS = {
     "cube": ("cube", None, ()),
     "spi3d": ("spi3d", 1.0, ()),
+    "itx": ("itx", 1.0, ()),
     "3dl": ("3dl", 1.0, ()),           # the CLI's default .3dl encoding (16-bit integers)
     "3dl12": ("3dl", 1.0, ("--3dl-bits", "12")),
     "3dl16": ("3dl", 1.0, ("--3dl-bits", "16")),

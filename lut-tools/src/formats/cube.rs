@@ -230,3 +230,17 @@ fn push_pair(out: &mut String, a: f32, b: f32) {
     push_f32(out, b);
     out.push('\n');
 }
+
+/// Iridas `.itx`: `LUT_3D_SIZE` and the entries, red fastest, over 0–1 (what OpenColorIO reads
+/// and its Baker writes). It reads through [`read`], whose grammar it is a subset of.
+pub fn write_itx(lut: &Lut) -> Result<String> {
+    super::require_unit_domain(lut, ".itx")?;
+    let cube = &lut.cube;
+    let n = cube.size();
+    let mut out = String::with_capacity((n * n * n + 64) * 30);
+    out.push_str(&format!("# Written by Kiln lut-tools\nLUT_3D_SIZE {n}\n"));
+    for v in cube.data() {
+        push_triple(&mut out, *v);
+    }
+    Ok(out)
+}

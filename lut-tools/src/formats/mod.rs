@@ -21,6 +21,7 @@ use crate::lut::Lut;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Format {
     Cube,
+    Itx,
     Spi3d,
     Spi1d,
     ThreeDl,
@@ -39,8 +40,9 @@ pub struct WriteOptions {
 }
 
 impl Format {
-    pub const ALL: [Format; 9] = [
+    pub const ALL: [Format; 10] = [
         Format::Cube,
+        Format::Itx,
         Format::Spi3d,
         Format::Spi1d,
         Format::ThreeDl,
@@ -54,6 +56,7 @@ impl Format {
     pub fn name(self) -> &'static str {
         match self {
             Format::Cube => "cube",
+            Format::Itx => "itx",
             Format::Spi3d => "spi3d",
             Format::Spi1d => "spi1d",
             Format::ThreeDl => "3dl",
@@ -77,6 +80,7 @@ impl Format {
     pub fn description(self) -> &'static str {
         match self {
             Format::Cube => "Iridas/Resolve .cube: any domain, optional 1D shaper",
+            Format::Itx => "Iridas .itx: 0–1 domain only, no shaper",
             Format::Spi3d => "Imageworks .spi3d: 0–1 domain only",
             Format::Spi1d => "Imageworks .spi1d: 1D LUTs only (one curve, or one per channel)",
             Format::ThreeDl => "Lustre/Flame .3dl: 0–1 domain only, integer or float",
@@ -181,7 +185,7 @@ impl Format {
             })
         };
         let result = match self {
-            Format::Cube => cube::read(text()?),
+            Format::Cube | Format::Itx => cube::read(text()?),
             Format::Spi3d => spi3d::read(text()?),
             Format::Spi1d => spi1d::read(text()?),
             Format::ThreeDl => threedl::read(text()?),
@@ -197,6 +201,7 @@ impl Format {
     pub fn write(self, lut: &Lut, options: WriteOptions) -> Result<Vec<u8>> {
         Ok(match self {
             Format::Cube => cube::write(lut)?.into_bytes(),
+            Format::Itx => cube::write_itx(lut)?.into_bytes(),
             Format::Spi3d => spi3d::write(lut)?.into_bytes(),
             Format::Spi1d => spi1d::write(lut)?.into_bytes(),
             Format::ThreeDl => threedl::write(lut, options.threedl_depth)?.into_bytes(),
