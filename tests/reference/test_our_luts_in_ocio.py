@@ -38,6 +38,7 @@ FORMATS = {
     "3dl16": ("3dl", 1.0, ("--3dl-bits", "16")),
     "csp": ("csp", None, ()),
     "clf": ("clf", None, ()),
+    "ctf": ("ctf", None, ()),           # the CLF writer under Autodesk's extension
 }
 COLOUR_READS = {"cube", "spi3d", "csp"}  # formats colour.read_LUT understands
 

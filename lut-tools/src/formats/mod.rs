@@ -98,7 +98,8 @@ impl Format {
             .into_iter()
             .find(|f| f.name() == name)
             .or(match name.as_str() {
-                "xml" => Some(Format::Clf),
+                // Autodesk's CTF is a superset of CLF, with the same elements for these ops.
+                "xml" | "ctf" => Some(Format::Clf),
                 _ => None,
             })
     }
