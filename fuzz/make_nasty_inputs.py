@@ -38,6 +38,10 @@ def text_inputs():
     write("spi1d-nasty-length-overflows-usize", "Version 1\nFrom 0 1\nLength 18446744073709551616\nComponents 1\n{\n0\n}\n")
     write("spi1d-nasty-1mb-digit-entry", "Version 1\nFrom 0 1\nLength 2\nComponents 1\n{\n" + MEGA_DIGITS + "\n1\n}\n")
     write("spi1d-nasty-never-closes", "Version 1\nFrom 0 1\nLength 2\nComponents 1\n{\n0\n1\n" + "0\n" * 1000)
+    # Houdini .lut: the largest 3D and 1D sizes over a tiny body, and a section that never closes.
+    write("houdini-nasty-3d-256-tiny-body", "Version 3\nType 3D+1D\nFrom 0 1\nLength 256 131072\nLUT:\nPre {\n0\n1\n}\n3D {\n0 0 0\n}\n")
+    write("houdini-nasty-length-overflows-usize", "Version 2\nType 3D\nFrom 0 1\nLength 18446744073709551616\nLUT:\n{\n0 0 0\n}\n")
+    write("houdini-nasty-never-closes", "Version 2\nType 3D\nFrom 0 1\nLength 2\nLUT:\n{\n" + "0 0 0\n" * 8)
     # .spi3d
     write("spi3d-nasty-size-256-tiny-body", "SPILUT 1.0\n3 3\n256 256 256\n0 0 0 0 0 0\n")
     write("spi3d-nasty-sizes-overflow", "SPILUT 1.0\n3 3\n4294967296 4294967296 4294967296\n0 0 0 0 0 0\n")

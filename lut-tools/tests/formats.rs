@@ -61,7 +61,7 @@ proptest! {
             assert_same_table(&lut, &back, format);
         }
         let float_3dl = WriteOptions { threedl_depth: ThreeDlDepth::Float, ..Default::default() };
-        for (format, options) in [(Format::Spi3d, WriteOptions::default()), (Format::Itx, WriteOptions::default()), (Format::ThreeDl, float_3dl)] {
+        for (format, options) in [(Format::Spi3d, WriteOptions::default()), (Format::Itx, WriteOptions::default()), (Format::Houdini, WriteOptions::default()), (Format::ThreeDl, float_3dl)] {
             let back = round_trip(&unit, format, options);
             assert_same_table(&unit, &back, format);
         }
@@ -72,7 +72,7 @@ proptest! {
     fn shaper_luts_round_trip_through_the_formats_that_hold_one(lut in lut_strategy(1.0)) {
         let lut = with_shaper(lut);
         let written = lut.shaper.as_ref().map(|s| s.data().to_vec()).unwrap_or_default();
-        for format in [Format::Cube, Format::Clf] {
+        for format in [Format::Cube, Format::Clf, Format::Houdini] {
             let back = round_trip(&lut, format, WriteOptions::default());
             assert_same_table(&lut, &back, format);
             prop_assert_eq!(back.shaper.as_ref().map(|s| s.data().to_vec()), Some(written.clone()));
@@ -96,6 +96,21 @@ proptest! {
             let once = round_trip(&lut, format, options);
             let twice = round_trip(&once, format, options);
             assert_same_table(&once, &twice, format);
+        }
+    }
+
+    #[test]
+    fn houdini_luts_of_other_ranges_apply_the_same_after_a_trip(lut in lut_strategy(2.0)) {
+        // A 0–2 LUT goes in as Type 3D+1D with a linear two-point pre-curve.
+        let back = round_trip(&lut, Format::Houdini, WriteOptions::default());
+        prop_assert_eq!(back.input_domain(), lut.input_domain());
+        let (a, b) = (lut_tools::Sampler::new(&lut, lut_tools::Interpolation::Tetrahedral), lut_tools::Sampler::new(&back, lut_tools::Interpolation::Tetrahedral));
+        for i in 0..200 {
+            let x = [i as f32 / 100.0, (i * 7 % 200) as f32 / 100.0, (i * 13 % 200) as f32 / 100.0];
+            let (p, q) = (a.sample(x), b.sample(x));
+            for c in 0..3 {
+                prop_assert!((p[c] - q[c]).abs() <= 1e-5 * (1.0 + p[c].abs()), "{:?}: {:?} vs {:?}", x, p, q);
+            }
         }
     }
 
@@ -187,7 +202,10 @@ fn a_lying_size_header_is_refused_before_allocating() {
 
 #[test]
 fn errors_name_the_line_and_the_problem() {
-    let cases: [(Format, &str, &str, &str); 12] = [
+    let cases: [(Format, &str, &str, &str); 15] = [
+        (Format::Houdini, "Version 2\nType C\nFrom 0 1\nLength 4\nLUT:\n", "test.lut:2", "not 1D ones"),
+        (Format::Houdini, "Version 2\nType 3D\nFrom 0 1\nTo 0 2\n", "test.lut:4", "only `To 0 1`"),
+        (Format::Houdini, &format!("Version 2\nType 3D\nFrom 0 1\nLength 2\nLUT:\n{{\n{}}}\n", "0 0 0\n".repeat(9)), "test.lut:15", "more than the 8 entries"),
         (Format::Spi1d, "Version 1\nFrom 0 1\nLength 3\nComponents 1\n{\n0\n0.5\n}\n", "test.lut:8", "2 entries, but `Length` declares 3"),
         (Format::Spi1d, "Version 1\nFrom 0 1\nLength 2\nComponents 3\n{\n0 0 0\n1 1\n}\n", "test.lut:7", "expected 3 numbers, found 2"),
         (Format::Spi1d, "Version 1\nFrom 0 1\nComponents 1\n{\n0\n1\n}\n", "test.lut:4", "no `Length` line"),

@@ -39,6 +39,7 @@ FORMATS = {
     "csp": ("csp", None, ()),
     "clf": ("clf", None, ()),
     "ctf": ("ctf", None, ()),           # the CLF writer under Autodesk's extension
+    "houdini": ("lut", None, ()),
 }
 COLOUR_READS = {"cube", "spi3d", "csp"}  # formats colour.read_LUT understands
 
@@ -132,8 +133,8 @@ for _source in ("preset", "recipe"):
     for _size in (17, 33):
         for _fmt in FORMATS:
             setattr(OurLutsInOcio, f"test_{_source}_{_size}_{_fmt}", _make(_source, _size, _fmt))
-# The log2-shaper recipe: only formats that hold a 1D shaper (Resolve .cube, .csp, .clf).
-for _fmt in ("cube", "csp", "clf"):
+# The log2-shaper recipe: only formats that hold a 1D shaper (Resolve .cube, .csp, .clf, Houdini).
+for _fmt in ("cube", "csp", "clf", "houdini"):
     setattr(OurLutsInOcio, f"test_log2_33_{_fmt}", _make("log2", 33, _fmt))
 
 

@@ -5,6 +5,7 @@ pub mod clf;
 pub mod csp;
 pub mod cube;
 pub mod hald;
+pub mod houdini;
 pub mod spi1d;
 pub mod spi3d;
 pub mod strip;
@@ -25,6 +26,7 @@ pub enum Format {
     Spi3d,
     Spi1d,
     ThreeDl,
+    Houdini,
     Csp,
     Clf,
     Exr,
@@ -40,12 +42,13 @@ pub struct WriteOptions {
 }
 
 impl Format {
-    pub const ALL: [Format; 10] = [
+    pub const ALL: [Format; 11] = [
         Format::Cube,
         Format::Itx,
         Format::Spi3d,
         Format::Spi1d,
         Format::ThreeDl,
+        Format::Houdini,
         Format::Csp,
         Format::Clf,
         Format::Exr,
@@ -60,6 +63,7 @@ impl Format {
             Format::Spi3d => "spi3d",
             Format::Spi1d => "spi1d",
             Format::ThreeDl => "3dl",
+            Format::Houdini => "houdini",
             Format::Csp => "csp",
             Format::Clf => "clf",
             Format::Exr => "exr",
@@ -72,6 +76,7 @@ impl Format {
     pub fn extension(self) -> &'static str {
         match self {
             Format::Hald => "hald.png",
+            Format::Houdini => "lut",
             other => other.name(),
         }
     }
@@ -82,6 +87,7 @@ impl Format {
             Format::Cube => "Iridas/Resolve .cube: any domain, optional 1D shaper",
             Format::Itx => "Iridas .itx: 0–1 domain only, no shaper",
             Format::Spi3d => "Imageworks .spi3d: 0–1 domain only",
+            Format::Houdini => "Houdini .lut: 3D, or 3D+1D with one pre-curve",
             Format::Spi1d => "Imageworks .spi1d: 1D LUTs only (one curve, or one per channel)",
             Format::ThreeDl => "Lustre/Flame .3dl: 0–1 domain only, integer or float",
             Format::Csp => "Cinespace .csp: any domain through its pre-LUT, optional shaper",
@@ -100,6 +106,7 @@ impl Format {
             .or(match name.as_str() {
                 // Autodesk's CTF is a superset of CLF, with the same elements for these ops.
                 "xml" | "ctf" => Some(Format::Clf),
+                "lut" => Some(Format::Houdini),
                 _ => None,
             })
     }
@@ -154,8 +161,10 @@ impl Format {
             .trim_start();
         if head.starts_with("SPILUT") {
             Some(Format::Spi3d)
-        } else if head.starts_with("Version") && head.contains("From") {
+        } else if head.starts_with("Version") && head.contains("Components") {
             Some(Format::Spi1d)
+        } else if head.starts_with("Version") && head.contains("LUT:") {
+            Some(Format::Houdini)
         } else if head.starts_with("CSPLUTV100") {
             Some(Format::Csp)
         } else if head.starts_with("<?xml") || head.starts_with("<ProcessList") {
@@ -189,6 +198,7 @@ impl Format {
             Format::Cube | Format::Itx => cube::read(text()?),
             Format::Spi3d => spi3d::read(text()?),
             Format::Spi1d => spi1d::read(text()?),
+            Format::Houdini => houdini::read(text()?),
             Format::ThreeDl => threedl::read(text()?),
             Format::Csp => csp::read(text()?),
             Format::Clf => clf::read(text()?),
@@ -205,6 +215,7 @@ impl Format {
             Format::Itx => cube::write_itx(lut)?.into_bytes(),
             Format::Spi3d => spi3d::write(lut)?.into_bytes(),
             Format::Spi1d => spi1d::write(lut)?.into_bytes(),
+            Format::Houdini => houdini::write(lut)?.into_bytes(),
             Format::ThreeDl => threedl::write(lut, options.threedl_depth)?.into_bytes(),
             Format::Csp => csp::write(lut)?.into_bytes(),
             Format::Clf => clf::write(lut)?.into_bytes(),

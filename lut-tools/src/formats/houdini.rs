@@ -1,0 +1,283 @@
+//! Houdini `.lut` 3D LUTs (SideFX's text format, which OpenColorIO reads and its Baker writes):
+//!
+//! ```text
+//! Version   3
+//! Format    any
+//! Type      3D+1D
+//! From      0.0 2.0
+//! To        0.0 1.0
+//! Black     0.0
+//! White     1.0
+//! Length    33 1024
+//! LUT:
+//! Pre {
+//!     0.0
+//!     …
+//! }
+//! 3D {
+//!     r g b      (red fastest)
+//!     …
+//! }
+//! ```
+//!
+//! `Type 3D` has one `{ … }` section over the `From` range (which OpenColorIO ignores, reading
+//! 0–1: Kiln writes Type 3D only for 0–1 LUTs). `Type 3D+1D` has a one-curve `Pre` section over
+//! `From` and a 3D section over 0–1; `Length` then gives both sizes. Kiln reads and
+//! writes these two types; the 1D-only types (`C`, `RGB`) are refused, as are `To`, `Black` and
+//! `White` values other than 0 1, 0 and 1, which it would not apply.
+
+use super::text::{
+    bytes_after, content_lines, guard_entries, parse_f32, parse_floats, parse_usize, push_f32,
+    push_triple,
+};
+use crate::error::{Error, ParseError, Result};
+use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
+
+pub fn read(text: &str) -> Result<Lut, ParseError> {
+    let mut lines = content_lines(text).peekable();
+    let (mut version, mut kind, mut from, mut length) = (None, None, None, None);
+    let mut last = 0;
+    loop {
+        let Some((line, content)) = lines.next() else {
+            return Err(ParseError::at(last.max(1), "the file ends before `LUT:`"));
+        };
+        last = line;
+        let mut tokens = content.split_ascii_whitespace();
+        let key = tokens.next().unwrap_or_default();
+        let args: Vec<&str> = tokens.collect();
+        let number = |i: usize, what: &str| {
+            args.get(i)
+                .ok_or_else(|| ParseError::at(line, format!("`{what}` needs a value")))
+                .and_then(|t| parse_f32(t, line, what))
+        };
+        match key {
+            "LUT:" => break,
+            "Version" => {
+                version = Some(parse_usize(
+                    args.first().copied().unwrap_or(""),
+                    line,
+                    "Version",
+                )?)
+            }
+            "Format" => {}
+            "Type" => kind = Some((line, args.join(" "))),
+            "From" => from = Some((number(0, "From")?, number(1, "From")?, line)),
+            "To" => {
+                if (number(0, "To")?, number(1, "To")?) != (0.0, 1.0) {
+                    return Err(ParseError::invalid_at(
+                        line,
+                        format!("`{content}`: Kiln reads only `To 0 1`"),
+                    ));
+                }
+            }
+            "Black" | "White" => {
+                let want = if key == "Black" { 0.0 } else { 1.0 };
+                if number(0, key)? != want {
+                    return Err(ParseError::invalid_at(
+                        line,
+                        format!("`{content}`: Kiln reads only `{key} {want}`"),
+                    ));
+                }
+            }
+            "Length" => {
+                let sizes: Vec<usize> = args
+                    .iter()
+                    .map(|t| parse_usize(t, line, "Length"))
+                    .collect::<Result<_, _>>()?;
+                length = Some((sizes, line, content));
+            }
+            _ => return Err(ParseError::at(line, format!("unknown keyword `{key}`"))),
+        }
+    }
+    let missing = |what: &str| ParseError::at(last, format!("the header has no `{what}` line"));
+    if version.is_some_and(|v| !(1..=3).contains(&v)) {
+        return Err(ParseError::invalid_at(
+            last,
+            format!("Version {} is not 1, 2 or 3", version.unwrap_or(0)),
+        ));
+    }
+    let (kind_line, kind) = kind.ok_or_else(|| missing("Type"))?;
+    let with_pre = match kind.as_str() {
+        "3D" => false,
+        "3D+1D" => true,
+        other => {
+            return Err(ParseError::invalid_at(
+                kind_line,
+                format!("Type {other}: Kiln reads Houdini 3D LUTs (`3D`, `3D+1D`), not 1D ones"),
+            ))
+        }
+    };
+    let (lo, hi, from_line) = from.ok_or_else(|| missing("From"))?;
+    if lo >= hi {
+        return Err(ParseError::invalid_at(
+            from_line,
+            format!("From {lo} {hi}: the range needs min < max"),
+        ));
+    }
+    let (sizes, length_line, length_text) = length.ok_or_else(|| missing("Length"))?;
+    let (n, pre_len) = match (with_pre, &sizes[..]) {
+        (false, [n]) => (*n, 0),
+        (true, [n, m]) => (*n, *m),
+        _ => {
+            let want = if with_pre {
+                "the 3D size and the 1D size"
+            } else {
+                "one size"
+            };
+            return Err(ParseError::at(
+                length_line,
+                format!("`{length_text}`: Type {kind} needs {want}"),
+            ));
+        }
+    };
+    if !(2..=MAX_CUBE_SIZE).contains(&n) {
+        return Err(ParseError::invalid_at(
+            length_line,
+            format!("3D size {n} is outside 2..={MAX_CUBE_SIZE}"),
+        ));
+    }
+    if with_pre && !(2..=MAX_SHAPER_SIZE).contains(&pre_len) {
+        return Err(ParseError::invalid_at(
+            length_line,
+            format!("1D size {pre_len} is outside 2..={MAX_SHAPER_SIZE}"),
+        ));
+    }
+    // Shortest lines: `0 0 0\n` per 3D entry, `0\n` per 1D entry.
+    let bytes_left = bytes_after(text, length_text);
+    guard_entries(n * n * n, 6, bytes_left, length_line, "Length")?;
+    guard_entries(pre_len, 2, bytes_left, length_line, "Length")?;
+    let mut section =
+        |name: &str, count: usize, parse: &mut dyn FnMut(&str, usize) -> Result<(), ParseError>| {
+            let (line, open) = lines.next().ok_or_else(|| {
+                ParseError::at(last, format!("the file ends before the {name} section"))
+            })?;
+            if !(open == "{" || open.split_ascii_whitespace().collect::<Vec<_>>() == [name, "{"]) {
+                return Err(ParseError::at(
+                    line,
+                    format!("expected `{name} {{`, found `{open}`"),
+                ));
+            }
+            last = line;
+            for seen in 0..=count {
+                let (line, content) = lines.next().ok_or_else(|| {
+                    ParseError::invalid_at(
+                        last,
+                        if seen == count {
+                            format!("the file ends before the {name} section's closing `}}`")
+                        } else {
+                            format!("the file ends after {seen} of the {name} section's {count} entries")
+                        },
+                    )
+                })?;
+                last = line;
+                if content == "}" {
+                    if seen < count {
+                        return Err(ParseError::invalid_at(line, format!("the {name} section holds {seen} entries, `Length` declares {count}")));
+                    }
+                    return Ok(());
+                }
+                if seen == count {
+                    return Err(ParseError::invalid_at(line, format!("the {name} section holds more than the {count} entries `Length` declares")));
+                }
+                parse(content, line)?;
+            }
+            Ok(())
+        };
+    let mut pre: Vec<Rgb> = Vec::with_capacity(pre_len);
+    if with_pre {
+        section("Pre", pre_len, &mut |content, line| {
+            pre.push([parse_floats::<1>(content, line, "1D entry")?[0]; 3]);
+            Ok(())
+        })?;
+    }
+    let mut data: Vec<Rgb> = Vec::with_capacity(n * n * n);
+    section("3D", n * n * n, &mut |content, line| {
+        data.push(parse_floats::<3>(content, line, "3D entry")?);
+        Ok(())
+    })?;
+    if let Some((line, content)) = lines.next() {
+        return Err(ParseError::at(
+            line,
+            format!("`{content}` after the 3D section"),
+        ));
+    }
+    let refuse = |e: Error| ParseError::refused_at(length_line, e);
+    if with_pre {
+        let mut lut = Lut::new(Cube::new(n, [0.0; 3], [1.0; 3], data).map_err(refuse)?);
+        lut.shaper = Some(Shaper::new([lo; 3], [hi; 3], pre).map_err(refuse)?);
+        Ok(lut)
+    } else {
+        Ok(Lut::new(
+            Cube::new(n, [lo; 3], [hi; 3], data).map_err(refuse)?,
+        ))
+    }
+}
+
+pub fn write(lut: &Lut) -> Result<String> {
+    let cube = &lut.cube;
+    let n = cube.size();
+    let unsupported =
+        |why: &str| Error::Unsupported(format!("Houdini .lut {why}; write .cube or .clf instead"));
+    let mut out = String::with_capacity((n * n * n + 64) * 30);
+    let header = |out: &mut String, version: u8, kind: &str, lo: f32, hi: f32, length: String| {
+        out.push_str(&format!(
+            "Version\t\t{version}\nFormat\t\tany\nType\t\t{kind}\nFrom\t\t"
+        ));
+        push_f32(out, lo);
+        out.push(' ');
+        push_f32(out, hi);
+        out.push_str(&format!(
+            "\nTo\t\t0 1\nBlack\t\t0\nWhite\t\t1\nLength\t\t{length}\nLUT:\n"
+        ));
+    };
+    match &lut.shaper {
+        None => {
+            let (lo, hi) = cube
+                .uniform_domain()
+                .ok_or_else(|| unsupported("holds one input range for all channels"))?;
+            if (lo, hi) == (0.0, 1.0) {
+                header(&mut out, 2, "3D", lo, hi, n.to_string());
+                out.push_str("{\n");
+            } else {
+                // OpenColorIO ignores `From` in a Type 3D file (Houdini clamps to it and maps it
+                // onto the cube), so another range goes in as a two-point, linear pre-curve.
+                header(&mut out, 3, "3D+1D", lo, hi, format!("{n} 2"));
+                out.push_str("Pre {\n0\n1\n}\n3D {\n");
+            }
+        }
+        Some(shaper) => {
+            let (lo, hi) = shaper
+                .uniform_domain()
+                .ok_or_else(|| unsupported("holds one input range for all channels"))?;
+            if shaper.data().iter().any(|v| v[0] != v[1] || v[1] != v[2]) {
+                return Err(unsupported(
+                    "holds one 1D curve for all channels, and this shaper has three",
+                ));
+            }
+            if cube.domain_min != [0.0; 3] || cube.domain_max != [1.0; 3] {
+                return Err(unsupported(
+                    "holds the 3D part of a 3D+1D LUT over 0–1 only",
+                ));
+            }
+            header(
+                &mut out,
+                3,
+                "3D+1D",
+                lo,
+                hi,
+                format!("{n} {}", shaper.size()),
+            );
+            out.push_str("Pre {\n");
+            for v in shaper.data() {
+                push_f32(&mut out, v[0]);
+                out.push('\n');
+            }
+            out.push_str("}\n3D {\n");
+        }
+    }
+    for v in cube.data() {
+        push_triple(&mut out, *v);
+    }
+    out.push_str("}\n");
+    Ok(out)
+}
