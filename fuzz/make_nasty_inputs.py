@@ -42,6 +42,10 @@ def text_inputs():
     write("houdini-nasty-3d-256-tiny-body", "Version 3\nType 3D+1D\nFrom 0 1\nLength 256 131072\nLUT:\nPre {\n0\n1\n}\n3D {\n0 0 0\n}\n")
     write("houdini-nasty-length-overflows-usize", "Version 2\nType 3D\nFrom 0 1\nLength 18446744073709551616\nLUT:\n{\n0 0 0\n}\n")
     write("houdini-nasty-never-closes", "Version 2\nType 3D\nFrom 0 1\nLength 2\nLUT:\n{\n" + "0 0 0\n" * 8)
+    # Truelight .cub: the largest width and input LUT over a tiny body, rows before any section.
+    write("truelight-nasty-width-256-tiny-body", "# Truelight Cube v2.0\n# lutLength 131072\n# width 256 256 256\n# Cube\n0 0 0\n# end\n")
+    write("truelight-nasty-width-overflows-usize", "# Truelight Cube v2.0\n# width 18446744073709551616 2 2\n# Cube\n0 0 0\n")
+    write("truelight-nasty-rows-outside-sections", "# Truelight Cube v2.0\n" + "0 0 0\n" * 1000)
     # .spi3d
     write("spi3d-nasty-size-256-tiny-body", "SPILUT 1.0\n3 3\n256 256 256\n0 0 0 0 0 0\n")
     write("spi3d-nasty-sizes-overflow", "SPILUT 1.0\n3 3\n4294967296 4294967296 4294967296\n0 0 0 0 0 0\n")

@@ -61,7 +61,7 @@ proptest! {
             assert_same_table(&lut, &back, format);
         }
         let float_3dl = WriteOptions { threedl_depth: ThreeDlDepth::Float, ..Default::default() };
-        for (format, options) in [(Format::Spi3d, WriteOptions::default()), (Format::Itx, WriteOptions::default()), (Format::Houdini, WriteOptions::default()), (Format::ThreeDl, float_3dl)] {
+        for (format, options) in [(Format::Spi3d, WriteOptions::default()), (Format::Itx, WriteOptions::default()), (Format::Houdini, WriteOptions::default()), (Format::Truelight, WriteOptions::default()), (Format::ThreeDl, float_3dl)] {
             let back = round_trip(&unit, format, options);
             assert_same_table(&unit, &back, format);
         }
@@ -96,6 +96,23 @@ proptest! {
             let once = round_trip(&lut, format, options);
             let twice = round_trip(&once, format, options);
             assert_same_table(&once, &twice, format);
+        }
+    }
+
+    #[test]
+    fn truelight_input_luts_apply_the_same_after_a_trip(lut in lut_strategy(1.0)) {
+        let mut lut = lut;
+        let curve = (0..64).map(|i| [(i as f32 / 63.0).powf(0.7), (i as f32 / 63.0).powf(1.3), i as f32 / 63.0]).collect();
+        lut.shaper = Some(Shaper::new([0.0; 3], [1.0; 3], curve).expect("shaper"));
+        let back = round_trip(&lut, Format::Truelight, WriteOptions::default());
+        prop_assert_eq!(back.cube.data(), lut.cube.data());
+        let (a, b) = (lut_tools::Sampler::new(&lut, lut_tools::Interpolation::Tetrahedral), lut_tools::Sampler::new(&back, lut_tools::Interpolation::Tetrahedral));
+        for i in 0..200 {
+            let x = [i as f32 / 200.0, (i * 7 % 200) as f32 / 200.0, (i * 13 % 200) as f32 / 200.0];
+            let (p, q) = (a.sample(x), b.sample(x));
+            for c in 0..3 {
+                prop_assert!((p[c] - q[c]).abs() <= 1e-5 * (1.0 + p[c].abs()), "{:?}: {:?} vs {:?}", x, p, q);
+            }
         }
     }
 
@@ -202,7 +219,9 @@ fn a_lying_size_header_is_refused_before_allocating() {
 
 #[test]
 fn errors_name_the_line_and_the_problem() {
-    let cases: [(Format, &str, &str, &str); 15] = [
+    let cases: [(Format, &str, &str, &str); 17] = [
+        (Format::Truelight, "# Truelight Cube v2.0\n# iDims 3\n# oDims 3\n# width 2 3 2\n", "test.lut:4", "three equal sizes"),
+        (Format::Truelight, "# Truelight Cube v2.0\n# width 2 2 2\n# a comment as long as the seven rows that are missing\n# Cube\n0 0 0\n# end\n", "test.lut:6", "1 Cube rows, but the header declares 8"),
         (Format::Houdini, "Version 2\nType C\nFrom 0 1\nLength 4\nLUT:\n", "test.lut:2", "not 1D ones"),
         (Format::Houdini, "Version 2\nType 3D\nFrom 0 1\nTo 0 2\n", "test.lut:4", "only `To 0 1`"),
         (Format::Houdini, &format!("Version 2\nType 3D\nFrom 0 1\nLength 2\nLUT:\n{{\n{}}}\n", "0 0 0\n".repeat(9)), "test.lut:15", "more than the 8 entries"),

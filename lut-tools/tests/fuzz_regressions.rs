@@ -1,7 +1,7 @@
 //! Fuzz regressions: every file in `tests/fuzz-regressions/` is an input that once crashed, hung
 //! or blew up a parser under `cargo fuzz` (see `fuzz/README.md`), or a hand-made nasty input
 //! (huge declared sizes over tiny bodies, deep nesting, megabyte lines). The file-name prefix up
-//! to the first `-` names the fuzz target, and so the parser: `cube`, `spi3d`, `spi1d`, `threedl`, `houdini`, `csp`,
+//! to the first `-` names the fuzz target, and so the parser: `cube`, `spi3d`, `spi1d`, `threedl`, `houdini`, `truelight`, `csp`,
 //! `clf`, `exr`, `png`, `hald` or `recipe`. Each parser must return, Ok or Err, without panicking, in
 //! reasonable time, and without a huge allocation (which `cargo fuzz` reports as out-of-memory; in
 //! a plain process a huge zeroed allocation is lazily mapped and would go unnoticed, so this test
@@ -84,6 +84,7 @@ fn run_target(target: &str, bytes: &[u8], source: &str) {
         "spi3d" => Format::Spi3d,
         "spi1d" => Format::Spi1d,
         "houdini" => Format::Houdini,
+        "truelight" => Format::Truelight,
         "threedl" => Format::ThreeDl,
         "csp" => Format::Csp,
         "clf" => Format::Clf,
@@ -176,9 +177,9 @@ fn every_regression_input_returns_without_panicking() {
 
 #[test]
 fn every_file_name_names_a_fuzz_target() {
-    const TARGETS: [&str; 11] = [
-        "cube", "spi3d", "spi1d", "threedl", "houdini", "csp", "clf", "exr", "png", "hald",
-        "recipe",
+    const TARGETS: [&str; 12] = [
+        "cube", "spi3d", "spi1d", "threedl", "houdini", "truelight", "csp", "clf", "exr", "png",
+        "hald", "recipe",
     ];
     for path in regression_files() {
         let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");

@@ -2,7 +2,7 @@
 with the same file, within 1e-6, for tetrahedral and trilinear interpolation:
 
 - OCIO's Baker (resolve_cube with and without a 1D shaper, iridas_cube, cinespace with and
-  without a shaper, spi3d, iridas_itx, houdini with and without a shaper, flame and lustre .3dl, CLF, CTF), baking a CDL + exponent
+  without a shaper, spi3d, iridas_itx, houdini with and without a shaper, truelight, flame and lustre .3dl, CLF, CTF), baking a CDL + exponent
   grade and the FileTransform of one of our own .cube files;
 - OCIO's GroupTransform.write (CLF: Range + LUT1D + LUT3D);
 - colour-science's write_LUT (Iridas .cube with DOMAIN, Resolve .cube with and without a 1D
@@ -138,6 +138,9 @@ class ForeignLuts(RefCase):
     def test_ocio_houdini_with_shaper(self):
         self.compare(ocio_bake(self.tmp / "o_shaper.lut", "houdini", 33, shaper="shaper",
                                shaper_size=1024), lo=-0.2, hi=2.2)
+
+    def test_ocio_truelight(self):
+        self.compare(ocio_bake(self.tmp / "o.cub", "truelight", 33))
 
     def test_ocio_iridas_itx(self):
         self.compare(ocio_bake(self.tmp / "o.itx", "iridas_itx", 33))

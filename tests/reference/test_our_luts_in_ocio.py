@@ -28,7 +28,7 @@ SOURCES = {
     "preset": dict(preset="uncharted2-gdc"),
     "recipe": dict(recipe=EXAMPLE_RECIPE),
 }
-# format -> (file extension, --input-max, extra bake args); spi3d, itx and 3dl hold a 0..1 domain only.
+# format -> (file extension, --input-max, extra bake args); spi3d, itx, cub and 3dl hold a 0..1 domain only.
 FORMATS = {
     "cube": ("cube", None, ()),
     "spi3d": ("spi3d", 1.0, ()),
@@ -40,6 +40,7 @@ FORMATS = {
     "clf": ("clf", None, ()),
     "ctf": ("ctf", None, ()),           # the CLF writer under Autodesk's extension
     "houdini": ("lut", None, ()),
+    "truelight": ("cub", 1.0, ()),
 }
 COLOUR_READS = {"cube", "spi3d", "csp"}  # formats colour.read_LUT understands
 
@@ -134,7 +135,7 @@ for _source in ("preset", "recipe"):
         for _fmt in FORMATS:
             setattr(OurLutsInOcio, f"test_{_source}_{_size}_{_fmt}", _make(_source, _size, _fmt))
 # The log2-shaper recipe: only formats that hold a 1D shaper (Resolve .cube, .csp, .clf, Houdini).
-for _fmt in ("cube", "csp", "clf", "houdini"):
+for _fmt in ("cube", "csp", "clf", "houdini", "truelight"):  # truelight: baked over 0..1
     setattr(OurLutsInOcio, f"test_log2_33_{_fmt}", _make("log2", 33, _fmt))
 
 

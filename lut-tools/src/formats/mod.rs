@@ -11,6 +11,7 @@ pub mod spi3d;
 pub mod strip;
 mod text;
 pub mod threedl;
+pub mod truelight;
 
 use std::path::Path;
 
@@ -27,6 +28,7 @@ pub enum Format {
     Spi1d,
     ThreeDl,
     Houdini,
+    Truelight,
     Csp,
     Clf,
     Exr,
@@ -42,13 +44,14 @@ pub struct WriteOptions {
 }
 
 impl Format {
-    pub const ALL: [Format; 11] = [
+    pub const ALL: [Format; 12] = [
         Format::Cube,
         Format::Itx,
         Format::Spi3d,
         Format::Spi1d,
         Format::ThreeDl,
         Format::Houdini,
+        Format::Truelight,
         Format::Csp,
         Format::Clf,
         Format::Exr,
@@ -64,6 +67,7 @@ impl Format {
             Format::Spi1d => "spi1d",
             Format::ThreeDl => "3dl",
             Format::Houdini => "houdini",
+            Format::Truelight => "truelight",
             Format::Csp => "csp",
             Format::Clf => "clf",
             Format::Exr => "exr",
@@ -77,6 +81,7 @@ impl Format {
         match self {
             Format::Hald => "hald.png",
             Format::Houdini => "lut",
+            Format::Truelight => "cub",
             other => other.name(),
         }
     }
@@ -88,6 +93,7 @@ impl Format {
             Format::Itx => "Iridas .itx: 0–1 domain only, no shaper",
             Format::Spi3d => "Imageworks .spi3d: 0–1 domain only",
             Format::Houdini => "Houdini .lut: 3D, or 3D+1D with one pre-curve",
+            Format::Truelight => "Truelight .cub: 0–1 domain, optional input LUT",
             Format::Spi1d => "Imageworks .spi1d: 1D LUTs only (one curve, or one per channel)",
             Format::ThreeDl => "Lustre/Flame .3dl: 0–1 domain only, integer or float",
             Format::Csp => "Cinespace .csp: any domain through its pre-LUT, optional shaper",
@@ -107,6 +113,7 @@ impl Format {
                 // Autodesk's CTF is a superset of CLF, with the same elements for these ops.
                 "xml" | "ctf" => Some(Format::Clf),
                 "lut" => Some(Format::Houdini),
+                "cub" => Some(Format::Truelight),
                 _ => None,
             })
     }
@@ -159,7 +166,9 @@ impl Format {
         let head = std::str::from_utf8(&bytes[..bytes.len().min(4096)])
             .unwrap_or("")
             .trim_start();
-        if head.starts_with("SPILUT") {
+        if head.starts_with("# Truelight Cube") {
+            Some(Format::Truelight)
+        } else if head.starts_with("SPILUT") {
             Some(Format::Spi3d)
         } else if head.starts_with("Version") && head.contains("Components") {
             Some(Format::Spi1d)
@@ -199,6 +208,7 @@ impl Format {
             Format::Spi3d => spi3d::read(text()?),
             Format::Spi1d => spi1d::read(text()?),
             Format::Houdini => houdini::read(text()?),
+            Format::Truelight => truelight::read(text()?),
             Format::ThreeDl => threedl::read(text()?),
             Format::Csp => csp::read(text()?),
             Format::Clf => clf::read(text()?),
@@ -216,6 +226,7 @@ impl Format {
             Format::Spi3d => spi3d::write(lut)?.into_bytes(),
             Format::Spi1d => spi1d::write(lut)?.into_bytes(),
             Format::Houdini => houdini::write(lut)?.into_bytes(),
+            Format::Truelight => truelight::write(lut)?.into_bytes(),
             Format::ThreeDl => threedl::write(lut, options.threedl_depth)?.into_bytes(),
             Format::Csp => csp::write(lut)?.into_bytes(),
             Format::Clf => clf::write(lut)?.into_bytes(),
