@@ -71,13 +71,11 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
                 guard_entries(n, 6, bytes_after(text, content), line, "lutLength")?;
                 input_len = Some(n);
             }
-            "iDims" | "oDims" => {
-                if args != ["3"] {
-                    return Err(ParseError::invalid_at(
-                        line,
-                        format!("`{content}`: Kiln reads 3 input and 3 output dimensions"),
-                    ));
-                }
+            "iDims" | "oDims" if args != ["3"] => {
+                return Err(ParseError::invalid_at(
+                    line,
+                    format!("`{content}`: Kiln reads 3 input and 3 output dimensions"),
+                ));
             }
             "width" => {
                 let sizes: Vec<usize> = args
