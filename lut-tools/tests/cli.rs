@@ -202,23 +202,30 @@ fn identity_strip_applied_to_an_image_changes_nothing_inside_the_domain() {
     let pixels: Vec<[f32; 3]> = (0..64)
         .map(|i| [i as f32 / 32.0, 2.0 - i as f32 / 32.0, (i % 7) as f32 / 3.5])
         .collect();
-    let image = lut_tools::image_io::RgbImage {
-        width: 8,
-        height: 8,
-        pixels: pixels.clone(),
-        alpha: None,
-    };
-    let input = dir.path().join("in.exr");
-    lut_tools::image_io::write_image(&input, &image).expect("write");
-    let output = path(dir.path(), "out.exr");
-    let run = lut(&["apply", &identity, &input.display().to_string(), &output]);
-    assert!(run.status.success(), "{}", stderr(&run));
-    let back = lut_tools::image_io::read_image(Path::new(&output)).expect("read");
-    for (a, b) in back.pixels.iter().zip(&pixels) {
+    let back = apply_to_8x8(dir.path(), &identity, &pixels);
+    for (a, b) in back.iter().zip(&pixels) {
         for c in 0..3 {
             assert!((a[c] - b[c]).abs() < 1e-6, "{a:?} vs {b:?}");
         }
     }
+}
+
+/// `lut apply LUT` on an 8×8 EXR of `pixels`, in `dir`; the output's pixels.
+fn apply_to_8x8(dir: &Path, lut_path: &str, pixels: &[[f32; 3]]) -> Vec<[f32; 3]> {
+    let image = lut_tools::image_io::RgbImage {
+        width: 8,
+        height: 8,
+        pixels: pixels.to_vec(),
+        alpha: None,
+    };
+    let input = dir.join("in.exr");
+    lut_tools::image_io::write_image(&input, &image).expect("write");
+    let output = path(dir, "out.exr");
+    let run = lut(&["apply", lut_path, &input.display().to_string(), &output]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    lut_tools::image_io::read_image(Path::new(&output))
+        .expect("read")
+        .pixels
 }
 
 #[test]
@@ -326,19 +333,8 @@ fn a_hald_identity_applies_as_identity_and_reads_under_any_png_name() {
     let pixels: Vec<[f32; 3]> = (0..64)
         .map(|i| [i as f32 / 63.0, 1.0 - i as f32 / 63.0, (i % 7) as f32 / 6.0])
         .collect();
-    let image = lut_tools::image_io::RgbImage {
-        width: 8,
-        height: 8,
-        pixels: pixels.clone(),
-        alpha: None,
-    };
-    let input = dir.path().join("in.exr");
-    lut_tools::image_io::write_image(&input, &image).expect("write");
-    let output = path(dir.path(), "out.exr");
-    let run = lut(&["apply", &renamed, &input.display().to_string(), &output]);
-    assert!(run.status.success(), "{}", stderr(&run));
-    let back = lut_tools::image_io::read_image(Path::new(&output)).expect("read");
-    for (a, b) in back.pixels.iter().zip(&pixels) {
+    let back = apply_to_8x8(dir.path(), &renamed, &pixels);
+    for (a, b) in back.iter().zip(&pixels) {
         for c in 0..3 {
             // 16-bit codes: half a code of quantisation.
             assert!(

@@ -4,6 +4,7 @@
 use lut_tools::formats::{Format, ThreeDlDepth, WriteOptions};
 use lut_tools::lut::{Cube, Lut, Shaper};
 use proptest::prelude::*;
+use proptest::test_runner::TestCaseError;
 
 fn lut_strategy(domain_max: f32) -> impl Strategy<Value = Lut> {
     (2usize..7).prop_flat_map(move |n| {
@@ -42,6 +43,26 @@ fn with_shaper(mut lut: Lut) -> Lut {
 fn round_trip(lut: &Lut, format: Format, options: WriteOptions) -> Lut {
     let bytes = format.write(lut, options).expect("write");
     format.read(&bytes, "mem").expect("read back")
+}
+
+/// `a` and `b` give the same results within 1e-5 (relative above 1) at 200 points of `[0, max]³`.
+fn assert_apply_alike(a: &Lut, b: &Lut, max: f32) -> Result<(), TestCaseError> {
+    let tetrahedral = |lut| lut_tools::Sampler::new(lut, lut_tools::Interpolation::Tetrahedral);
+    let (a, b) = (tetrahedral(a), tetrahedral(b));
+    for i in 0..200 {
+        let x = [i, i * 7 % 200, i * 13 % 200].map(|k| k as f32 / 200.0 * max);
+        let (p, q) = (a.sample(x), b.sample(x));
+        for c in 0..3 {
+            prop_assert!(
+                (p[c] - q[c]).abs() <= 1e-5 * (1.0 + p[c].abs()),
+                "{:?}: {:?} vs {:?}",
+                x,
+                p,
+                q
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Formats that keep values exactly compare cube data and domains bit for bit.
@@ -106,14 +127,7 @@ proptest! {
         lut.shaper = Some(Shaper::new([0.0; 3], [1.0; 3], curve).expect("shaper"));
         let back = round_trip(&lut, Format::Truelight, WriteOptions::default());
         prop_assert_eq!(back.cube.data(), lut.cube.data());
-        let (a, b) = (lut_tools::Sampler::new(&lut, lut_tools::Interpolation::Tetrahedral), lut_tools::Sampler::new(&back, lut_tools::Interpolation::Tetrahedral));
-        for i in 0..200 {
-            let x = [i as f32 / 200.0, (i * 7 % 200) as f32 / 200.0, (i * 13 % 200) as f32 / 200.0];
-            let (p, q) = (a.sample(x), b.sample(x));
-            for c in 0..3 {
-                prop_assert!((p[c] - q[c]).abs() <= 1e-5 * (1.0 + p[c].abs()), "{:?}: {:?} vs {:?}", x, p, q);
-            }
-        }
+        assert_apply_alike(&lut, &back, 1.0)?;
     }
 
     #[test]
@@ -121,14 +135,7 @@ proptest! {
         // A 0–2 LUT goes in as Type 3D+1D with a linear two-point pre-curve.
         let back = round_trip(&lut, Format::Houdini, WriteOptions::default());
         prop_assert_eq!(back.input_domain(), lut.input_domain());
-        let (a, b) = (lut_tools::Sampler::new(&lut, lut_tools::Interpolation::Tetrahedral), lut_tools::Sampler::new(&back, lut_tools::Interpolation::Tetrahedral));
-        for i in 0..200 {
-            let x = [i as f32 / 100.0, (i * 7 % 200) as f32 / 100.0, (i * 13 % 200) as f32 / 100.0];
-            let (p, q) = (a.sample(x), b.sample(x));
-            for c in 0..3 {
-                prop_assert!((p[c] - q[c]).abs() <= 1e-5 * (1.0 + p[c].abs()), "{:?}: {:?} vs {:?}", x, p, q);
-            }
-        }
+        assert_apply_alike(&lut, &back, 2.0)?;
     }
 
     #[test]

@@ -178,8 +178,18 @@ fn every_regression_input_returns_without_panicking() {
 #[test]
 fn every_file_name_names_a_fuzz_target() {
     const TARGETS: [&str; 12] = [
-        "cube", "spi3d", "spi1d", "threedl", "houdini", "truelight", "csp", "clf", "exr", "png",
-        "hald", "recipe",
+        "cube",
+        "spi3d",
+        "spi1d",
+        "threedl",
+        "houdini",
+        "truelight",
+        "csp",
+        "clf",
+        "exr",
+        "png",
+        "hald",
+        "recipe",
     ];
     for path in regression_files() {
         let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");

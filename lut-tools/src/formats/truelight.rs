@@ -20,9 +20,11 @@
 //! The input domain is 0–1. The input LUT becomes a shaper in front of a cube over
 //! `0..width-1`; a two-point one from 0 to `width-1` is the identity and reads as no shaper.
 
-use super::text::{bytes_after, guard_entries, parse_floats, parse_usize, push_triple};
+use super::text::{
+    bytes_after, guard_entries, parse_cube_size, parse_floats, parse_usize, push_triple,
+};
 use crate::error::{Error, ParseError, Result};
-use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
+use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_SHAPER_SIZE};
 
 pub fn read(text: &str) -> Result<Lut, ParseError> {
     let mut lines = text
@@ -78,25 +80,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
                 ));
             }
             "width" => {
-                let sizes: Vec<usize> = args
-                    .iter()
-                    .map(|t| parse_usize(t, line, "width"))
-                    .collect::<Result<_, _>>()?;
-                let n = match sizes[..] {
-                    [a, b, c] if a == b && b == c => a,
-                    _ => {
-                        return Err(ParseError::at(
-                            line,
-                            format!("`{content}`: expected three equal sizes"),
-                        ))
-                    }
-                };
-                if !(2..=MAX_CUBE_SIZE).contains(&n) {
-                    return Err(ParseError::invalid_at(
-                        line,
-                        format!("width {n} is outside 2..={MAX_CUBE_SIZE}"),
-                    ));
-                }
+                let n = parse_cube_size(&args.join(" "), line)?;
                 guard_entries(n * n * n, 6, bytes_after(text, content), line, "width")?;
                 (width, dims_line) = (Some(n), line);
             }
