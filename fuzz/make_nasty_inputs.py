@@ -46,6 +46,11 @@ def text_inputs():
     write("truelight-nasty-width-256-tiny-body", "# Truelight Cube v2.0\n# lutLength 131072\n# width 256 256 256\n# Cube\n0 0 0\n# end\n")
     write("truelight-nasty-width-overflows-usize", "# Truelight Cube v2.0\n# width 18446744073709551616 2 2\n# Cube\n0 0 0\n")
     write("truelight-nasty-rows-outside-sections", "# Truelight Cube v2.0\n" + "0 0 0\n" * 1000)
+    # ASC CDL: nesting past the limit, a megabyte number, a billion-laughs entity bomb.
+    write("cdl-nasty-nested-100000-deep", "<ColorCorrection>" + "<a>" * 100000 + "</a>" * 100000 + "</ColorCorrection>")
+    write("cdl-nasty-1mb-digit-slope", "<ColorCorrection><SOPNode><Slope>" + MEGA_DIGITS + " 1 1</Slope></SOPNode></ColorCorrection>")
+    laughs = '<?xml version="1.0"?>\n<!DOCTYPE l [<!ENTITY a "aaaaaaaaaa">' + "".join(f'<!ENTITY {chr(98 + i)} "' + f"&{chr(97 + i)};" * 10 + '">' for i in range(8)) + "]>\n<ColorCorrection id=\"&i;\"/>"
+    write("cdl-nasty-billion-laughs", laughs)
     # .spi3d
     write("spi3d-nasty-size-256-tiny-body", "SPILUT 1.0\n3 3\n256 256 256\n0 0 0 0 0 0\n")
     write("spi3d-nasty-sizes-overflow", "SPILUT 1.0\n3 3\n4294967296 4294967296 4294967296\n0 0 0 0 0 0\n")

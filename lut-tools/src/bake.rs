@@ -2,7 +2,6 @@
 
 use rayon::prelude::*;
 
-use crate::color::srgb;
 use crate::error::{Error, Result};
 use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_BAKE_SIZE};
 use crate::recipe::{Compiled, LatticeSpacing, Recipe};
@@ -32,7 +31,7 @@ pub fn bake_compiled(compiled: &Compiled, size: usize) -> Result<Baked> {
     let last = (size - 1) as f64;
     let axis: Vec<f64> = (0..size)
         .map(|i| match compiled.domain.shaper {
-            LatticeSpacing::Srgb => srgb::decode(compiled.domain.max * i as f64 / last),
+            LatticeSpacing::Srgb => compiled.decode_input(compiled.domain.max * i as f64 / last),
             LatticeSpacing::Log2 => compiled.log2_linear(i as f64 / last),
         })
         .collect();
@@ -99,7 +98,7 @@ pub fn bake_compiled(compiled: &Compiled, size: usize) -> Result<Baked> {
             let table = (0..n)
                 .map(|i| {
                     let u = compiled.domain.max * i as f64 / (n - 1) as f64;
-                    [compiled.log2_coordinate(srgb::decode(u)) as f32; 3]
+                    [compiled.log2_coordinate(compiled.decode_input(u)) as f32; 3]
                 })
                 .collect();
             (

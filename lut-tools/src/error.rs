@@ -70,12 +70,22 @@ pub struct ParseError {
     pub kind: ParseKind,
 }
 
+/// Messages quote the offending text; a megabyte token must not become a megabyte message.
+const MAX_MESSAGE_CHARS: usize = 300;
+
+fn clipped(message: String) -> String {
+    match message.char_indices().nth(MAX_MESSAGE_CHARS) {
+        None => message,
+        Some((end, _)) => format!("{}… ({} bytes in all)", &message[..end], message.len()),
+    }
+}
+
 impl ParseError {
     /// Malformed text on `line`.
     pub fn at(line: usize, message: impl Into<String>) -> Self {
         Self {
             line: Some(line),
-            message: message.into(),
+            message: clipped(message.into()),
             kind: ParseKind::Malformed,
         }
     }
@@ -84,7 +94,7 @@ impl ParseError {
     pub fn whole(message: impl Into<String>) -> Self {
         Self {
             line: None,
-            message: message.into(),
+            message: clipped(message.into()),
             kind: ParseKind::Malformed,
         }
     }
@@ -155,5 +165,26 @@ impl Error {
             Error::Parse { location, .. } => location.line,
             _ => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_messages_are_clipped_where_a_character_ends() {
+        let long = format!("`{}` is not a number", "é".repeat(1000));
+        let e = ParseError::at(3, long.clone());
+        assert_eq!(
+            e.message.chars().count(),
+            MAX_MESSAGE_CHARS + format!("… ({} bytes in all)", long.len()).chars().count()
+        );
+        assert!(
+            e.message.starts_with("`éé")
+                && e.message
+                    .ends_with(&format!("({} bytes in all)", long.len()))
+        );
+        assert_eq!(ParseError::whole("short").message, "short");
     }
 }

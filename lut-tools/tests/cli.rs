@@ -411,3 +411,55 @@ fn output_to_a_closed_pipe_ends_quietly_instead_of_panicking() {
         assert!(out.stderr.is_empty(), "{args:?}: {}", stderr(&out));
     }
 }
+
+#[test]
+fn a_cdl_file_bakes_and_bad_ones_name_the_file_and_line() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cc = write(
+        dir.path(),
+        "shot.cc",
+        "<ColorCorrection id=\"s\">\n<SOPNode><Slope>2 1 1</Slope><Offset>0 0 0.5</Offset></SOPNode>\n</ColorCorrection>\n",
+    );
+    let out = path(dir.path(), "shot.cube");
+    let run = lut(&["bake", "--cdl", &cc, "--size", "3", "-o", &out]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let baked = lut_tools::formats::read_file(Path::new(&out)).expect("read");
+    // Node (1, 1, 1) is input 0.5: slope 2 on red, offset 0.5 on blue, the values as they are.
+    assert_eq!(baked.cube.at(1, 1, 1), [1.0, 0.5, 1.0]);
+    let bad = write(
+        dir.path(),
+        "bad.cc",
+        "<ColorCorrection>\n<SOPNode>\n<Power>1 0 1</Power>\n</SOPNode>\n</ColorCorrection>",
+    );
+    expect_refusal(
+        &["bake", "--cdl", &bad, "-o", &out],
+        &["bad.cc:3", "<Power>: 0 is not > 0"],
+    );
+    let broken = write(
+        dir.path(),
+        "broken.cc",
+        "<ColorCorrection>\n<SOPNode>\n<Slope>1 x 1</Slope>",
+    );
+    expect_refusal(&["bake", "--cdl", &broken, "-o", &out], &["broken.cc:"]);
+    let short = write(
+        dir.path(),
+        "short.cc",
+        "<ColorCorrection>\n<SOPNode>\n<Slope>1 1</Slope>\n</SOPNode>\n</ColorCorrection>",
+    );
+    expect_refusal(
+        &["bake", "--cdl", &short, "-o", &out],
+        &["short.cc:3", "<Slope> holds 2 numbers"],
+    );
+    expect_refusal(
+        &[
+            "bake",
+            "--preset",
+            "uncharted2-blog",
+            "--cccid",
+            "s",
+            "-o",
+            &out,
+        ],
+        &["--cccid"],
+    );
+}

@@ -2,7 +2,7 @@
 //! or blew up a parser under `cargo fuzz` (see `fuzz/README.md`), or a hand-made nasty input
 //! (huge declared sizes over tiny bodies, deep nesting, megabyte lines). The file-name prefix up
 //! to the first `-` names the fuzz target, and so the parser: `cube`, `spi3d`, `spi1d`, `threedl`, `houdini`, `truelight`, `csp`,
-//! `clf`, `exr`, `png`, `hald` or `recipe`. Each parser must return, Ok or Err, without panicking, in
+//! `clf`, `exr`, `png`, `hald`, `recipe` or `cdl`. Each parser must return, Ok or Err, without panicking, in
 //! reasonable time, and without a huge allocation (which `cargo fuzz` reports as out-of-memory; in
 //! a plain process a huge zeroed allocation is lazily mapped and would go unnoticed, so this test
 //! counts the bytes live on the heap through a wrapper around the system allocator).
@@ -91,6 +91,14 @@ fn run_target(target: &str, bytes: &[u8], source: &str) {
         "exr" => Format::Exr,
         "png" => Format::Png,
         "hald" => Format::Hald,
+        "cdl" => {
+            if let Ok(text) = std::str::from_utf8(bytes) {
+                if let Ok(recipe) = lut_tools::recipe::asc_cdl::read(text, None) {
+                    let _ = recipe.compile();
+                }
+            }
+            return;
+        }
         "recipe" => {
             let Ok(text) = std::str::from_utf8(bytes) else {
                 return;
@@ -177,7 +185,7 @@ fn every_regression_input_returns_without_panicking() {
 
 #[test]
 fn every_file_name_names_a_fuzz_target() {
-    const TARGETS: [&str; 12] = [
+    const TARGETS: [&str; 13] = [
         "cube",
         "spi3d",
         "spi1d",
@@ -190,6 +198,7 @@ fn every_file_name_names_a_fuzz_target() {
         "png",
         "hald",
         "recipe",
+        "cdl",
     ];
     for path in regression_files() {
         let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");

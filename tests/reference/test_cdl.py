@@ -76,3 +76,46 @@ class CdlVsOcio(RefCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+def cc_xml(cid, c):
+    """A <ColorCorrection> element for CDL c."""
+    v = lambda xs: " ".join(repr(float(x)) for x in xs)  # noqa: E731
+    return (f'<ColorCorrection id="{cid}"><SOPNode><Slope>{v(c["slope"])}</Slope>'
+            f'<Offset>{v(c["offset"])}</Offset><Power>{v(c["power"])}</Power></SOPNode>'
+            f'<SatNode><Saturation>{float(c["saturation"])!r}</Saturation></SatNode></ColorCorrection>')
+
+
+class CdlFilesVsOcio(RefCase):
+    """`lut bake --cdl FILE [--cccid ID]` of .cc, .ccc and .cdl files: every node equals OCIO's
+    FileTransform of the same file (which applies the CDL to the value itself, no-clamp style)."""
+
+    def files(self):
+        ns = 'xmlns="urn:ASC:CDL:v1.01"'
+        cc = self.tmp / "shot.cc"
+        cc.write_text(cc_xml("neg", CDLS["negative"]).replace("<ColorCorrection ", f"<ColorCorrection {ns} ", 1))
+        ccc = self.tmp / "shots.ccc"
+        ccc.write_text(f'<?xml version="1.0"?>\n<ColorCorrectionCollection {ns}>\n'
+                       + "\n".join(cc_xml(k, c) for k, c in CDLS.items()) + "\n</ColorCorrectionCollection>\n")
+        cdl = self.tmp / "edit.cdl"
+        cdl.write_text(f'<ColorDecisionList {ns}>\n'
+                       + "".join(f"<ColorDecision>{cc_xml(k, c)}</ColorDecision>\n" for k, c in CDLS.items())
+                       + "</ColorDecisionList>\n")
+        return [(cc, None), (ccc, None), (ccc, "negative"), (cdl, "negative"), (cdl, "example")]
+
+    def test_cdl_files_bake_to_what_ocio_applies(self):
+        for path, cccid in self.files():
+            for input_max in (1.0, 2.0):
+                out = self.tmp / f"{path.stem}-{cccid}-{input_max}.cube"
+                args = ["bake", "--cdl", path, "--size", 17, "--input-max", input_max, "-o", out]
+                common.run_lut(*args, *(("--cccid", cccid) if cccid else ()))
+                size, lo, hi, _, table = read_cube_table(out)
+                self.assertEqual((size, list(hi)), (17, [input_max] * 3))
+                nodes = common.lattice_points(17, 0.0, input_max).astype(np.float32)
+                ocio.ClearAllCaches()
+                ft = ocio.FileTransform(src=str(path), cccId=cccid or "")
+                cpu = common.ocio_transform_cpu(ft)
+                want = common.ocio_apply(cpu, nodes)
+                got = table.transpose(2, 1, 0, 3).reshape(-1, 3)
+                self.assertClose(got, want, 1e-6, rtol=1e-6, inputs=nodes,
+                                 what=f"{path.name} id={cccid} over 0–{input_max}")

@@ -166,7 +166,7 @@ const MAX_XML_DEPTH: usize = 64;
 /// The element nesting depth of `text`, or the line where it first exceeds `MAX_XML_DEPTH`.
 /// Quoted attribute values, comments, CDATA and processing instructions are skipped, so markup
 /// inside them cannot hide nesting.
-fn check_depth(text: &str) -> Result<(), ParseError> {
+pub(crate) fn check_depth(text: &str) -> Result<(), ParseError> {
     let b = text.as_bytes();
     let skip_to = |from: usize, end: &[u8]| {
         b[from..]

@@ -4,6 +4,7 @@
 //! talk's 0–2 sRGB LUT input). Evaluation decodes `u` with the extended sRGB curve, runs the ops
 //! in order on linear values and, for `"output": "srgb"`, clamps to [0, 1] and encodes.
 
+pub mod asc_cdl;
 pub mod hable;
 pub mod ops;
 pub mod piecewise;
@@ -59,6 +60,24 @@ impl Default for Domain {
     }
 }
 
+/// What a LUT input coordinate is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Input {
+    /// An sRGB-encoded scene value (the talk's 0–2 input): decoded before the ops.
+    #[default]
+    Srgb,
+    /// The value itself: the ops see the coordinate as it is (a CDL from set, say, which works on
+    /// whatever encoding the camera or grading tool feeds it).
+    Linear,
+}
+
+impl Input {
+    fn is_default(&self) -> bool {
+        *self == Input::Srgb
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Output {
@@ -72,6 +91,8 @@ pub enum Output {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Recipe {
+    #[serde(default, skip_serializing_if = "Input::is_default")]
+    pub input: Input,
     #[serde(default)]
     pub domain: Domain,
     #[serde(default)]
@@ -84,6 +105,7 @@ impl Recipe {
     /// The talk's pipeline with one of the presets and nothing else.
     pub fn from_preset(name: &str) -> Self {
         Recipe {
+            input: Input::Srgb,
             domain: Domain::default(),
             ops: vec![Op::Tonemap(TonemapSpec::preset(name))],
             output: Output::Srgb,
@@ -126,7 +148,7 @@ impl Recipe {
                 format!("must be > 0, got {:?}", d.log2_offset),
             ));
         }
-        let x_max = srgb::decode(d.max);
+        let x_max = decode_input(self.input, d.max);
         let mut bounds = [Interval { lo: 0.0, hi: x_max }; 3];
         let mut ops = Vec::with_capacity(self.ops.len());
         let mut warnings = Vec::new();
@@ -152,6 +174,7 @@ impl Recipe {
             }
         }
         Ok(Compiled {
+            input: self.input,
             domain: d,
             x_max,
             ops,
@@ -159,6 +182,13 @@ impl Recipe {
             output: self.output,
             warnings,
         })
+    }
+}
+
+fn decode_input(input: Input, u: f64) -> f64 {
+    match input {
+        Input::Srgb => srgb::decode(u),
+        Input::Linear => u,
     }
 }
 
@@ -196,6 +226,7 @@ impl crate::color::fastmath::PowerMap for EncodeDisplay {
 /// A validated recipe, ready to evaluate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Compiled {
+    pub input: Input,
     pub domain: Domain,
     /// Linear value at the top of the domain.
     pub x_max: f64,
@@ -210,7 +241,12 @@ impl Compiled {
     /// The unbaked transform of an sRGB-encoded input (clamped to the domain, NaN to 0).
     pub fn eval_code(&self, u: [f64; 3]) -> [f64; 3] {
         let clamp = |v: f64| if v > 0.0 { v.min(self.domain.max) } else { 0.0 };
-        self.eval_linear(u.map(|v| srgb::decode(clamp(v))))
+        self.eval_linear(u.map(|v| self.decode_input(clamp(v))))
+    }
+
+    /// The value the ops see for input coordinate `u`.
+    pub fn decode_input(&self, u: f64) -> f64 {
+        decode_input(self.input, u)
     }
 
     /// Runs the ops and the output encoding on linear values.
@@ -286,6 +322,29 @@ mod tests {
         assert!(black[0] > 0.0 && black[2] == 0.0, "{black:?}");
         let back = Recipe::from_json(&recipe.to_json(), "back").expect("reparse");
         assert_eq!(back, recipe);
+    }
+
+    #[test]
+    fn linear_input_skips_the_decode() {
+        let text = r#"{"input": "linear", "domain": {"max": 1.5}, "ops": [{"op": "exposure", "stops": 1}], "output": "linear"}"#;
+        let recipe = Recipe::from_json(text, "linear.json").expect("parse");
+        let compiled = recipe.compile().expect("valid");
+        assert_eq!(compiled.x_max, 1.5);
+        assert_eq!(compiled.eval_code([0.25, 1.0, 2.0]), [0.5, 2.0, 3.0]);
+        let lut = crate::bake::bake(&recipe, 4).expect("bake").lut;
+        assert_eq!(
+            (lut.cube.at(1, 2, 3), lut.cube.domain_max),
+            ([1.0, 2.0, 3.0], [1.5; 3])
+        );
+        // The default is left out when written, so recipes without it read back unchanged.
+        assert!(recipe.to_json().contains("\"input\": \"linear\""));
+        assert!(!Recipe::from_preset("uncharted2-blog")
+            .to_json()
+            .contains("input"));
+        assert_eq!(
+            Recipe::from_json(&recipe.to_json(), "back").expect("reparse"),
+            recipe
+        );
     }
 
     #[test]

@@ -64,18 +64,25 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Bake a preset or a recipe into a LUT; OUT's extension picks the format.
+    /// Bake a preset, a recipe or an ASC CDL into a LUT; OUT's extension picks the format.
     Bake {
         /// A tonemap preset (uncharted2-blog, uncharted2-gdc, uncharted4-talk, piecewise-default, …).
-        #[arg(long, conflicts_with = "recipe", value_parser = parse_preset)]
+        #[arg(long, conflicts_with_all = ["recipe", "cdl"], value_parser = parse_preset)]
         preset: Option<String>,
         /// A recipe JSON file.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "cdl")]
         recipe: Option<PathBuf>,
+        /// An ASC CDL file (.cc, .ccc, .cdl), applied to the input values as they are, over 0–1
+        /// (--input-max widens it), with linear output: what OpenColorIO applies for the file.
+        #[arg(long)]
+        cdl: Option<PathBuf>,
+        /// Which ColorCorrection of a .ccc or .cdl (its id; default: the first).
+        #[arg(long)]
+        cccid: Option<String>,
         /// Lattice points per axis, 2..=129.
         #[arg(long, default_value_t = DEFAULT_SIZE, value_parser = parse_size)]
         size: usize,
-        /// Top of the sRGB-encoded input range (overrides the recipe's domain.max).
+        /// Top of the input range (overrides the recipe's domain.max).
         #[arg(long)]
         input_max: Option<f64>,
         #[arg(short, long)]

@@ -88,18 +88,30 @@ fn run(command: Command) -> Result<Exit> {
         Command::Bake {
             preset,
             recipe,
+            cdl,
+            cccid,
             size,
             input_max,
             output,
             half,
             threedl_bits,
         } => {
-            let mut recipe = match (preset, recipe) {
-                (Some(name), None) => Recipe::from_preset(&name),
-                (None, Some(path)) => load_recipe(&path)?,
+            if cccid.is_some() && cdl.is_none() {
+                return Err(Error::Usage(
+                    "--cccid picks a correction of a --cdl file".into(),
+                ));
+            }
+            let mut recipe = match (preset, recipe, cdl) {
+                (Some(name), None, None) => Recipe::from_preset(&name),
+                (None, Some(path), None) => load_recipe(&path)?,
+                (None, None, Some(path)) => {
+                    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+                    lut_tools::recipe::asc_cdl::read(&text, cccid.as_deref())
+                        .map_err(|e| e.in_source(&path.display().to_string()))?
+                }
                 _ => {
                     return Err(Error::Usage(
-                        "give exactly one of --preset or --recipe".into(),
+                        "give exactly one of --preset, --recipe or --cdl".into(),
                     ))
                 }
             };
