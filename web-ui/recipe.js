@@ -329,7 +329,9 @@ function stepBounds(step, input) {
 export function compileRecipe(recipe) {
   const max = recipe.domain?.max ?? 2;
   if (!(Number.isFinite(max) && max > 0 && max <= 16)) return { ok: false, field: "domain.max", message: `must be in (0, 16], got ${max}` };
-  let bounds = [0, 1, 2].map(() => ({ lo: 0, hi: srgbDecode(max) }));
+  // `"input": "linear"`: the ops see the coordinate itself, not its sRGB decode.
+  const decode = recipe.input === "linear" ? (u) => u : srgbDecode;
+  let bounds = [0, 1, 2].map(() => ({ lo: 0, hi: decode(max) }));
   const steps = [];
   const warnings = [];
   let tonemap = null;
@@ -353,7 +355,7 @@ export function compileRecipe(recipe) {
     tonemap,
     max,
     eval(rgb) {
-      let v = rgb.map((u) => srgbDecode(u > 0 ? Math.min(u, max) : 0));
+      let v = rgb.map((u) => decode(u > 0 ? Math.min(u, max) : 0));
       for (const s of steps) v = s.apply(v);
       return linear ? v : v.map(displayEncode);
     },

@@ -49,6 +49,12 @@ test("the example grade (every op before the curve) equals lut bake", () => {
   assert.ok(worst < 2e-6, `max |page − lut| = ${worst}`);
 });
 
+test("a linear-input recipe (as `lut bake --cdl` makes) equals lut bake", () => {
+  const recipe = { input: "linear", domain: { max: 1.5 }, ops: [{ op: "cdl", slope: [1.2, 1, 0.8], offset: [0.02, 0, -0.05], power: [1.1, 1, 0.9], saturation: 0.9 }, { op: "tonemap", preset: "uncharted2-blog" }] };
+  const worst = compare(recipe);
+  assert.ok(worst < 2e-6, `max |page − lut| = ${worst}`);
+});
+
 test("the same parameters are refused, naming the same field", () => {
   const cases = [
     [{ op: "tonemap", preset: "uncharted2-blog", toe_denominator: 0 }, "toe_denominator"],
