@@ -463,3 +463,17 @@ fn a_cdl_file_bakes_and_bad_ones_name_the_file_and_line() {
         &["--cccid"],
     );
 }
+
+#[test]
+fn extensions_pick_formats_case_blind_and_only_real_ones() {
+    use lut_tools::formats::Format;
+    let pick = |name: &str| Format::from_path(Path::new(name)).ok();
+    assert_eq!(pick("a.LUT"), Some(Format::Houdini));
+    assert_eq!(pick("a.Cub"), Some(Format::Truelight));
+    assert_eq!(pick("a.ctf"), Some(Format::Clf));
+    assert_eq!(pick("film.HALD.png"), Some(Format::Hald));
+    assert_eq!(pick("film.png"), Some(Format::Png));
+    // Format names that are not extensions.
+    assert_eq!(pick("a.houdini"), None);
+    assert_eq!(pick("a.hald"), None);
+}

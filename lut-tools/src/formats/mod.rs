@@ -127,13 +127,23 @@ impl Format {
         if name.ends_with(".hald.png") {
             return Ok(Format::Hald);
         }
-        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
-        Format::from_name(ext)
-            .filter(|f| *f != Format::Hald)
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        Format::ALL
+            .into_iter()
+            .find(|f| f.extension() == ext)
+            .or(match ext.as_str() {
+                "xml" | "ctf" => Some(Format::Clf),
+                _ => None,
+            })
             .ok_or_else(|| {
                 let known: Vec<_> = Format::ALL
                     .iter()
                     .map(|f| format!(".{}", f.extension()))
+                    .chain([".ctf".to_string()])
                     .collect();
                 Error::Usage(format!(
                     "{}: unknown LUT extension `.{ext}`; known: {}",
