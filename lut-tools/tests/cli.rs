@@ -477,3 +477,42 @@ fn extensions_pick_formats_case_blind_and_only_real_ones() {
     assert_eq!(pick("a.houdini"), None);
     assert_eq!(pick("a.hald"), None);
 }
+
+#[test]
+fn check_takes_a_cdl_file_as_the_unbaked_transform() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let ccc = write(
+        dir.path(),
+        "shots.ccc",
+        r#"<ColorCorrectionCollection>
+<ColorCorrection id="warm"><SOPNode><Slope>1.2 1 0.8</Slope><Offset>0 0 0</Offset><Power>0.9 1 1.1</Power></SOPNode></ColorCorrection>
+<ColorCorrection id="cool"><SOPNode><Slope>0.8 1 1.2</Slope><Offset>0 0 0</Offset><Power>1.1 1 0.9</Power></SOPNode></ColorCorrection>
+</ColorCorrectionCollection>"#,
+    );
+    let cube = path(dir.path(), "cool.cube");
+    let bake = lut(&[
+        "bake", "--cdl", &ccc, "--cccid", "cool", "--size", "33", "-o", &cube,
+    ]);
+    assert!(bake.status.success(), "{}", stderr(&bake));
+    let check = |id: &str, max_abs: &str| {
+        lut(&[
+            "check",
+            &cube,
+            "--against",
+            &ccc,
+            "--cccid",
+            id,
+            "--max-abs",
+            max_abs,
+            "--json",
+        ])
+    };
+    // Against its own CDL the LUT is within interpolation error; against the other, far off.
+    let own = check("cool", "1e-2");
+    assert_eq!(own.status.code(), Some(0), "{}", stderr(&own));
+    let v: serde_json::Value = serde_json::from_slice(&own.stdout).expect("json");
+    let err = v["abs"]["max"].as_f64().expect("max");
+    assert!(err > 0.0 && err < 1e-2, "{err}");
+    assert_eq!(check("warm", "1e-2").status.code(), Some(1));
+    assert_eq!(check("cool", "1e-9").status.code(), Some(1));
+}

@@ -143,8 +143,12 @@ pub enum Command {
     /// Measure a LUT's error against a reference LUT or a recipe (.json); exit 1 over thresholds.
     Check {
         lut: PathBuf,
+        /// A LUT file, or the unbaked transform: a recipe (.json) or an ASC CDL (.cc, .ccc, .cdl).
         #[arg(long)]
         against: PathBuf,
+        /// Which ColorCorrection of a .ccc or .cdl REF (its id; default: the first).
+        #[arg(long)]
+        cccid: Option<String>,
         #[arg(long, default_value_t = 100_000)]
         samples: usize,
         /// Fail when the largest ΔE2000 exceeds this.

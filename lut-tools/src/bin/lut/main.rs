@@ -66,6 +66,16 @@ fn load_recipe(path: &Path) -> Result<Recipe> {
     Recipe::from_json(&text, &path.display().to_string())
 }
 
+/// The extensions of ASC CDL files, which `check --against` takes as the unbaked transform.
+const CDL_EXTENSIONS: [&str; 3] = ["cc", "ccc", "cdl"];
+
+/// The ColorCorrection `id` (the first when `None`) of an ASC CDL file, as a recipe.
+fn load_cdl(path: &Path, id: Option<&str>) -> Result<Recipe> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    lut_tools::recipe::asc_cdl::read(&text, id)
+        .map_err(|e| e.in_source(&path.display().to_string()))
+}
+
 fn write_options(half: bool, threedl_bits: Option<u8>) -> Result<WriteOptions> {
     let threedl_depth = match threedl_bits {
         None => formats::ThreeDlDepth::default(),
@@ -104,11 +114,7 @@ fn run(command: Command) -> Result<Exit> {
             let mut recipe = match (preset, recipe, cdl) {
                 (Some(name), None, None) => Recipe::from_preset(&name),
                 (None, Some(path), None) => load_recipe(&path)?,
-                (None, None, Some(path)) => {
-                    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-                    lut_tools::recipe::asc_cdl::read(&text, cccid.as_deref())
-                        .map_err(|e| e.in_source(&path.display().to_string()))?
-                }
+                (None, None, Some(path)) => load_cdl(&path, cccid.as_deref())?,
                 _ => {
                     return Err(Error::Usage(
                         "give exactly one of --preset, --recipe or --cdl".into(),
@@ -201,6 +207,7 @@ fn run(command: Command) -> Result<Exit> {
         Command::Check {
             lut,
             against,
+            cccid,
             samples,
             max_delta_e,
             max_abs,
@@ -209,13 +216,23 @@ fn run(command: Command) -> Result<Exit> {
             dump_samples,
         } => {
             let ours = formats::read_file(&lut)?;
-            let is_recipe = against
+            let ext = against
                 .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+                .and_then(|e| e.to_str())
+                .unwrap_or("")
+                .to_ascii_lowercase();
+            if cccid.is_some() && !CDL_EXTENSIONS.contains(&ext.as_str()) {
+                return Err(Error::Usage(
+                    "--cccid picks a correction of a .cc, .ccc or .cdl REF".into(),
+                ));
+            }
             let reference_lut;
             let compiled;
-            let reference = if is_recipe {
+            let reference = if ext == "json" {
                 compiled = load_recipe(&against)?.compile()?;
+                Reference::Recipe(&compiled)
+            } else if CDL_EXTENSIONS.contains(&ext.as_str()) {
+                compiled = load_cdl(&against, cccid.as_deref())?.compile()?;
                 Reference::Recipe(&compiled)
             } else {
                 reference_lut = formats::read_file(&against)?;
