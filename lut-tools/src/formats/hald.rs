@@ -3,7 +3,7 @@
 //! red changing fastest, then green, then blue. That is the lattice's own order, so pixel i is
 //! entry i. The input domain is 0–1 by definition; Kiln writes 16-bit and reads 8- or 16-bit.
 
-use super::strip::{decode_png, encode_png16};
+use super::strip::{decode_png, encode_png16, push_codes16};
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
 
@@ -70,9 +70,7 @@ pub fn write(lut: &Lut) -> Result<Vec<u8>> {
     let side = (root * root * root) as u32;
     let mut data = Vec::with_capacity(n * n * n * 6);
     for entry in lut.cube.data() {
-        for c in entry {
-            data.extend_from_slice(&((c.clamp(0.0, 1.0) * 65535.0).round() as u16).to_be_bytes());
-        }
+        push_codes16(&mut data, *entry);
     }
     encode_png16(&data, side, side, None)
 }

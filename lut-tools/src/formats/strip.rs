@@ -231,7 +231,6 @@ pub fn read_png(bytes: &[u8]) -> Result<Lut, ParseError> {
         size = strip_size(width, height)?;
         Ok(())
     })?;
-    let n = size;
     let (lo, hi) = match domain {
         None => (0.0, DEFAULT_INPUT_MAX as f32),
         Some(text) => {
@@ -249,7 +248,7 @@ pub fn read_png(bytes: &[u8]) -> Result<Lut, ParseError> {
             }
         }
     };
-    let cube = Cube::new(n, [lo; 3], [hi; 3], strip_to_lattice(n, &pixels))
+    let cube = Cube::new(size, [lo; 3], [hi; 3], strip_to_lattice(size, &pixels))
         .map_err(|e| ParseError::invalid_whole(e.to_string()))?;
     Ok(Lut::new(cube))
 }
@@ -265,14 +264,17 @@ pub fn write_png(lut: &Lut) -> Result<Vec<u8>> {
     let mut data = Vec::with_capacity(n * n * n * 6);
     for y in 0..n {
         for x in 0..n * n {
-            for c in lattice_pixel(cube, x, y) {
-                data.extend_from_slice(
-                    &((c.clamp(0.0, 1.0) * 65535.0).round() as u16).to_be_bytes(),
-                );
-            }
+            push_codes16(&mut data, lattice_pixel(cube, x, y));
         }
     }
     encode_png16(&data, (n * n) as u32, n as u32, Some(format!("{lo} {hi}")))
+}
+
+/// The entry's channels as big-endian 16-bit codes, clamped to 0–1, as PNG stores them.
+pub(super) fn push_codes16(data: &mut Vec<u8>, entry: Rgb) {
+    for c in entry {
+        data.extend_from_slice(&((c.clamp(0.0, 1.0) * 65535.0).round() as u16).to_be_bytes());
+    }
 }
 
 pub fn encode_png16(
