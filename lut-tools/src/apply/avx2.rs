@@ -5,8 +5,11 @@
 //! - Pass 1 splits eight interleaved pixels into red, green and blue vectors with two blends and
 //!   a permute each, then computes the cell, the tetrahedron's corners (Kasson, Nin & Plouffe
 //!   1995: step the axis with the largest fraction first) and its four weights in vector
-//!   registers, and stores the corners and the weights (transposed to four per pixel) to small
-//!   arrays.
+//!   registers, and stores the corners and the weights (transposed to four per pixel) to an
+//!   aligned array. The cell stays in floats (a floor, and the entry index from one multiply and
+//!   two FMAs, exact below 2^24), and the median fraction comes from the same two blends that
+//!   pick the second step: fewer instructions than integer multiplies and a min/max network,
+//!   for the same bits.
 //! - Pass 2 takes two pixels a step, each in one 128-bit lane: four table entries per pixel, the
 //!   weights spread over each lane by four in-lane permutes, one multiply and three FMAs. Then
 //!   eight pixels at a time go back as three interleaved vectors. Against one pixel a step on
@@ -23,7 +26,8 @@
 //! entries channel by channel still ran at half this one's speed with the table in L1. The
 //! table holds three floats per entry (a 65³ cube is 3.3 MB instead of 4.4 MB, so more of it
 //! stays in L2); a 4-lane load of the last entry reads one padding float. On a Zen 3, 16-byte
-//! entries, or five entries to a cache line so that none straddles two, ran no faster.
+//! entries, five entries to a cache line so that none straddles two, or 2×2 red-green bricks of
+//! 16-byte entries, one to a line (a fifth fewer lines per pixel), ran no faster.
 //!
 //! The passes stay apart on purpose: pass 2's cache misses bound large cubes, and staging the
 //! next block between its lookups (software pipelining) left fewer of them in flight, 25–48%
@@ -37,6 +41,19 @@ use std::arch::x86_64::*;
 use super::block::ShaperTable;
 use super::simd::{run_padded, PaddedCube, ENTRY};
 use crate::lut::{Cube, Rgb, Shaper};
+
+/// Pass 1's output for one group of eight pixels. Aligned so that none of its 32-byte stores
+/// and loads straddles two cache lines (2–3% at 33³ on a Zen 3).
+#[derive(Clone, Copy, Default)]
+#[repr(C, align(32))]
+struct Staged {
+    /// The tetrahedron's first three corners (the fourth is the first plus the diagonal), or
+    /// trilinear's cell, as float offsets into the table.
+    corner: [[i32; 8]; 3],
+    /// Each pixel's four weights side by side (trilinear: its three fractions), in the order
+    /// of the pairs pass 2 blends together: pixels (0, 4), (1, 5), (2, 6), (3, 7).
+    weight: [[f32; 4]; 8],
+}
 
 /// How far ahead of pass 1 the image is prefetched, in floats (128 pixels, 1.5 KB). On a Zen 3
 /// the hardware prefetchers alone left a 33³ apply 15% slower.
@@ -63,44 +80,59 @@ impl Avx2Lut {
     }
 
     pub fn run(&self, pixels: &mut [Rgb]) {
-        let mut groups = pixels.chunks_exact_mut(8);
+        // The pixels before the first 32-byte boundary go through the padded path, so that each
+        // group's three 32-byte loads and stores lie within cache lines: 2–4% on a Zen 3, where
+        // a large allocation starts 16 bytes past one.
+        let lead = (0..8)
+            .find(|k| (pixels.as_ptr() as usize + 12 * k).is_multiple_of(32))
+            .unwrap_or(0)
+            .min(pixels.len());
+        let (lead, rest) = pixels.split_at_mut(lead);
+        self.run_short(lead);
+        let mut groups = rest.chunks_exact_mut(8);
         // SAFETY: `new` returned `Some`, so the CPU has AVX2 and FMA.
         #[allow(unsafe_code)]
         unsafe {
             match (self.cube.fits_l2(), self.trilinear) {
-                (true, false) => self.run_blocks::<128, false>(groups.by_ref()),
-                (false, false) => self.run_blocks::<1024, false>(groups.by_ref()),
-                (true, true) => self.run_blocks::<128, true>(groups.by_ref()),
-                (false, true) => self.run_blocks::<1024, true>(groups.by_ref()),
+                (true, false) => self.run_blocks::<16, false>(groups.by_ref()),
+                (false, false) => self.run_blocks::<128, false>(groups.by_ref()),
+                (true, true) => self.run_blocks::<16, true>(groups.by_ref()),
+                (false, true) => self.run_blocks::<128, true>(groups.by_ref()),
             }
         }
-        run_padded::<8>(groups.into_remainder(), |group| {
-            // SAFETY: as above.
+        self.run_short(groups.into_remainder());
+    }
+
+    /// Fewer than eight pixels, padded to a group.
+    fn run_short(&self, pixels: &mut [Rgb]) {
+        run_padded::<8>(pixels, |group| {
+            // SAFETY: as in `run`.
             #[allow(unsafe_code)]
             unsafe {
                 if self.trilinear {
-                    self.run_blocks::<8, true>(std::iter::once(group))
+                    self.run_blocks::<1, true>(std::iter::once(group))
                 } else {
-                    self.run_blocks::<8, false>(std::iter::once(group))
+                    self.run_blocks::<1, false>(std::iter::once(group))
                 }
             }
         });
     }
 
-    /// Runs every group of exactly eight pixels, `B / 8` groups per block, tetrahedral or
+    /// Runs every group of exactly eight pixels, `G` groups per block, tetrahedral or
     /// (`TRILINEAR`) trilinear.
     #[target_feature(enable = "avx2,fma")]
-    fn run_blocks<'a, const B: usize, const TRILINEAR: bool>(
+    fn run_blocks<'a, const G: usize, const TRILINEAR: bool>(
         &self,
         groups: impl Iterator<Item = &'a mut [Rgb]>,
     ) {
         let n = self.cube.size as i32;
         let last = _mm256_set1_ps((self.cube.size - 1) as f32);
-        let top = _mm256_set1_epi32(n - 2);
+        let top = _mm256_set1_ps((n - 2) as f32);
         let min = self.cube.min.map(|m| _mm256_set1_ps(m));
         let scale = self.cube.scale.map(|s| _mm256_set1_ps(s));
         let stride = [1, n, n * n].map(|s| _mm256_set1_epi32(s * ENTRY as i32));
         let stride_ps = stride.map(|s| _mm256_castsi256_ps(s));
+        let stride_f = [1, n, n * n].map(|s| _mm256_set1_ps((s * ENTRY as i32) as f32));
         let axis = [1, self.cube.size, self.cube.size * self.cube.size].map(|s| s * ENTRY);
         let diagonal = axis[0] + axis[1] + axis[2];
         // Deinterleave: after the blends, lane k holds channel c of some pixel; these permutes
@@ -151,16 +183,13 @@ impl Avx2Lut {
             };
             _mm256_add_ps(value, _mm256_mul_ps(f, step))
         };
-        let mut corner = [[0i32; B]; 3];
-        // Each pixel's four weights side by side, in the order of the pairs pass 2 blends
-        // together: pixels (0, 4), (1, 5), (2, 6), (3, 7) of each group.
-        let mut weight = [[0.0f32; 4]; B];
-        let mut block: Vec<&mut [Rgb]> = Vec::with_capacity(B / 8);
+        let mut staged = [Staged::default(); G];
+        let mut block: Vec<&mut [Rgb]> = Vec::with_capacity(G);
         let mut groups = groups.peekable();
         while groups.peek().is_some() {
             block.clear();
-            block.extend(groups.by_ref().take(B / 8));
-            for (g, group) in block.iter().enumerate() {
+            block.extend(groups.by_ref().take(G));
+            for (group, staged) in block.iter().zip(&mut staged) {
                 let flat = group.as_flattened();
                 debug_assert_eq!(flat.len(), 24);
                 // The pixels a block ahead. A prefetch never faults, even past the image's end.
@@ -187,36 +216,33 @@ impl Avx2Lut {
                     _mm256_blend_ps::<0b1001_0010>(_mm256_blend_ps::<0b0100_1001>(a, b), c),
                     order[2],
                 );
-                // Cell and fraction. `max(v, 0)` returns 0 for NaN (the second operand), so NaN
-                // goes to the domain minimum, as in the portable kernel.
+                // Cell and fraction, in floats: the cell is a whole number, so `v - whole` and
+                // the entry index (below 2^24) are exact, the portable kernel's bits. `max(v, 0)`
+                // returns 0 for NaN (the second operand), so NaN goes to the domain minimum, as
+                // in the portable kernel.
                 let cell = |x: __m256, ch: usize| {
                     let v = _mm256_mul_ps(_mm256_sub_ps(x, min[ch]), scale[ch]);
                     let v = _mm256_min_ps(_mm256_max_ps(v, _mm256_setzero_ps()), last);
-                    let whole = _mm256_min_epi32(_mm256_cvttps_epi32(v), top);
-                    (whole, _mm256_sub_ps(v, _mm256_cvtepi32_ps(whole)))
+                    let whole = _mm256_min_ps(_mm256_floor_ps(v), top);
+                    (whole, _mm256_sub_ps(v, whole))
                 };
-                let (ir, fr) = cell(shape(red, 0), 0);
-                let (ig, fg) = cell(shape(green, 1), 1);
-                let (ib, fb) = cell(shape(blue, 2), 2);
-                let base = _mm256_add_epi32(
-                    _mm256_mullo_epi32(ir, stride[0]),
-                    _mm256_add_epi32(
-                        _mm256_mullo_epi32(ig, stride[1]),
-                        _mm256_mullo_epi32(ib, stride[2]),
-                    ),
-                );
-                let at = g * 8;
-                let store_i = |dst: &mut [i32; B], v: __m256i| {
-                    let mut lanes = [0i32; 8];
-                    // SAFETY: `lanes` holds eight i32.
+                let (wr, fr) = cell(shape(red, 0), 0);
+                let (wg, fg) = cell(shape(green, 1), 1);
+                let (wb, fb) = cell(shape(blue, 2), 2);
+                let base = _mm256_cvttps_epi32(_mm256_fmadd_ps(
+                    wb,
+                    stride_f[2],
+                    _mm256_fmadd_ps(wg, stride_f[1], _mm256_mul_ps(wr, stride_f[0])),
+                ));
+                let store_i = |dst: &mut [i32; 8], v: __m256i| {
+                    // SAFETY: `dst` holds eight i32, 32-byte aligned (`Staged`).
                     #[allow(unsafe_code)]
                     unsafe {
-                        _mm256_storeu_si256(lanes.as_mut_ptr().cast(), v)
+                        _mm256_store_si256(dst.as_mut_ptr().cast(), v)
                     };
-                    dst[at..at + 8].copy_from_slice(&lanes);
                 };
                 // Transposed to one [w0 w1 w2 w3] per pixel: t[k] holds pixels k and k + 4.
-                let mut store_weights = |[w0, w1, w2, w3]: [__m256; 4]| {
+                let store_weights = |weight: &mut [[f32; 4]; 8], [w0, w1, w2, w3]: [__m256; 4]| {
                     let a0 = _mm256_unpacklo_ps(w0, w1);
                     let a1 = _mm256_unpackhi_ps(w0, w1);
                     let a2 = _mm256_unpacklo_ps(w2, w3);
@@ -227,19 +253,18 @@ impl Avx2Lut {
                         _mm256_shuffle_ps::<0x44>(a1, a3),
                         _mm256_shuffle_ps::<0xEE>(a1, a3),
                     ];
-                    for (k, v) in t.iter().enumerate() {
-                        let dst = &mut weight[at + 2 * k..at + 2 * k + 2];
-                        // SAFETY: `dst` holds eight f32.
+                    for (pair, v) in weight.chunks_exact_mut(2).zip(t) {
+                        // SAFETY: `pair` holds eight f32, 32-byte aligned (`Staged`).
                         #[allow(unsafe_code)]
                         unsafe {
-                            _mm256_storeu_ps(dst.as_mut_ptr().cast(), *v)
+                            _mm256_store_ps(pair.as_mut_ptr().cast(), v)
                         };
                     }
                 };
-                store_i(&mut corner[0], base);
+                store_i(&mut staged.corner[0], base);
                 if TRILINEAR {
                     // The fractions take the weights' place.
-                    store_weights([fr, fg, fb, _mm256_setzero_ps()]);
+                    store_weights(&mut staged.weight, [fr, fg, fb, _mm256_setzero_ps()]);
                     continue;
                 }
                 let rg = _mm256_cmp_ps::<_CMP_GT_OQ>(fr, fg);
@@ -251,47 +276,47 @@ impl Avx2Lut {
                     stride_ps[0],
                     _mm256_and_ps(rg, rb),
                 );
-                // Second step: red if it is the median, else green if it is, else blue.
-                let all = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+                // Second step, and the median fraction: red if it is the median, else green if
+                // `rg == gb`, else blue. Ties pick an equal fraction, so the weights are the
+                // portable kernel's sorted ones.
+                let red_mid = _mm256_xor_ps(rg, rb);
+                let blue_mid = _mm256_xor_ps(rg, gb);
                 let second = _mm256_blendv_ps(
-                    _mm256_blendv_ps(
-                        stride_ps[2],
-                        stride_ps[1],
-                        _mm256_xor_ps(_mm256_xor_ps(rg, gb), all),
-                    ),
+                    _mm256_blendv_ps(stride_ps[1], stride_ps[2], blue_mid),
                     stride_ps[0],
-                    _mm256_xor_ps(rg, rb),
+                    red_mid,
                 );
+                let mid = _mm256_blendv_ps(_mm256_blendv_ps(fg, fb, blue_mid), fr, red_mid);
                 let hi = _mm256_max_ps(_mm256_max_ps(fr, fg), fb);
                 let lo = _mm256_min_ps(_mm256_min_ps(fr, fg), fb);
-                let mid = _mm256_max_ps(
-                    _mm256_min_ps(fr, fg),
-                    _mm256_min_ps(_mm256_max_ps(fr, fg), fb),
-                );
                 let c1 = _mm256_add_epi32(base, _mm256_castps_si256(first));
                 let c2 = _mm256_add_epi32(c1, _mm256_castps_si256(second));
-                store_i(&mut corner[1], c1);
-                store_i(&mut corner[2], c2);
-                store_weights([
-                    _mm256_sub_ps(_mm256_set1_ps(1.0), hi),
-                    _mm256_sub_ps(hi, mid),
-                    _mm256_sub_ps(mid, lo),
-                    lo,
-                ]);
+                store_i(&mut staged.corner[1], c1);
+                store_i(&mut staged.corner[2], c2);
+                store_weights(
+                    &mut staged.weight,
+                    [
+                        _mm256_sub_ps(_mm256_set1_ps(1.0), hi),
+                        _mm256_sub_ps(hi, mid),
+                        _mm256_sub_ps(mid, lo),
+                        lo,
+                    ],
+                );
             }
             // Pass 2, two pixels a step, each in its own 128-bit lane: four table entries per
             // pixel, blended with one multiply and three FMAs in the portable kernel's order.
             let t = self.cube.table.as_ptr();
-            for (g, group) in block.iter_mut().enumerate() {
+            for (group, staged) in block.iter_mut().zip(&staged) {
                 let flat = group.as_flattened_mut();
+                let [corner0, corner1, corner2] = &staged.corner;
                 let mut out = [_mm256_setzero_ps(); 4];
                 for (k, o) in out.iter_mut().enumerate() {
-                    let (a, b) = (g * 8 + k, g * 8 + k + 4);
+                    let (a, b) = (k, k + 4);
                     // SAFETY: every cell coordinate was clamped to 0..=N-2 above, so
                     // c0 <= 3·(N-2)(1+N+N²) and c0 + diagonal <= 3·(N³-1): each 4-lane load
                     // starts at an entry and ends at most one float past the last one, which
-                    // is the padding. `weight[g * 8 + 2 * k..]` starts with the pair's two
-                    // records (eight floats) and lies in the block.
+                    // is the padding. `staged.weight[2 * k..]` starts with the pair's two
+                    // records (eight floats, 32-byte aligned).
                     #[allow(unsafe_code)]
                     unsafe {
                         let entries = |c: [usize; 2]| {
@@ -300,8 +325,8 @@ impl Avx2Lut {
                                 _mm_loadu_ps(t.add(c[1])),
                             )
                         };
-                        let c0 = [corner[0][a] as usize, corner[0][b] as usize];
-                        let w = _mm256_loadu_ps(weight[g * 8 + 2 * k..].as_ptr().cast());
+                        let c0 = [corner0[a] as usize, corner0[b] as usize];
+                        let w = _mm256_load_ps(staged.weight[2 * k..].as_ptr().cast());
                         *o = if TRILINEAR {
                             // The cell's eight corners, all at most `diagonal` past c0, lerped
                             // unfused in the portable kernel's order: the same bits.
@@ -320,8 +345,8 @@ impl Avx2Lut {
                             lerp(lerp(x00, x10, fg), lerp(x01, x11, fg), fb)
                         } else {
                             let v0 = entries(c0);
-                            let v1 = entries([corner[1][a] as usize, corner[1][b] as usize]);
-                            let v2 = entries([corner[2][a] as usize, corner[2][b] as usize]);
+                            let v1 = entries([corner1[a] as usize, corner1[b] as usize]);
+                            let v2 = entries([corner2[a] as usize, corner2[b] as usize]);
                             let v3 = entries([c0[0] + diagonal, c0[1] + diagonal]);
                             let v = _mm256_mul_ps(_mm256_permute_ps::<0x00>(w), v0);
                             let v = _mm256_fmadd_ps(_mm256_permute_ps::<0x55>(w), v1, v);

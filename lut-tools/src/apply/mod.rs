@@ -308,6 +308,39 @@ mod tests {
         }
     }
 
+    /// The AVX2 kernel sends the pixels before a 32-byte boundary through its padded path, so a
+    /// slice starting anywhere must give each pixel the bits it gets in the whole image.
+    #[test]
+    fn a_pixel_does_not_depend_on_where_its_slice_starts() {
+        let lut = crate::bake::bake(&crate::Recipe::from_preset("uncharted2-blog"), 17)
+            .expect("bake")
+            .lut;
+        let mut rng = fastrand::Rng::with_seed(9);
+        let pixels: Vec<Rgb> = (0..203)
+            .map(|_| [rng.f32() * 2.0, rng.f32() * 2.0, rng.f32() * 2.0])
+            .collect();
+        for interp in [Interpolation::Tetrahedral, Interpolation::Trilinear] {
+            for (name, kernel) in &simd_kernels(&lut, interp) {
+                let mut whole = pixels.clone();
+                kernel(&mut whole);
+                for start in 1..12 {
+                    for end in [start + 1, start + 9, pixels.len()] {
+                        // A sub-slice of one buffer, so that each start has its own alignment.
+                        let mut buffer = pixels.clone();
+                        kernel(&mut buffer[start..end]);
+                        assert!(
+                            buffer[start..end]
+                                .iter()
+                                .zip(&whole[start..end])
+                                .all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits)),
+                            "{name} {interp:?}, pixels {start}..{end}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn shaper_feeds_the_cube() {
         // A shaper that squares its input, then an identity cube over [0, 1].
