@@ -10,7 +10,7 @@
 // the events stream (/api/events) drives the status bar and tells the page about LUTs from
 // elsewhere (HTTP, file watch).
 
-import { HABLE_PRESETS, PIECEWISE_PRESETS, HABLE_FIELDS, PIECEWISE_FIELDS, presetNames, compileRecipe, resolveTonemap, srgbDecode, srgbEncode, displayEncode } from "./recipe.js";
+import { HABLE_PRESETS, PIECEWISE_PRESETS, HABLE_FIELDS, PIECEWISE_FIELDS, OP_ORDER, presetNames, compileRecipe, resolveTonemap, mergeOrder, moveOp, srgbDecode, srgbEncode, displayEncode } from "./recipe.js";
 
 const $ = (id) => document.getElementById(id);
 const FORMATS = ["cube", "spi3d", "3dl", "csp", "clf", "exr", "png", "hald"];
@@ -24,64 +24,92 @@ const GRADE_DEFAULTS = () => ({
   exposure: 0,
   cdl: { slope: [1, 1, 1], offset: [0, 0, 0], power: [1, 1, 1], saturation: 1 },
   multiply: [1, 1, 1],
-  multiplyAfter: false,
   saturation: 1,
   contrast: { amount: 1, pivot: 0.18 },
   lgg: { lift: [0, 0, 0], gamma: [1, 1, 1], gain: [1, 1, 1] },
 });
 const state = {
   ...GRADE_DEFAULTS(),
+  // The ops' order; a multiply after the tonemap is the talk's tint.
+  order: [...OP_ORDER],
+  // curve "none": a grade without a tonemap (a CDL from set, say).
   tonemap: { curve: "hable", preset: "uncharted2-blog", params: { ...HABLE_PRESETS["uncharted2-blog"] } },
   domainMax: 2,
+  // What the page has no control for, kept from the recipe it started from: the lattice spacing
+  // (`shaper`, `log2_offset`), `input` and `output`.
+  domain: { shaper: "srgb" },
+  input: "srgb",
+  output: "srgb",
   size: 33,
 };
+const multiplyAfter = (s = state) => s.order.indexOf("multiply") > s.order.indexOf("tonemap");
+const setMultiplyAfter = (after) => { state.order = moveOp(state.order, "multiply", after ? "tonemap" : null); };
 
 const same = (a, b) => JSON.stringify(a) === JSON.stringify(b);
 
-/** The recipe for `state`: grade ops in a fixed order, then the tonemap. Identity ops are left out. */
-export function buildRecipe(s = state) {
-  const ops = [];
-  if (s.whiteBalance !== WB_NEUTRAL) ops.push({ op: "white_balance", temperature: s.whiteBalance });
-  if (s.exposure !== 0) ops.push({ op: "exposure", stops: s.exposure });
-  const cdl = s.cdl;
-  if (!same(cdl, GRADE_DEFAULTS().cdl)) ops.push({ op: "cdl", slope: [...cdl.slope], offset: [...cdl.offset], power: [...cdl.power], saturation: cdl.saturation });
-  const multiply = !same(s.multiply, [1, 1, 1]) ? { op: "multiply", rgb: [...s.multiply] } : null;
-  if (multiply && !s.multiplyAfter) ops.push(multiply);
-  if (s.saturation !== 1) ops.push({ op: "saturation", amount: s.saturation });
-  if (s.contrast.amount !== 1) ops.push({ op: "contrast", amount: s.contrast.amount, pivot: s.contrast.pivot });
-  if (!same(s.lgg, GRADE_DEFAULTS().lgg)) ops.push({ op: "lift_gamma_gain", lift: [...s.lgg.lift], gamma: [...s.lgg.gamma], gain: [...s.lgg.gain] });
-  const t = s.tonemap;
-  const tonemap = { op: "tonemap", curve: t.curve };
-  if (t.preset) tonemap.preset = t.preset;
-  for (const f of t.curve === "hable" ? HABLE_FIELDS : PIECEWISE_FIELDS) tonemap[f] = t.params[f];
-  ops.push(tonemap);
-  if (multiply && s.multiplyAfter) ops.push(multiply);
-  return { domain: { shaper: "srgb", max: s.domainMax }, ops, output: "srgb" };
+/** Each op of `state`, or null where it is the identity (left out of the recipe). */
+function opOf(key, s) {
+  switch (key) {
+    case "white_balance": return s.whiteBalance !== WB_NEUTRAL ? { op: "white_balance", temperature: s.whiteBalance } : null;
+    case "exposure": return s.exposure !== 0 ? { op: "exposure", stops: s.exposure } : null;
+    case "cdl": {
+      const cdl = s.cdl;
+      return same(cdl, GRADE_DEFAULTS().cdl) ? null : { op: "cdl", slope: [...cdl.slope], offset: [...cdl.offset], power: [...cdl.power], saturation: cdl.saturation };
+    }
+    case "multiply": return same(s.multiply, [1, 1, 1]) ? null : { op: "multiply", rgb: [...s.multiply] };
+    case "saturation": return s.saturation !== 1 ? { op: "saturation", amount: s.saturation } : null;
+    case "contrast": return s.contrast.amount !== 1 ? { op: "contrast", amount: s.contrast.amount, pivot: s.contrast.pivot } : null;
+    case "lift_gamma_gain": return same(s.lgg, GRADE_DEFAULTS().lgg) ? null : { op: "lift_gamma_gain", lift: [...s.lgg.lift], gamma: [...s.lgg.gamma], gain: [...s.lgg.gain] };
+    case "tonemap": {
+      const t = s.tonemap;
+      if (t.curve === "none") return null;
+      const tonemap = { op: "tonemap", curve: t.curve };
+      if (t.preset) tonemap.preset = t.preset;
+      for (const f of t.curve === "hable" ? HABLE_FIELDS : PIECEWISE_FIELDS) tonemap[f] = t.params[f];
+      return tonemap;
+    }
+    default: return null;
+  }
 }
 
-/** Takes what the page can show from a recipe the server already uses. */
+/** The recipe for `state`: its ops in `state.order`, identity ops left out. */
+export function buildRecipe(s = state) {
+  const ops = s.order.map((key) => opOf(key, s)).filter(Boolean);
+  const recipe = { domain: { ...s.domain, max: s.domainMax }, ops, output: s.output };
+  if (s.input !== "srgb") recipe.input = s.input;
+  return recipe;
+}
+
+/**
+ * Takes a recipe the server already uses: its ops, their order, and what the page has no control
+ * for, so that the page's next change sends the same recipe with that change.
+ */
 function importRecipe(recipe) {
   Object.assign(state, GRADE_DEFAULTS());
-  if (recipe.domain?.max) state.domainMax = recipe.domain.max;
-  let seenTonemap = false;
+  const { max, ...domain } = recipe.domain ?? {};
+  if (max) state.domainMax = max;
+  state.domain = { shaper: "srgb", ...domain };
+  state.input = recipe.input ?? "srgb";
+  state.output = recipe.output ?? "srgb";
+  state.order = mergeOrder((recipe.ops || []).map((op) => op.op));
+  if (!(recipe.ops || []).some((op) => op.op === "tonemap")) state.tonemap = { curve: "none", preset: "", params: {} };
   for (const op of recipe.ops || []) {
     switch (op.op) {
       case "white_balance": state.whiteBalance = op.temperature; break;
       case "exposure": state.exposure = op.stops; break;
       case "cdl": state.cdl = { slope: op.slope ?? [1, 1, 1], offset: op.offset ?? [0, 0, 0], power: op.power ?? [1, 1, 1], saturation: op.saturation ?? 1 }; break;
-      case "multiply": state.multiply = [...op.rgb]; state.multiplyAfter = seenTonemap; break;
+      case "multiply": state.multiply = [...op.rgb]; break;
       case "saturation": state.saturation = op.amount; break;
       case "contrast": state.contrast = { amount: op.amount, pivot: op.pivot ?? 0.18 }; break;
       case "lift_gamma_gain": state.lgg = { lift: op.lift ?? [0, 0, 0], gamma: op.gamma ?? [1, 1, 1], gain: op.gain ?? [1, 1, 1] }; break;
       case "tonemap": {
-        seenTonemap = true;
         const r = resolveTonemap(op);
         if (r.curve) {
           state.tonemap = { curve: r.family, preset: op.preset ?? "", params: { ...r.curve.params } };
         }
         break;
       }
-      default: break; // ops this page does not know; the next change drops them
+      default: break; // lut-tools has no other ops (it refuses unknown ones)
     }
   }
 }
@@ -108,7 +136,7 @@ function control(parent, { id, label, min, max, step, get, set, title }) {
   return row;
 }
 const controls = [];
-const refreshControls = () => { controls.forEach((c) => c.show()); $("multiply-after").checked = state.multiplyAfter; };
+const refreshControls = () => { controls.forEach((c) => c.show()); $("multiply-after").checked = multiplyAfter(); };
 
 const RGB = ["R", "G", "B"];
 function buildGrade() {
@@ -143,12 +171,12 @@ function buildGrade() {
   $("cyan").addEventListener("click", (e) => {
     // lut-tools/recipes/uncharted4-talk-cyan.json: multiply [0.85, 1, 1] after the curve.
     state.multiply = [0.85, 1, 1];
-    state.multiplyAfter = true;
+    setMultiplyAfter(true);
     refreshControls();
     changed(e);
   });
-  $("multiply-after").addEventListener("change", (e) => { state.multiplyAfter = $("multiply-after").checked; changed(e); });
-  $("reset-grade").addEventListener("click", (e) => { Object.assign(state, GRADE_DEFAULTS()); refreshControls(); changed(e); });
+  $("multiply-after").addEventListener("change", (e) => { setMultiplyAfter($("multiply-after").checked); changed(e); });
+  $("reset-grade").addEventListener("click", (e) => { Object.assign(state, GRADE_DEFAULTS()); setMultiplyAfter(false); refreshControls(); changed(e); });
 }
 
 const HABLE_RANGES = { shoulder_strength: [0, 1], linear_strength: [0, 1], linear_angle: [0, 1], toe_strength: [0, 1], toe_numerator: [0, 0.1], toe_denominator: [0, 1], white_point: [0, 20], exposure_bias: [-4, 4] };
@@ -161,7 +189,7 @@ function buildTonemapParams() {
   controls.splice(0, controls.length, ...controls.filter((c) => !c.dataset.tonemap));
   const t = state.tonemap;
   const hable = t.curve === "hable";
-  for (const f of hable ? HABLE_FIELDS : PIECEWISE_FIELDS) {
+  for (const f of t.curve === "none" ? [] : hable ? HABLE_FIELDS : PIECEWISE_FIELDS) {
     let [lo, hi] = (hable ? HABLE_RANGES : PIECEWISE_RANGES)[f];
     const v = t.params[f];
     if (v < lo || v > hi) { lo = Math.min(lo, v - Math.abs(v)); hi = Math.max(hi, v + Math.abs(v)); }
@@ -169,7 +197,8 @@ function buildTonemapParams() {
     row.dataset.tonemap = f;
   }
   const presets = $("preset");
-  presets.replaceChildren(...presetNames().filter(([, fam]) => fam === t.curve).map(([n]) => new Option(n, n)), new Option("(custom)", ""));
+  presets.replaceChildren(...presetNames().filter(([, fam]) => fam === t.curve).map(([n]) => new Option(n, n)), new Option(t.curve === "none" ? "(no tonemap)" : "(custom)", ""));
+  presets.disabled = t.curve === "none";
   presets.value = t.preset && presetNames().some(([n]) => n === t.preset) ? t.preset : "";
   $("curve-family").value = t.curve;
 }
@@ -214,23 +243,29 @@ function drawCurve() {
   for (let u = 0; u <= max + 1e-9; u += 0.5) { g.beginPath(); g.moveTo(X(u), Y(0)); g.lineTo(X(u), Y(1)); g.stroke(); g.fillText(u.toFixed(1), X(u) - 7, H - 8); }
   for (const y of [0, 0.5, 1]) { g.beginPath(); g.moveTo(X(0), Y(y)); g.lineTo(X(max), Y(y)); g.stroke(); g.fillText(y.toFixed(1), 2, Y(y) + 3); }
   const legend = $("curve-legend");
-  const r = resolveTonemap(buildRecipe().ops.find((o) => o.op === "tonemap"));
+  const tonemapOp = buildRecipe().ops.find((o) => o.op === "tonemap");
+  const r = tonemapOp ? resolveTonemap(tonemapOp) : { curve: null };
   if (r.error) { legend.textContent = "the curve is invalid"; return; }
   const curve = r.curve;
+  const decode = state.input === "linear" ? (u) => u : srgbDecode;
+  const encode = state.output === "linear" ? (x) => x : displayEncode;
   const N = 240;
   // The whole recipe on the grey axis, per channel (thin), when the grade is not neutral.
-  if (compiled?.ok && buildRecipe().ops.length > 1) {
+  if (compiled?.ok && (buildRecipe().ops.length > 1 || !curve)) {
     ["#f66", "#6f6", "#69f"].forEach((col, c) => {
       g.strokeStyle = col; g.globalAlpha = 0.6; g.beginPath();
       for (let i = 0; i <= N; i++) { const u = (i / N) * max; const y = compiled.eval([u, u, u])[c]; i ? g.lineTo(X(u), Y(y)) : g.moveTo(X(u), Y(y)); }
       g.stroke(); g.globalAlpha = 1;
     });
   }
-  // The tonemap alone: display sRGB out against the sRGB-encoded LUT input.
+  const inputName = state.input === "linear" ? "linear" : "sRGB-encoded";
+  const outputName = state.output === "linear" ? "linear" : "display sRGB";
+  if (!curve) { legend.textContent = `no tonemap: the grade alone · x: LUT input (${inputName}, 0–${max}) · y: ${outputName}`; return; }
+  // The tonemap alone: the output against the LUT input.
   g.strokeStyle = "#eee"; g.lineWidth = 2; g.beginPath();
   for (let i = 0; i <= N; i++) {
     const u = (i / N) * max;
-    const y = displayEncode(curve.eval(srgbDecode(u)));
+    const y = encode(curve.eval(decode(u)));
     i ? g.lineTo(X(u), Y(Number.isFinite(y) ? y : 0)) : g.moveTo(X(u), Y(y));
   }
   g.stroke(); g.lineWidth = 1;
@@ -238,11 +273,11 @@ function drawCurve() {
   if (wp === null) {
     legend.textContent = "white point: W = 0, unnormalised curve";
   } else {
-    const uw = srgbEncode(wp);
+    const uw = state.input === "linear" ? wp : srgbEncode(wp);
     const inside = uw <= max;
     g.strokeStyle = "#fc6"; g.setLineDash([3, 3]); g.beginPath(); g.moveTo(X(Math.min(uw, max)), Y(0)); g.lineTo(X(Math.min(uw, max)), Y(1)); g.stroke(); g.setLineDash([]);
     g.fillStyle = "#fc6"; g.fillText(inside ? "W" : "W →", X(Math.min(uw, max)) - (inside ? 3 : 22), 12);
-    legend.textContent = `white point: linear ${wp.toFixed(3)} = input ${uw.toFixed(3)} sRGB${inside ? "" : " (beyond the domain, at the right edge)"} · x: LUT input (sRGB-encoded, 0–${max}) · y: display sRGB`;
+    legend.textContent = `white point: linear ${wp.toFixed(3)} = input ${uw.toFixed(3)}${state.input === "linear" ? "" : " sRGB"}${inside ? "" : " (beyond the domain, at the right edge)"} · x: LUT input (${inputName}, 0–${max}) · y: ${outputName}`;
   }
 }
 
@@ -608,10 +643,15 @@ async function start() {
   if (stats?.lut) { showLut(stats.lut.id, stats.lut.source); if (stats.lut.size) { state.size = stats.lut.size; if ([...$("cube-size").options].some((o) => +o.value === stats.lut.size)) $("cube-size").value = stats.lut.size; } }
   buildGrade();
   buildTonemapParams();
-  $("multiply-after").checked = state.multiplyAfter;
+  $("multiply-after").checked = multiplyAfter();
   $("curve-family").addEventListener("change", (e) => {
     const fam = $("curve-family").value;
-    setPreset(fam === "hable" ? "uncharted2-blog" : "piecewise-default");
+    if (fam === "none") {
+      state.tonemap = { curve: "none", preset: "", params: {} };
+      buildTonemapParams();
+    } else {
+      setPreset(fam === "hable" ? "uncharted2-blog" : "piecewise-default");
+    }
     changed(e);
   });
   $("preset").addEventListener("change", (e) => {

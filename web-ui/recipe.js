@@ -26,6 +26,49 @@ export const PIECEWISE_PRESETS = {
 export const HABLE_FIELDS = ["shoulder_strength", "linear_strength", "linear_angle", "toe_strength", "toe_numerator", "toe_denominator", "white_point", "exposure_bias"];
 export const PIECEWISE_FIELDS = ["toe_strength", "toe_length", "shoulder_strength", "shoulder_length", "shoulder_angle", "gamma", "exposure_bias"];
 
+// ---- the page's op order ----
+/** The order the page puts ops in when nothing says otherwise (a multiply may also follow the tonemap). */
+export const OP_ORDER = ["white_balance", "exposure", "cdl", "multiply", "saturation", "contrast", "lift_gamma_gain", "tonemap"];
+
+/**
+ * Inserts `key` where OP_ORDER would put it: a missing tonemap last, any other op before the
+ * tonemap, just after the last op there that OP_ORDER puts before it (at the start if none).
+ */
+function insertCanonically(order, key) {
+  if (key === "tonemap") {
+    order.push(key);
+    return order;
+  }
+  const rank = OP_ORDER.indexOf(key);
+  const tonemap = order.indexOf("tonemap");
+  const limit = tonemap < 0 ? order.length : tonemap;
+  let at = 0;
+  for (let i = 0; i < limit; i++) if (OP_ORDER.indexOf(order[i]) < rank) at = i + 1;
+  order.splice(at, 0, key);
+  return order;
+}
+
+/**
+ * A recipe's op order as the page keeps it: the ops it names, in its order (first occurrence
+ * each), then every other op of OP_ORDER where `insertCanonically` puts it. So an imported recipe
+ * keeps its order when the page adds an op to it.
+ */
+export function mergeOrder(keys) {
+  const order = [];
+  for (const k of keys) if (OP_ORDER.includes(k) && !order.includes(k)) order.push(k);
+  if (!order.includes("tonemap")) insertCanonically(order, "tonemap");
+  for (const k of OP_ORDER) if (!order.includes(k)) insertCanonically(order, k);
+  return order;
+}
+
+/** `order` with `key` moved to just after `after`, or (after = null) back where OP_ORDER puts it among the rest. */
+export function moveOp(order, key, after) {
+  const rest = order.filter((k) => k !== key);
+  if (after === null) return insertCanonically(rest, key);
+  rest.splice(rest.indexOf(after) + 1, 0, key);
+  return rest;
+}
+
 /** `preset_names()` of tonemap.rs: every preset with its family. */
 export function presetNames() {
   return [

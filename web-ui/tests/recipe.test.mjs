@@ -7,7 +7,7 @@ import { mkdtempSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import os from "node:os";
 import path from "node:path";
 import { ROOT } from "./harness.mjs";
-import { compileRecipe, presetNames, hableCurve, hableCheck, HABLE_PRESETS } from "../recipe.js";
+import { compileRecipe, presetNames, hableCurve, hableCheck, HABLE_PRESETS, OP_ORDER, mergeOrder, moveOp } from "../recipe.js";
 
 const dir = mkdtempSync(path.join(os.tmpdir(), "kiln-recipe-"));
 after(() => rmSync(dir, { recursive: true, force: true }));
@@ -82,4 +82,20 @@ test("the talk's preset warns that it turns down over 0–2 sRGB, as lut-tools d
   assert.ok(c.ok && c.warnings.some((w) => /not monotonic/.test(w)), JSON.stringify(c.warnings));
   // Monotonic on 0–1 (hable.rs test `the_talk_preset_warns_…`).
   assert.deepEqual(hableCheck(hableCurve(HABLE_PRESETS["uncharted4-talk"]), 1.0).warnings, []);
+});
+
+test("an imported recipe keeps its op order, and ops the page adds go where the page's order puts them", () => {
+  assert.deepEqual(mergeOrder([]), OP_ORDER);
+  assert.deepEqual(mergeOrder(OP_ORDER), OP_ORDER);
+  // Saturation before the CDL, the tint after the curve: kept; the rest slot in around them.
+  assert.deepEqual(mergeOrder(["saturation", "cdl", "tonemap", "multiply"]),
+    ["white_balance", "exposure", "saturation", "cdl", "contrast", "lift_gamma_gain", "tonemap", "multiply"]);
+  // A repeated op keeps its first place; a grade op never lands after the tonemap.
+  assert.deepEqual(mergeOrder(["contrast", "exposure", "contrast"]),
+    ["white_balance", "contrast", "exposure", "cdl", "multiply", "saturation", "lift_gamma_gain", "tonemap"]);
+  assert.deepEqual(mergeOrder(["tonemap", "multiply"]),
+    ["white_balance", "exposure", "cdl", "saturation", "contrast", "lift_gamma_gain", "tonemap", "multiply"]);
+  const after = moveOp(OP_ORDER, "multiply", "tonemap");
+  assert.deepEqual(after.slice(-2), ["tonemap", "multiply"]);
+  assert.deepEqual(moveOp(after, "multiply", null), OP_ORDER);
 });

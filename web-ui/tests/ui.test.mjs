@@ -183,6 +183,34 @@ test("a recipe's white balance survives the page's next change", async () => {
   assert.equal(used.ops[1].op, "exposure");
 });
 
+test("a recipe's op order, lattice spacing, input and output, and its lack of a tonemap survive the page's next change", async () => {
+  const put = (recipe) => fetch(`${server.url}/api/recipe`, { method: "PUT", headers: { "content-type": "application/json" }, body: JSON.stringify(recipe) });
+  // A CDL from set, saturation first: no tonemap, linear in and out, on a log2 lattice.
+  const recipe = {
+    domain: { shaper: "log2", max: 1, log2_offset: 0.03125 },
+    input: "linear",
+    ops: [{ op: "saturation", amount: 0.8 }, { op: "cdl", slope: [1.1, 1, 0.9], offset: [0, 0, 0], power: [1, 1, 1], saturation: 1 }],
+    output: "linear",
+  };
+  assert.equal((await put(recipe)).status, 200);
+  const before = await (await fetch(`${server.url}/api/recipe`)).json();
+  try {
+    await page.reload();
+    await settle(page);
+    assert.equal(await page.inputValue("#curve-family"), "none");
+    await page.locator("#exposure").fill("0.2");
+    await settle(page);
+    const used = await (await fetch(`${server.url}/api/recipe`)).json();
+    assert.deepEqual(used.ops[0], { op: "exposure", stops: 0.2 });
+    assert.deepEqual({ ...used, ops: used.ops.slice(1) }, before);
+    await shot("06b-grade-without-tonemap");
+  } finally {
+    assert.equal((await put({ domain: { shaper: "srgb", max: 2 }, ops: [{ op: "tonemap", preset: "uncharted2-blog" }], output: "srgb" })).status, 200);
+    await page.reload();
+    await settle(page);
+  }
+});
+
 test("switching the interpolation re-renders the frame with it", async () => {
   const painted = await page.evaluate(() => window.__kiln.painted.frame);
   try {
