@@ -46,6 +46,14 @@ def text_inputs():
     write("truelight-nasty-width-256-tiny-body", "# Truelight Cube v2.0\n# lutLength 131072\n# width 256 256 256\n# Cube\n0 0 0\n# end\n")
     write("truelight-nasty-width-overflows-usize", "# Truelight Cube v2.0\n# width 18446744073709551616 2 2\n# Cube\n0 0 0\n")
     write("truelight-nasty-rows-outside-sections", "# Truelight Cube v2.0\n" + "0 0 0\n" * 1000)
+    # Nuke .vf: the largest grid over a tiny body, a size past usize, a megabyte matrix entry.
+    write("vf-nasty-grid-256-tiny-body", "#Inventor V2.1 ascii\ngrid_size 256 256 256\ndata\n0 0 0\n")
+    write("vf-nasty-grid-overflows-usize", "#Inventor V2.1 ascii\ngrid_size 18446744073709551616 2 2\ndata\n0 0 0\n")
+    write("vf-nasty-1mb-digit-transform", "#Inventor V2.1 ascii\ngrid_size 2 2 2\nglobal_transform " + MEGA_DIGITS + " 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\ndata\n" + identity_lines(2))
+    # Pandora .mga: the largest entry count over a tiny body, one past usize, huge codes.
+    write("pandora-nasty-in-16777216-tiny-body", "channel 3d\nin 16777216\nout 4096\nformat lut\nvalues red green blue\n0 0 0 0\n")
+    write("pandora-nasty-in-overflows-usize", "channel 3d\nin 18446744073709551616\nout 4096\nvalues red green blue\n0 0 0 0\n")
+    write("pandora-nasty-codes-past-u64", "channel 3d\nin 8\nout 4096\nvalues red green blue\n" + "".join(f"{i} 99999999999999999999999 0 0\n" for i in range(8)))
     # ASC CDL: nesting past the limit, a megabyte number, a billion-laughs entity bomb.
     write("cdl-nasty-nested-100000-deep", "<ColorCorrection>" + "<a>" * 100000 + "</a>" * 100000 + "</ColorCorrection>")
     write("cdl-nasty-1mb-digit-slope", "<ColorCorrection><SOPNode><Slope>" + MEGA_DIGITS + " 1 1</Slope></SOPNode></ColorCorrection>")

@@ -13,8 +13,11 @@
 import { HABLE_PRESETS, PIECEWISE_PRESETS, HABLE_FIELDS, PIECEWISE_FIELDS, OP_ORDER, presetNames, compileRecipe, resolveTonemap, mergeOrder, moveOp, srgbDecode, srgbEncode, displayEncode } from "./recipe.js";
 
 const $ = (id) => document.getElementById(id);
-const FORMATS = ["cube", "spi3d", "3dl", "csp", "clf", "exr", "png", "hald"];
-const EXTENSION = { hald: "hald.png" };
+// Downloads: `?format=` names, and their file endings where the name is not one.
+const FORMATS = ["cube", "spi3d", "3dl", "csp", "clf", "vf", "pandora", "exr", "png", "hald"];
+const EXTENSION = { hald: "hald.png", pandora: "mga" };
+// Uploads: every file ending the server's `?format=` knows (the rest are sniffed from content).
+const UPLOAD_EXTENSIONS = ["cube", "itx", "spi3d", "spi1d", "3dl", "lut", "cub", "vf", "mga", "m3d", "csp", "clf", "ctf", "xml", "exr", "png"];
 
 // ---------------------------------------------------------------- state and the recipe
 // White balance at D65's correlated colour temperature is left out of the recipe.
@@ -561,7 +564,7 @@ function setupLutPanel() {
 
 async function upload(f) {
   const ext = f.name.split(".").pop().toLowerCase();
-  const query = FORMATS.includes(ext) ? `?format=${ext}` : "";
+  const query = UPLOAD_EXTENSIONS.includes(ext) ? `?format=${ext}` : "";
   watchFrames();
   try {
     const res = await fetch(`/api/lut${query}`, { method: "PUT", body: f });

@@ -77,7 +77,7 @@ proptest! {
 
     #[test]
     fn exact_formats_round_trip_bit_for_bit(lut in lut_strategy(2.0), unit in lut_strategy(1.0)) {
-        for format in [Format::Cube, Format::Csp, Format::Clf, Format::Exr] {
+        for format in [Format::Cube, Format::Csp, Format::Clf, Format::Exr, Format::NukeVf] {
             let back = round_trip(&lut, format, WriteOptions::default());
             assert_same_table(&lut, &back, format);
         }
@@ -112,6 +112,7 @@ proptest! {
             (Format::Png, WriteOptions::default()),
             (Format::Exr, WriteOptions { exr_half: true, ..Default::default() }),
             (Format::ThreeDl, WriteOptions { threedl_depth: ThreeDlDepth::Integer(12), ..Default::default() }),
+            (Format::Pandora, WriteOptions::default()),
         ];
         for (format, options) in cases {
             let once = round_trip(&lut, format, options);
@@ -226,7 +227,9 @@ fn a_lying_size_header_is_refused_before_allocating() {
 
 #[test]
 fn errors_name_the_line_and_the_problem() {
-    let cases: [(Format, &str, &str, &str); 17] = [
+    let cases: [(Format, &str, &str, &str); 19] = [
+        (Format::NukeVf, "#Inventor V2.1 ascii\ngrid_size 2 2 2\nglobal_transform 1 0 0 0 0 1 0 0 0 0 1 0 0.1 0 0 1\n", "test.lut:3", "translations"),
+        (Format::Pandora, "channel 3d\nin 8\nout 4096\nformat lut\nvalues red green blue\n0 0 0 0\n2 0 0 0\n# a comment as long as the six entries that are missing\n", "test.lut:7", "numbered 2"),
         (Format::Truelight, "# Truelight Cube v2.0\n# iDims 3\n# oDims 3\n# width 2 3 2\n", "test.lut:4", "three equal sizes"),
         (Format::Truelight, "# Truelight Cube v2.0\n# width 2 2 2\n# a comment as long as the seven rows that are missing\n# Cube\n0 0 0\n# end\n", "test.lut:6", "1 Cube rows, but the header declares 8"),
         (Format::Houdini, "Version 2\nType C\nFrom 0 1\nLength 4\nLUT:\n", "test.lut:2", "not 1D ones"),

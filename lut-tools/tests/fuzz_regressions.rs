@@ -85,6 +85,8 @@ fn run_target(target: &str, bytes: &[u8], source: &str) {
         "spi1d" => Format::Spi1d,
         "houdini" => Format::Houdini,
         "truelight" => Format::Truelight,
+        "vf" => Format::NukeVf,
+        "pandora" => Format::Pandora,
         "threedl" => Format::ThreeDl,
         "csp" => Format::Csp,
         "clf" => Format::Clf,
@@ -185,13 +187,15 @@ fn every_regression_input_returns_without_panicking() {
 
 #[test]
 fn every_file_name_names_a_fuzz_target() {
-    const TARGETS: [&str; 13] = [
+    const TARGETS: [&str; 15] = [
         "cube",
         "spi3d",
         "spi1d",
         "threedl",
         "houdini",
         "truelight",
+        "vf",
+        "pandora",
         "csp",
         "clf",
         "exr",

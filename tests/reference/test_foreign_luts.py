@@ -8,7 +8,9 @@ with the same file, within 1e-6, for tetrahedral and trilinear interpolation:
 - colour-science's write_LUT (Iridas .cube with DOMAIN, Resolve .cube with and without a 1D
   shaper, Cinespace .csp with and without a shaper, Sony .spi3d);
 - hand-written .csp files whose pre-LUTs exercise Cinespace's spline (sparse, non-uniform,
-  overshooting, falling, identity and two-point pre-LUTs).
+  overshooting, falling, identity and two-point pre-LUTs);
+- hand-written Nuke .vf (with and without a scale global_transform) and 12-bit Pandora .mga
+  files, formats OCIO reads but no tool here writes.
 
 Tolerance: 1e-6 for every format, integer .3dl included. Both readers start from the same
 integers: OCIO infers the code range from the largest value in the file (12-bit codes for the
@@ -282,6 +284,39 @@ class ForeignLuts(RefCase):
         self.compare(self.handwritten_csp("two_falling", [
             ([0.0, 2.0], [0.0, 1.0]), ([0.0, 1.0], [1.0, 0.0]), ([0.0, 1.0], [0.0, 1.0]),
         ]), lo=-0.2, hi=2.2)
+
+    # --- Hand-written Nuke .vf and Pandora files (OCIO reads them; no tool here writes them) --
+
+    def test_handwritten_nuke_vf(self):
+        """Nuke .vf files, blue fastest: one without global_transform (0..1) and one whose
+        scale-only global_transform (pre-divided by the grid size, as Nuke writes it) gives a
+        0..4 domain, with a header line Kiln and OCIO both ignore."""
+        n, tbl = 5, smooth_table(5)
+        rows = [" ".join(f"{v:.9g}" for v in tbl[r, g, b]) for r in range(n) for g in range(n) for b in range(n)]
+        plain = self.tmp / "h_plain.vf"
+        plain.write_text("#Inventor V2.1 ascii\n# hand-written\ngrid_size 5 5 5\ndata\n" + "\n".join(rows) + "\n")
+        self.compare(plain)
+        d = 1 / (4 * n)
+        wide = self.tmp / "h_wide.vf"
+        wide.write_text("#Inventor V2.1 ascii\ngrid_size 5 5 5\nelement_size 1 1 1\n"
+                        f"global_transform {d!r} 0 0 0 0 {d!r} 0 0 0 0 {d!r} 0 0 0 0 1\n"
+                        "data\n" + "\n".join(rows) + "\n")
+        self.compare(wide, lo=-0.5, hi=4.5)
+
+    def test_handwritten_pandora_12_bit(self):
+        """A Pandora .mga with 12-bit codes (out 4096: value = code / 4095), blue fastest."""
+        n, tbl = 5, smooth_table(5)
+        codes = np.clip(np.round(tbl / 1.1 * 4095), 0, 4095).astype(int)
+        lines = ["channel 3d", f"in {n ** 3}", "out 4096", "format lut", "values red green blue"]
+        i = 0
+        for r in range(n):
+            for g in range(n):
+                for b in range(n):
+                    lines.append(f"{i} {codes[r, g, b, 0]} {codes[r, g, b, 1]} {codes[r, g, b, 2]}")
+                    i += 1
+        path = self.tmp / "h_pandora.mga"
+        path.write_text("\n".join(lines) + "\n")
+        self.compare(path)
 
     def test_colour_spi3d(self):
         import colour

@@ -28,7 +28,8 @@ SOURCES = {
     "preset": dict(preset="uncharted2-gdc"),
     "recipe": dict(recipe=EXAMPLE_RECIPE),
 }
-# format -> (file extension, --input-max, extra bake args); spi3d, itx, cub and 3dl hold a 0..1 domain only.
+# format -> (file extension, --input-max, extra bake args); spi3d, itx, cub, 3dl and Pandora's
+# .mga/.m3d hold a 0..1 domain only.
 FORMATS = {
     "cube": ("cube", None, ()),
     "spi3d": ("spi3d", 1.0, ()),
@@ -41,6 +42,9 @@ FORMATS = {
     "ctf": ("ctf", None, ()),           # the CLF writer under Autodesk's extension
     "houdini": ("lut", None, ()),
     "truelight": ("cub", 1.0, ()),
+    "vf": ("vf", None, ()),             # Nuke: the 0–2 domain through global_transform
+    "mga": ("mga", 1.0, ()),            # Pandora: 16-bit integer codes
+    "m3d": ("m3d", 1.0, ()),
 }
 COLOUR_READS = {"cube", "spi3d", "csp"}  # formats colour.read_LUT understands
 

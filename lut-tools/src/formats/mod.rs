@@ -6,12 +6,14 @@ pub mod csp;
 pub mod cube;
 pub mod hald;
 pub mod houdini;
+pub mod pandora;
 pub mod spi1d;
 pub mod spi3d;
 pub mod strip;
 mod text;
 pub mod threedl;
 pub mod truelight;
+pub mod vf;
 
 use std::path::Path;
 
@@ -29,6 +31,8 @@ pub enum Format {
     ThreeDl,
     Houdini,
     Truelight,
+    NukeVf,
+    Pandora,
     Csp,
     Clf,
     Exr,
@@ -44,7 +48,7 @@ pub struct WriteOptions {
 }
 
 impl Format {
-    pub const ALL: [Format; 12] = [
+    pub const ALL: [Format; 14] = [
         Format::Cube,
         Format::Itx,
         Format::Spi3d,
@@ -52,6 +56,8 @@ impl Format {
         Format::ThreeDl,
         Format::Houdini,
         Format::Truelight,
+        Format::NukeVf,
+        Format::Pandora,
         Format::Csp,
         Format::Clf,
         Format::Exr,
@@ -68,6 +74,8 @@ impl Format {
             Format::ThreeDl => "3dl",
             Format::Houdini => "houdini",
             Format::Truelight => "truelight",
+            Format::NukeVf => "vf",
+            Format::Pandora => "pandora",
             Format::Csp => "csp",
             Format::Clf => "clf",
             Format::Exr => "exr",
@@ -82,6 +90,7 @@ impl Format {
             Format::Hald => "hald.png",
             Format::Houdini => "lut",
             Format::Truelight => "cub",
+            Format::Pandora => "mga",
             other => other.name(),
         }
     }
@@ -94,6 +103,8 @@ impl Format {
             Format::Spi3d => "Imageworks .spi3d: 0–1 domain only",
             Format::Houdini => "Houdini .lut: 3D, or 3D+1D with one pre-curve",
             Format::Truelight => "Truelight .cub: 0–1 domain, optional input LUT",
+            Format::NukeVf => "Nuke .vf vector field: a domain from 0, no shaper",
+            Format::Pandora => "Pandora .mga/.m3d: 0–1 domain and values, integer codes",
             Format::Spi1d => "Imageworks .spi1d: 1D LUTs only (one curve, or one per channel)",
             Format::ThreeDl => "Lustre/Flame .3dl: 0–1 domain only, integer or float",
             Format::Csp => "Cinespace .csp: any domain through its pre-LUT, optional shaper",
@@ -114,6 +125,7 @@ impl Format {
                 "xml" | "ctf" => Some(Format::Clf),
                 "lut" => Some(Format::Houdini),
                 "cub" => Some(Format::Truelight),
+                "mga" | "m3d" => Some(Format::Pandora),
                 _ => None,
             })
     }
@@ -137,13 +149,14 @@ impl Format {
             .find(|f| f.extension() == ext)
             .or(match ext.as_str() {
                 "xml" | "ctf" => Some(Format::Clf),
+                "m3d" => Some(Format::Pandora),
                 _ => None,
             })
             .ok_or_else(|| {
                 let known: Vec<_> = Format::ALL
                     .iter()
                     .map(|f| format!(".{}", f.extension()))
-                    .chain([".ctf".to_string()])
+                    .chain([".ctf".to_string(), ".m3d".to_string()])
                     .collect();
                 Error::Usage(format!(
                     "{}: unknown LUT extension `.{ext}`; known: {}",
@@ -178,6 +191,10 @@ impl Format {
             .trim_start();
         if head.starts_with("# Truelight Cube") {
             Some(Format::Truelight)
+        } else if head.to_ascii_lowercase().starts_with("#inventor") {
+            Some(Format::NukeVf)
+        } else if head.to_ascii_lowercase().starts_with("channel 3d") {
+            Some(Format::Pandora)
         } else if head.starts_with("SPILUT") {
             Some(Format::Spi3d)
         } else if head.starts_with("Version") && head.contains("Components") {
@@ -219,6 +236,8 @@ impl Format {
             Format::Spi1d => spi1d::read(text()?),
             Format::Houdini => houdini::read(text()?),
             Format::Truelight => truelight::read(text()?),
+            Format::NukeVf => vf::read(text()?),
+            Format::Pandora => pandora::read(text()?),
             Format::ThreeDl => threedl::read(text()?),
             Format::Csp => csp::read(text()?),
             Format::Clf => clf::read(text()?),
@@ -237,6 +256,8 @@ impl Format {
             Format::Spi1d => spi1d::write(lut)?.into_bytes(),
             Format::Houdini => houdini::write(lut)?.into_bytes(),
             Format::Truelight => truelight::write(lut)?.into_bytes(),
+            Format::NukeVf => vf::write(lut)?.into_bytes(),
+            Format::Pandora => pandora::write(lut)?.into_bytes(),
             Format::ThreeDl => threedl::write(lut, options.threedl_depth)?.into_bytes(),
             Format::Csp => csp::write(lut)?.into_bytes(),
             Format::Clf => clf::write(lut)?.into_bytes(),
