@@ -85,7 +85,8 @@ export function buildRecipe(s = state) {
 
 /**
  * Takes a recipe the server already uses: its ops, their order, and what the page has no control
- * for, so that the page's next change sends the same recipe with that change.
+ * for, so that the page's next change sends the same recipe with that change. Returns the ops the
+ * recipe repeats: the page has one control for each, so it keeps the last one's values.
  */
 function importRecipe(recipe) {
   Object.assign(state, GRADE_DEFAULTS());
@@ -115,6 +116,8 @@ function importRecipe(recipe) {
       default: break; // lut-tools has no other ops (it refuses unknown ones)
     }
   }
+  const names = (recipe.ops || []).map((op) => op.op);
+  return [...new Set(names.filter((n, i) => names.indexOf(n) !== i))];
 }
 
 // ---------------------------------------------------------------- controls
@@ -638,7 +641,8 @@ async function start() {
   };
   try {
     const res = await fetch("/api/recipe");
-    if (res.ok) importRecipe(await res.json());
+    const repeated = res.ok ? importRecipe(await res.json()) : [];
+    if (repeated.length) showError(`the recipe in use repeats ${repeated.map((n) => `\`${n}\``).join(", ")}: the page edits one of each, so its next change keeps only the last one's values`);
   } catch { /* a LUT that did not come from a recipe: keep the defaults */ }
   const settings = await fetch("/api/settings").then((r) => (r.ok ? r.json() : null)).catch(() => null);
   if (settings?.interpolation) $("interp").value = settings.interpolation;

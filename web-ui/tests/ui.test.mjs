@@ -211,6 +211,22 @@ test("a recipe's op order, lattice spacing, input and output, and its lack of a 
   }
 });
 
+test("a recipe that repeats an op says that the page's next change keeps one", async () => {
+  const put = (recipe) => fetch(`${server.url}/api/recipe`, { method: "PUT", headers: { "content-type": "application/json" }, body: JSON.stringify(recipe) });
+  const recipe = { ops: [{ op: "exposure", stops: 0.5 }, { op: "tonemap", preset: "uncharted2-blog" }, { op: "exposure", stops: -0.25 }] };
+  assert.equal((await put(recipe)).status, 200);
+  try {
+    await page.reload();
+    await settle(page);
+    assert.match(await page.textContent("#st-error"), /repeats `exposure`/);
+    assert.equal(+(await page.inputValue("#exposure-n")), -0.25);
+  } finally {
+    assert.equal((await put({ domain: { shaper: "srgb", max: 2 }, ops: [{ op: "tonemap", preset: "uncharted2-blog" }], output: "srgb" })).status, 200);
+    await page.reload();
+    await settle(page);
+  }
+});
+
 test("switching the interpolation re-renders the frame with it", async () => {
   const painted = await page.evaluate(() => window.__kiln.painted.frame);
   try {
