@@ -232,7 +232,7 @@ fn errors_name_the_line_and_the_problem() {
         (Format::Pandora, "channel 3d\nin 8\nout 4096\nformat lut\nvalues red green blue\n0 0 0 0\n2 0 0 0\n# a comment as long as the six entries that are missing\n", "test.lut:7", "numbered 2"),
         (Format::Truelight, "# Truelight Cube v2.0\n# iDims 3\n# oDims 3\n# width 2 3 2\n", "test.lut:4", "three equal sizes"),
         (Format::Truelight, "# Truelight Cube v2.0\n# width 2 2 2\n# a comment as long as the seven rows that are missing\n# Cube\n0 0 0\n# end\n", "test.lut:6", "1 Cube rows, but the header declares 8"),
-        (Format::Houdini, "Version 2\nType C\nFrom 0 1\nLength 4\nLUT:\n", "test.lut:2", "not 1D ones"),
+        (Format::Houdini, "Version 2\nType RGBA\nFrom 0 1\nLength 4\nLUT:\n", "test.lut:2", "`C` and `RGB` LUTs"),
         (Format::Houdini, "Version 2\nType 3D\nFrom 0 1\nTo 0 2\n", "test.lut:4", "only `To 0 1`"),
         (Format::Houdini, &format!("Version 2\nType 3D\nFrom 0 1\nLength 2\nLUT:\n{{\n{}}}\n", "0 0 0\n".repeat(9)), "test.lut:15", "more than the 8 entries"),
         (Format::Spi1d, "Version 1\nFrom 0 1\nLength 3\nComponents 1\n{\n0\n0.5\n}\n", "test.lut:8", "2 entries, but `Length` declares 3"),
@@ -466,5 +466,62 @@ fn png_headers_that_declare_more_than_the_file_holds_are_refused() {
             .expect_err("lying header")
             .to_string();
         assert!(e.contains("lying.png") && e.contains("can hold"), "{e}");
+    }
+}
+
+#[test]
+fn houdini_1d_luts_read_and_write_as_1d_luts() {
+    let curve = |c: usize| -> Vec<f32> {
+        (0..17)
+            .map(|i| (i as f32 / 16.0).powf(0.5 + c as f32 * 0.3))
+            .collect()
+    };
+    let three: Vec<[f32; 3]> = (0..17)
+        .map(|i| [curve(0)[i], curve(1)[i], curve(2)[i]])
+        .collect();
+    let one: Vec<[f32; 3]> = curve(1).into_iter().map(|v| [v; 3]).collect();
+    for (table, kind, section) in [(three, "RGB", "R {"), (one, "C", "RGB {")] {
+        let lut =
+            Lut::one_dimensional(Shaper::new([0.0; 3], [2.0; 3], table.clone()).expect("shaper"))
+                .expect("1D LUT");
+        let text = String::from_utf8(
+            Format::Houdini
+                .write(&lut, WriteOptions::default())
+                .expect("write"),
+        )
+        .expect("utf-8");
+        assert!(
+            text.contains(&format!("Type\t\t{kind}\n")) && text.contains(section),
+            "{text}"
+        );
+        let back = Format::Houdini
+            .read(text.as_bytes(), "mem")
+            .expect("read back");
+        let shaper = back.as_one_dimensional().expect("a 1D LUT");
+        assert_eq!(shaper.data(), &table[..], "{kind}");
+        assert_eq!((shaper.domain_min, shaper.domain_max), ([0.0; 3], [2.0; 3]));
+    }
+    let head =
+        "Version 1\nFormat any\nType C\nFrom 0 1\nTo 0 1\nBlack 0\nWhite 1\nLength 3\nLUT:\n";
+    let padding = "# a comment long enough for the allocation guard\n";
+    for (body, location, says) in [
+        ("RGB {\n0\n0.5\n}\n", "test.lut:13", "holds 2 entries"),
+        ("R {\n0\n0.5\n1\n}\n", "test.lut:10", "expected `RGB {`"),
+        (
+            "RGB {\n0\n0.5\n1\n0\n}\n",
+            "test.lut:14",
+            "more than the 3 entries",
+        ),
+        (
+            "RGB {\n0\n0.5\n1\n}\nG {\n}\n",
+            "test.lut:15",
+            "after the last section",
+        ),
+    ] {
+        let err = read_text(Format::Houdini, &format!("{head}{body}{padding}")).expect_err(body);
+        assert!(
+            err.contains(location) && err.contains(says),
+            "{body:?}: {err}"
+        );
     }
 }

@@ -5,7 +5,9 @@ colour-science, within 1e-6:
   OCIO's Baker (`spi1d`) apply with `lut apply` as OCIO's processor applies them, out-of-range,
   ±Inf and NaN pixels included;
 - the `.spi1d` and the 1D-only `.cube` that Kiln writes from them apply in OCIO as the originals
-  do, and colour-science reads Kiln's `.spi1d` to the same domain and table.
+  do, and colour-science reads Kiln's `.spi1d` to the same domain and table;
+- Houdini 1D LUTs: OCIO's Baker `Type RGB` file at its nodes, and the `Type C` / `Type RGB` files
+  Kiln writes from one- and three-curve `.spi1d` files.
 """
 
 import unittest
@@ -91,6 +93,50 @@ class Spi1dAgainstReferences(RefCase):
                              what=f"{src.name}: colour-science's table of Kiln's file")
             np.testing.assert_allclose(np.asarray(ours.domain).ravel()[[0, -1]],
                                        np.asarray(theirs.domain).ravel()[[0, -1]], atol=TOL)
+
+    def test_houdini_1d_luts(self):
+        """Houdini 1D LUTs: OCIO's Baker writes a curve without crosstalk as `Type RGB` (a curve
+        per channel), which OCIO 2.6 does not read back, so `lut apply` on it is checked against
+        the file's own curves (parsed here) at every node and between nodes. The `Type C` file
+        Kiln writes from a one-curve .spi1d applies in OCIO as the .spi1d does; the `Type RGB`
+        one from a three-curve .spi1d applies in Kiln as OCIO applies the .spi1d."""
+        cfg = ocio.Config()
+        cfg.setProcessorCacheFlags(ocio.PROCESSOR_CACHE_OFF)
+        cfg.addColorSpace(ocio.ColorSpace(name="ref"))
+        cfg.setRole("scene_linear", "ref")
+        curve = ocio.ColorSpace(name="curve")
+        curve.setTransform(ocio.ExponentTransform([2.2, 1.8, 1.2, 1.0], direction=ocio.TRANSFORM_DIR_INVERSE),
+                           ocio.COLORSPACE_DIR_FROM_REFERENCE)
+        cfg.addColorSpace(curve)
+        n = 1024
+        baked = self.tmp / "baker-1d.lut"
+        text = ocio.Baker(cfg, "houdini", "ref", "curve", cubeSize=n).bake()
+        baked.write_text(text)
+        self.assertIn("Type\t\tRGB", text)
+        sections = {}
+        for name in ("R", "G", "B"):
+            body = text.split(f"{name} {{", 1)[1].split("}", 1)[0]
+            sections[name] = np.array(body.split(), np.float64)
+        self.assertEqual([len(v) for v in sections.values()], [n] * 3)
+        x = np.concatenate([np.linspace(0.0, 1.0, n), (np.arange(n - 1) + 0.37) / (n - 1), [-0.5, 1.5]])
+        img = np.repeat(x.astype(np.float32)[None, :, None], 3, axis=2)
+        grid = np.linspace(0.0, 1.0, n)
+        want = np.stack([np.interp(np.clip(x, 0, 1), grid, sections[c]) for c in "RGB"], axis=-1)[None]
+        self.assertClose(lut_apply(baked, img, self.tmp, "trilinear", name="baker-1d"), want, TOL,
+                         inputs=img, what="lut apply on OCIO's Baker Houdini Type RGB vs its curves")
+        image = self.image()
+        one, three = self.colour_files()
+        out = self.tmp / "kiln-one.lut"
+        run_lut("convert", one, out)
+        self.assertIn("Type\t\tC", out.read_text())
+        self.assertClose(ocio_apply_file(out, image, "trilinear"), ocio_apply_file(one, image, "trilinear"),
+                         TOL, inputs=image, what=f"{out.name} (Type C) in OCIO vs {one.name}")
+        out = self.tmp / "kiln-three.lut"
+        run_lut("convert", three, out)
+        self.assertIn("Type\t\tRGB", out.read_text())
+        self.assertClose(lut_apply(out, image, self.tmp, "trilinear", name="kiln-three"),
+                         ocio_apply_file(three, image, "trilinear"), TOL, inputs=image,
+                         what=f"lut apply on {out.name} (Type RGB) vs OCIO on {three.name}")
 
 
 if __name__ == "__main__":

@@ -22,9 +22,12 @@
 //!
 //! `Type 3D` has one `{ … }` section over the `From` range (which OpenColorIO ignores, reading
 //! 0–1: Kiln writes Type 3D only for 0–1 LUTs). `Type 3D+1D` has a one-curve `Pre` section over
-//! `From` and a 3D section over 0–1; `Length` then gives both sizes. Kiln reads and
-//! writes these two types; the 1D-only types (`C`, `RGB`) are refused, as are `To`, `Black` and
-//! `White` values other than 0 1, 0 and 1, which it would not apply.
+//! `From` and a 3D section over 0–1; `Length` then gives both sizes. The 1D types read as 1D LUTs
+//! over `From`: `Type C` has one curve in an `RGB { … }` section (OpenColorIO reads that, and
+//! Kiln writes it when the channels agree), `Type RGB` one curve each in `R`, `G` and `B`
+//! sections (OpenColorIO's Baker writes that, though OpenColorIO 2.6 does not read it back).
+//! `To`, `Black` and `White` values other than 0 1, 0 and 1 are refused, since Kiln would not
+//! apply them.
 
 use super::text::{
     bytes_after, content_lines, guard_entries, parse_f32, parse_floats, parse_usize, push_f32,
@@ -97,16 +100,19 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         ));
     }
     let (kind_line, kind) = kind.ok_or_else(|| missing("Type"))?;
-    let with_pre = match kind.as_str() {
-        "3D" => false,
-        "3D+1D" => true,
+    let shape = match kind.to_ascii_uppercase().as_str() {
+        "3D" => Shape::Cube,
+        "3D+1D" => Shape::PreAndCube,
+        "C" => Shape::OneCurve,
+        "RGB" => Shape::ThreeCurves,
         other => {
             return Err(ParseError::invalid_at(
                 kind_line,
-                format!("Type {other}: Kiln reads Houdini 3D LUTs (`3D`, `3D+1D`), not 1D ones"),
+                format!("Type {other}: Kiln reads Houdini's `3D`, `3D+1D`, `C` and `RGB` LUTs"),
             ))
         }
     };
+    let with_pre = shape == Shape::PreAndCube;
     let (lo, hi, from_line) = from.ok_or_else(|| missing("From"))?;
     if lo >= hi {
         return Err(ParseError::invalid_at(
@@ -115,6 +121,15 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         ));
     }
     let (sizes, length_line, length_text) = length.ok_or_else(|| missing("Length"))?;
+    if matches!(shape, Shape::OneCurve | Shape::ThreeCurves) {
+        return read_curves(
+            &mut lines,
+            shape,
+            (lo, hi),
+            (&sizes, length_line, length_text),
+            text,
+        );
+    }
     let (n, pre_len) = match (with_pre, &sizes[..]) {
         (false, [n]) => (*n, 0),
         (true, [n, m]) => (*n, *m),
@@ -213,6 +228,117 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
     }
 }
 
+/// The kinds of Houdini LUT (`Type`).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Shape {
+    /// `3D`: the cube alone.
+    Cube,
+    /// `3D+1D`: one pre-curve, then the cube over 0–1.
+    PreAndCube,
+    /// `C`: one curve for every channel, in an `RGB { … }` section (as OpenColorIO reads it).
+    OneCurve,
+    /// `RGB`: a curve per channel, in `R`, `G` and `B` sections (as OpenColorIO's Baker writes).
+    ThreeCurves,
+}
+
+/// The sections of a 1D LUT (`Type C` or `RGB`) after `LUT:`, read as a 1D LUT over `From`.
+fn read_curves<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+    shape: Shape,
+    (lo, hi): (f32, f32),
+    (sizes, length_line, length_text): (&[usize], usize, &str),
+    text: &str,
+) -> Result<Lut, ParseError> {
+    let [m] = sizes[..] else {
+        return Err(ParseError::at(
+            length_line,
+            format!("`{length_text}`: a 1D LUT needs one size"),
+        ));
+    };
+    if !(2..=MAX_SHAPER_SIZE).contains(&m) {
+        return Err(ParseError::invalid_at(
+            length_line,
+            format!("1D size {m} is outside 2..={MAX_SHAPER_SIZE}"),
+        ));
+    }
+    let sections: &[&[&str]] = match shape {
+        Shape::OneCurve => &[&["RGB", "C"]],
+        _ => &[&["R"], &["G"], &["B"]],
+    };
+    // Shortest line: `0\n` per entry, in every section.
+    guard_entries(
+        m.saturating_mul(sections.len()),
+        2,
+        bytes_after(text, length_text),
+        length_line,
+        "Length",
+    )?;
+    let mut last = length_line;
+    let mut curves: Vec<Vec<f32>> = Vec::with_capacity(sections.len());
+    for names in sections {
+        let (line, open) = lines.next().ok_or_else(|| {
+            ParseError::at(
+                last,
+                format!("the file ends before the {} section", names[0]),
+            )
+        })?;
+        let tokens: Vec<&str> = open.split_ascii_whitespace().collect();
+        if !matches!(tokens[..], [name, "{"] if names.iter().any(|n| n.eq_ignore_ascii_case(name)))
+        {
+            return Err(ParseError::at(
+                line,
+                format!("expected `{} {{`, found `{open}`", names[0]),
+            ));
+        }
+        last = line;
+        let mut curve = Vec::with_capacity(m);
+        loop {
+            let (line, content) = lines.next().ok_or_else(|| {
+                ParseError::invalid_at(
+                    last,
+                    format!("the file ends inside the {} section", names[0]),
+                )
+            })?;
+            last = line;
+            if content == "}" {
+                break;
+            }
+            if curve.len() == m {
+                return Err(ParseError::invalid_at(
+                    line,
+                    format!(
+                        "the {} section holds more than the {m} entries `Length` declares",
+                        names[0]
+                    ),
+                ));
+            }
+            curve.push(parse_floats::<1>(content, line, "1D entry")?[0]);
+        }
+        if curve.len() < m {
+            return Err(ParseError::invalid_at(
+                last,
+                format!(
+                    "the {} section holds {} entries, `Length` declares {m}",
+                    names[0],
+                    curve.len()
+                ),
+            ));
+        }
+        curves.push(curve);
+    }
+    if let Some((line, content)) = lines.next() {
+        return Err(ParseError::at(
+            line,
+            format!("`{content}` after the last section"),
+        ));
+    }
+    let table = (0..m)
+        .map(|i| [0, 1, 2].map(|c| curves[c.min(curves.len() - 1)][i]))
+        .collect();
+    let refuse = |e: Error| ParseError::refused_at(length_line, e);
+    Lut::one_dimensional(Shaper::new([lo; 3], [hi; 3], table).map_err(refuse)?).map_err(refuse)
+}
+
 pub fn write(lut: &Lut) -> Result<String> {
     let cube = &lut.cube;
     let n = cube.size();
@@ -230,6 +356,36 @@ pub fn write(lut: &Lut) -> Result<String> {
             "\nTo\t\t0 1\nBlack\t\t0\nWhite\t\t1\nLength\t\t{length}\nLUT:\n"
         ));
     };
+    if let Some(shaper) = lut.as_one_dimensional() {
+        let (lo, hi) = shaper
+            .uniform_domain()
+            .ok_or_else(|| unsupported("holds one input range for all channels"))?;
+        let data = shaper.data();
+        let one = data.iter().all(|v| v[0] == v[1] && v[1] == v[2]);
+        let m = shaper.size();
+        header(
+            &mut out,
+            1,
+            if one { "C" } else { "RGB" },
+            lo,
+            hi,
+            m.to_string(),
+        );
+        let channels: &[(&str, usize)] = if one {
+            &[("RGB", 0)]
+        } else {
+            &[("R", 0), ("G", 1), ("B", 2)]
+        };
+        for (name, c) in channels {
+            out.push_str(&format!("{name} {{\n"));
+            for v in data {
+                push_f32(&mut out, v[*c]);
+                out.push('\n');
+            }
+            out.push_str("}\n");
+        }
+        return Ok(out);
+    }
     match &lut.shaper {
         None => {
             let (lo, hi) = cube
