@@ -54,6 +54,10 @@ def text_inputs():
     write("pandora-nasty-in-16777216-tiny-body", "channel 3d\nin 16777216\nout 4096\nformat lut\nvalues red green blue\n0 0 0 0\n")
     write("pandora-nasty-in-overflows-usize", "channel 3d\nin 18446744073709551616\nout 4096\nvalues red green blue\n0 0 0 0\n")
     write("pandora-nasty-codes-past-u64", "channel 3d\nin 8\nout 4096\nvalues red green blue\n" + "".join(f"{i} 99999999999999999999999 0 0\n" for i in range(8)))
+    # Iridas .look: the largest size over a tiny data block, a megabyte of hex, an entity bomb.
+    write("look-nasty-size-256-tiny-data", '<look><LUT><size>"256"</size><data>"0000803F"</data></LUT></look>')
+    write("look-nasty-1mb-hex-odd-length", '<look><LUT><size>"2"</size><data>"' + "A" * ((1 << 20) + 1) + '"</data></LUT></look>')
+    write("look-nasty-billion-laughs", '<?xml version="1.0"?>\n<!DOCTYPE l [<!ENTITY a "aaaaaaaaaa">' + "".join(f'<!ENTITY {chr(98 + i)} "' + f"&{chr(97 + i)};" * 10 + '">' for i in range(8)) + ']>\n<look><LUT><size>"2"</size><data>&i;</data></LUT></look>')
     # ASC CDL: nesting past the limit, a megabyte number, a billion-laughs entity bomb.
     write("cdl-nasty-nested-100000-deep", "<ColorCorrection>" + "<a>" * 100000 + "</a>" * 100000 + "</ColorCorrection>")
     write("cdl-nasty-1mb-digit-slope", "<ColorCorrection><SOPNode><Slope>" + MEGA_DIGITS + " 1 1</Slope></SOPNode></ColorCorrection>")

@@ -17,7 +17,7 @@ const $ = (id) => document.getElementById(id);
 const FORMATS = ["cube", "spi3d", "3dl", "csp", "clf", "vf", "pandora", "exr", "png", "hald"];
 const EXTENSION = { hald: "hald.png", pandora: "mga" };
 // Uploads: every file ending the server's `?format=` knows (the rest are sniffed from content).
-const UPLOAD_EXTENSIONS = ["cube", "itx", "spi3d", "spi1d", "3dl", "lut", "cub", "vf", "mga", "m3d", "csp", "clf", "ctf", "xml", "exr", "png"];
+const UPLOAD_EXTENSIONS = ["cube", "itx", "look", "spi3d", "spi1d", "3dl", "lut", "cub", "vf", "mga", "m3d", "csp", "clf", "ctf", "xml", "exr", "png"];
 
 // ---------------------------------------------------------------- state and the recipe
 // White balance at D65's correlated colour temperature is left out of the recipe.

@@ -82,7 +82,7 @@ proptest! {
             assert_same_table(&lut, &back, format);
         }
         let float_3dl = WriteOptions { threedl_depth: ThreeDlDepth::Float, ..Default::default() };
-        for (format, options) in [(Format::Spi3d, WriteOptions::default()), (Format::Itx, WriteOptions::default()), (Format::Houdini, WriteOptions::default()), (Format::Truelight, WriteOptions::default()), (Format::ThreeDl, float_3dl)] {
+        for (format, options) in [(Format::Spi3d, WriteOptions::default()), (Format::Itx, WriteOptions::default()), (Format::Houdini, WriteOptions::default()), (Format::Truelight, WriteOptions::default()), (Format::Look, WriteOptions::default()), (Format::ThreeDl, float_3dl)] {
             let back = round_trip(&unit, format, options);
             assert_same_table(&unit, &back, format);
         }

@@ -87,6 +87,7 @@ fn run_target(target: &str, bytes: &[u8], source: &str) {
         "truelight" => Format::Truelight,
         "vf" => Format::NukeVf,
         "pandora" => Format::Pandora,
+        "look" => Format::Look,
         "threedl" => Format::ThreeDl,
         "csp" => Format::Csp,
         "clf" => Format::Clf,
@@ -187,7 +188,7 @@ fn every_regression_input_returns_without_panicking() {
 
 #[test]
 fn every_file_name_names_a_fuzz_target() {
-    const TARGETS: [&str; 15] = [
+    const TARGETS: [&str; 16] = [
         "cube",
         "spi3d",
         "spi1d",
@@ -196,6 +197,7 @@ fn every_file_name_names_a_fuzz_target() {
         "truelight",
         "vf",
         "pandora",
+        "look",
         "csp",
         "clf",
         "exr",

@@ -9,8 +9,8 @@ with the same file, within 1e-6, for tetrahedral and trilinear interpolation:
   shaper, Cinespace .csp with and without a shaper, Sony .spi3d);
 - hand-written .csp files whose pre-LUTs exercise Cinespace's spline (sparse, non-uniform,
   overshooting, falling, identity and two-point pre-LUTs);
-- hand-written Nuke .vf (with and without a scale global_transform) and 12-bit Pandora .mga
-  files, formats OCIO reads but no tool here writes.
+- hand-written Nuke .vf (with and without a scale global_transform), 12-bit Pandora .mga and
+  Iridas .look files, formats OCIO reads but no tool here writes.
 
 Tolerance: 1e-6 for every format, integer .3dl included. Both readers start from the same
 integers: OCIO infers the code range from the largest value in the file (12-bit codes for the
@@ -316,6 +316,19 @@ class ForeignLuts(RefCase):
                     i += 1
         path = self.tmp / "h_pandora.mga"
         path.write_text("\n".join(lines) + "\n")
+        self.compare(path)
+
+    def test_handwritten_iridas_look(self):
+        """An Iridas .look as SpeedGrade writes one: its <shaders> (which Kiln and OCIO skip), an
+        empty <mask/>, and the cube as quoted, line-wrapped hex floats, lower case, red fastest."""
+        n, tbl = 5, smooth_table(5)
+        floats = np.array([tbl[r, g, b] for b in range(n) for g in range(n) for r in range(n)], "<f4")
+        hex_digits = floats.tobytes().hex()
+        wrapped = "\n      ".join(hex_digits[i:i + 64] for i in range(0, len(hex_digits), 64))
+        path = self.tmp / "h.look"
+        path.write_text('<?xml version="1.0" ?>\n<look>\n  <shaders>\n    <base><layer type="primary"/></base>\n'
+                        f'  </shaders>\n  <mask/>\n  <LUT>\n    <size>"{n}"</size>\n    <data>"\n      {wrapped}"\n'
+                        "    </data>\n  </LUT>\n</look>\n")
         self.compare(path)
 
     def test_colour_spi3d(self):

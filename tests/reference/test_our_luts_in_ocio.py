@@ -28,8 +28,8 @@ SOURCES = {
     "preset": dict(preset="uncharted2-gdc"),
     "recipe": dict(recipe=EXAMPLE_RECIPE),
 }
-# format -> (file extension, --input-max, extra bake args); spi3d, itx, cub, 3dl and Pandora's
-# .mga/.m3d hold a 0..1 domain only.
+# format -> (file extension, --input-max, extra bake args); spi3d, itx, cub, 3dl, Pandora's
+# .mga/.m3d and .look hold a 0..1 domain only.
 FORMATS = {
     "cube": ("cube", None, ()),
     "spi3d": ("spi3d", 1.0, ()),
@@ -45,6 +45,7 @@ FORMATS = {
     "vf": ("vf", None, ()),             # Nuke: the 0–2 domain through global_transform
     "mga": ("mga", 1.0, ()),            # Pandora: 16-bit integer codes
     "m3d": ("m3d", 1.0, ()),
+    "look": ("look", 1.0, ()),          # Iridas: hex floats
 }
 COLOUR_READS = {"cube", "spi3d", "csp"}  # formats colour.read_LUT understands
 

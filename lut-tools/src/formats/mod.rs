@@ -6,6 +6,7 @@ pub mod csp;
 pub mod cube;
 pub mod hald;
 pub mod houdini;
+pub mod look;
 pub mod pandora;
 pub mod spi1d;
 pub mod spi3d;
@@ -33,6 +34,7 @@ pub enum Format {
     Truelight,
     NukeVf,
     Pandora,
+    Look,
     Csp,
     Clf,
     Exr,
@@ -48,7 +50,7 @@ pub struct WriteOptions {
 }
 
 impl Format {
-    pub const ALL: [Format; 14] = [
+    pub const ALL: [Format; 15] = [
         Format::Cube,
         Format::Itx,
         Format::Spi3d,
@@ -58,6 +60,7 @@ impl Format {
         Format::Truelight,
         Format::NukeVf,
         Format::Pandora,
+        Format::Look,
         Format::Csp,
         Format::Clf,
         Format::Exr,
@@ -76,6 +79,7 @@ impl Format {
             Format::Truelight => "truelight",
             Format::NukeVf => "vf",
             Format::Pandora => "pandora",
+            Format::Look => "look",
             Format::Csp => "csp",
             Format::Clf => "clf",
             Format::Exr => "exr",
@@ -105,6 +109,7 @@ impl Format {
             Format::Truelight => "Truelight .cub: 0–1 domain, optional input LUT",
             Format::NukeVf => "Nuke .vf vector field: a domain from 0, no shaper",
             Format::Pandora => "Pandora .mga/.m3d: 0–1 domain and values, integer codes",
+            Format::Look => "Iridas/SpeedGrade .look: 0–1 domain, hex floats, no shaper",
             Format::Spi1d => "Imageworks .spi1d: 1D LUTs only (one curve, or one per channel)",
             Format::ThreeDl => "Lustre/Flame .3dl: 0–1 domain only, integer or float",
             Format::Csp => "Cinespace .csp: any domain through its pre-LUT, optional shaper",
@@ -203,6 +208,9 @@ impl Format {
             Some(Format::Houdini)
         } else if head.starts_with("CSPLUTV100") {
             Some(Format::Csp)
+        } else if head.starts_with("<look") || (head.starts_with("<?xml") && head.contains("<look"))
+        {
+            Some(Format::Look)
         } else if head.starts_with("<?xml") || head.starts_with("<ProcessList") {
             Some(Format::Clf)
         } else if head.contains("LUT_3D_SIZE") || head.contains("LUT_1D_SIZE") {
@@ -238,6 +246,7 @@ impl Format {
             Format::Truelight => truelight::read(text()?),
             Format::NukeVf => vf::read(text()?),
             Format::Pandora => pandora::read(text()?),
+            Format::Look => look::read(text()?),
             Format::ThreeDl => threedl::read(text()?),
             Format::Csp => csp::read(text()?),
             Format::Clf => clf::read(text()?),
@@ -258,6 +267,7 @@ impl Format {
             Format::Truelight => truelight::write(lut)?.into_bytes(),
             Format::NukeVf => vf::write(lut)?.into_bytes(),
             Format::Pandora => pandora::write(lut)?.into_bytes(),
+            Format::Look => look::write(lut)?.into_bytes(),
             Format::ThreeDl => threedl::write(lut, options.threedl_depth)?.into_bytes(),
             Format::Csp => csp::write(lut)?.into_bytes(),
             Format::Clf => clf::write(lut)?.into_bytes(),
