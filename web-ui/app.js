@@ -542,6 +542,19 @@ function setupStage() {
 }
 
 // ---------------------------------------------------------------- LUT panel
+/** The LUT panel's selects for what `state` holds; a value the list lacks is added to it. */
+function showRecipeFrame() {
+  const pick = (id, value) => {
+    const select = $(id);
+    if (![...select.options].some((o) => o.value === String(value))) select.append(new Option(String(value), String(value)));
+    select.value = String(value);
+  };
+  pick("domain-max", state.domainMax);
+  pick("lattice", state.domain.shaper ?? "srgb");
+  pick("lut-input", state.input);
+  pick("lut-output", state.output);
+}
+
 function setupLutPanel() {
   $("cube-size").addEventListener("change", (e) => { state.size = +$("cube-size").value; changed(e); });
   $("interp").addEventListener("change", () => sendInterpolation($("interp").value));
@@ -557,6 +570,12 @@ function setupLutPanel() {
   const setIdentity = () => { for (const f of ["png", "exr"]) $(`identity-${f}`).href = `/api/identity?size=${state.size}&format=${f}&max=${state.domainMax}`; };
   setIdentity();
   $("cube-size").addEventListener("change", setIdentity);
+  // The recipe's frame: its domain, lattice spacing, input and output.
+  showRecipeFrame();
+  $("domain-max").addEventListener("change", (e) => { state.domainMax = +$("domain-max").value; setIdentity(); changed(e); });
+  $("lattice").addEventListener("change", (e) => { state.domain = { ...state.domain, shaper: $("lattice").value }; changed(e); });
+  $("lut-input").addEventListener("change", (e) => { state.input = $("lut-input").value; changed(e); });
+  $("lut-output").addEventListener("change", (e) => { state.output = $("lut-output").value; changed(e); });
   const drop = $("drop"), file = $("lut-file");
   drop.addEventListener("dragover", (e) => { e.preventDefault(); drop.classList.add("over"); });
   drop.addEventListener("dragleave", () => drop.classList.remove("over"));

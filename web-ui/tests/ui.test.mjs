@@ -198,6 +198,8 @@ test("a recipe's op order, lattice spacing, input and output, and its lack of a 
     await page.reload();
     await settle(page);
     assert.equal(await page.inputValue("#curve-family"), "none");
+    assert.deepEqual(await Promise.all(["#domain-max", "#lattice", "#lut-input", "#lut-output"].map((id) => page.inputValue(id))),
+      ["1", "log2", "linear", "linear"]);
     await page.locator("#exposure").fill("0.2");
     await settle(page);
     const used = await (await fetch(`${server.url}/api/recipe`)).json();
@@ -209,6 +211,28 @@ test("a recipe's op order, lattice spacing, input and output, and its lack of a 
     await page.reload();
     await settle(page);
   }
+});
+
+test("the LUT panel sets the recipe's domain, lattice spacing, input and output", async () => {
+  const recipeNow = async () => (await fetch(`${server.url}/api/recipe`)).json();
+  try {
+    for (const [id, value] of [["#domain-max", "4"], ["#lattice", "log2"], ["#lut-input", "linear"], ["#lut-output", "linear"]]) {
+      await page.selectOption(id, value);
+      await settle(page);
+    }
+    const used = await recipeNow();
+    assert.equal(used.domain.max, 4);
+    assert.equal(used.domain.shaper, "log2");
+    assert.equal(used.input, "linear");
+    assert.equal(used.output, "linear");
+  } finally {
+    for (const [id, value] of [["#domain-max", "2"], ["#lattice", "srgb"], ["#lut-input", "srgb"], ["#lut-output", "srgb"]]) {
+      await page.selectOption(id, value);
+      await settle(page);
+    }
+  }
+  const back = await recipeNow();
+  assert.deepEqual([back.domain.max, back.domain.shaper, back.input ?? "srgb", back.output], [2, "srgb", "srgb", "srgb"]);
 });
 
 test("a recipe that repeats an op says that the page's next change keeps one", async () => {
