@@ -246,7 +246,8 @@ function drawCurve() {
   g.fillStyle = "#0a0a0a"; g.fillRect(0, 0, W, H);
   const X = (u) => pad + (u / max) * (W - pad - 6), Y = (y) => H - pad - y * (H - pad - 8);
   g.strokeStyle = "#2a2a2a"; g.lineWidth = 1; g.font = "10px system-ui"; g.fillStyle = "#777";
-  for (let u = 0; u <= max + 1e-9; u += 0.5) { g.beginPath(); g.moveTo(X(u), Y(0)); g.lineTo(X(u), Y(1)); g.stroke(); g.fillText(u.toFixed(1), X(u) - 7, H - 8); }
+  const tick = max <= 2 ? 0.5 : max / 4;
+  for (let u = 0; u <= max + 1e-9; u += tick) { g.beginPath(); g.moveTo(X(u), Y(0)); g.lineTo(X(u), Y(1)); g.stroke(); g.fillText(u.toFixed(1), X(u) - 7, H - 8); }
   for (const y of [0, 0.5, 1]) { g.beginPath(); g.moveTo(X(0), Y(y)); g.lineTo(X(max), Y(y)); g.stroke(); g.fillText(y.toFixed(1), 2, Y(y) + 3); }
   const legend = $("curve-legend");
   const tonemapOp = buildRecipe().ops.find((o) => o.op === "tonemap");

@@ -81,8 +81,8 @@ impl Avx2Lut {
 
     pub fn run(&self, pixels: &mut [Rgb]) {
         // The pixels before the first 32-byte boundary go through the padded path, so that each
-        // group's three 32-byte loads and stores lie within cache lines: 2–4% on a Zen 3, where
-        // a large allocation starts 16 bytes past one.
+        // group's three 32-byte loads and stores lie within cache lines: 2–4% on a Zen 3 (the
+        // allocator promises only 16-byte alignment).
         let lead = (0..8)
             .find(|k| (pixels.as_ptr() as usize + 12 * k).is_multiple_of(32))
             .unwrap_or(0)
