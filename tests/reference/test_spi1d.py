@@ -38,6 +38,19 @@ def curves(n: int) -> np.ndarray:
                      t * t - 0.1], axis=-1)
 
 
+def curve_config() -> ocio.Config:
+    """An OCIO config with 'ref' and 'curve' = a power per channel (no crosstalk: a 1D LUT)."""
+    cfg = ocio.Config()
+    cfg.setProcessorCacheFlags(ocio.PROCESSOR_CACHE_OFF)
+    cfg.addColorSpace(ocio.ColorSpace(name="ref"))
+    cfg.setRole("scene_linear", "ref")
+    curve = ocio.ColorSpace(name="curve")
+    curve.setTransform(ocio.ExponentTransform([2.2, 1.8, 1.2, 1.0], direction=ocio.TRANSFORM_DIR_INVERSE),
+                       ocio.COLORSPACE_DIR_FROM_REFERENCE)
+    cfg.addColorSpace(curve)
+    return cfg
+
+
 class Spi1dAgainstReferences(RefCase):
     def image(self):
         return make_image(4, 96, 64, -0.5, 1.5, n_special=64)
@@ -65,14 +78,7 @@ class Spi1dAgainstReferences(RefCase):
             self.assert_applies_like_ocio(path, image, path.name)
 
     def test_ocio_baker_spi1d_applies_as_in_ocio(self):
-        cfg = ocio.Config()
-        cfg.setProcessorCacheFlags(ocio.PROCESSOR_CACHE_OFF)
-        cfg.addColorSpace(ocio.ColorSpace(name="ref"))
-        cfg.setRole("scene_linear", "ref")
-        curve = ocio.ColorSpace(name="curve")
-        curve.setTransform(ocio.ExponentTransform([2.2, 1.8, 1.2, 1.0], direction=ocio.TRANSFORM_DIR_INVERSE),
-                           ocio.COLORSPACE_DIR_FROM_REFERENCE)
-        cfg.addColorSpace(curve)
+        cfg = curve_config()
         path = self.tmp / "baker.spi1d"
         path.write_text(ocio.Baker(cfg, "spi1d", "ref", "curve", shaperSize=4096).bake())
         self.assert_applies_like_ocio(path, self.image(), "Baker spi1d")
@@ -100,14 +106,7 @@ class Spi1dAgainstReferences(RefCase):
         the file's own curves (parsed here) at every node and between nodes. The `Type C` file
         Kiln writes from a one-curve .spi1d applies in OCIO as the .spi1d does; the `Type RGB`
         one from a three-curve .spi1d applies in Kiln as OCIO applies the .spi1d."""
-        cfg = ocio.Config()
-        cfg.setProcessorCacheFlags(ocio.PROCESSOR_CACHE_OFF)
-        cfg.addColorSpace(ocio.ColorSpace(name="ref"))
-        cfg.setRole("scene_linear", "ref")
-        curve = ocio.ColorSpace(name="curve")
-        curve.setTransform(ocio.ExponentTransform([2.2, 1.8, 1.2, 1.0], direction=ocio.TRANSFORM_DIR_INVERSE),
-                           ocio.COLORSPACE_DIR_FROM_REFERENCE)
-        cfg.addColorSpace(curve)
+        cfg = curve_config()
         n = 1024
         baked = self.tmp / "baker-1d.lut"
         text = ocio.Baker(cfg, "houdini", "ref", "curve", cubeSize=n).bake()
