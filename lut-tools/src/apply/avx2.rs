@@ -6,10 +6,10 @@
 //!   a permute each, then computes the cell, the tetrahedron's corners (Kasson, Nin & Plouffe
 //!   1995: step the axis with the largest fraction first) and its four weights in vector
 //!   registers, and stores the corners and the weights (transposed to four per pixel) to an
-//!   aligned array. The cell stays in floats (a floor, and the entry index from one multiply and
-//!   two FMAs, exact below 2^24), and the median fraction comes from the same two blends that
-//!   pick the second step: fewer instructions than integer multiplies and a min/max network,
-//!   for the same bits.
+//!   aligned array. The cell stays in floats (a floor, and the red and green part of the entry
+//!   index from a multiply and an FMA, exact below 2^24), and the median fraction comes from the
+//!   same two blends that pick the second step: fewer instructions than integer multiplies and
+//!   a min/max network, for the same bits.
 //! - Pass 2 takes two pixels a step, each in one 128-bit lane: four table entries per pixel, the
 //!   weights spread over each lane by four in-lane permutes, one multiply and three FMAs. Then
 //!   eight pixels at a time go back as three interleaved vectors. Against one pixel a step on
@@ -132,7 +132,7 @@ impl Avx2Lut {
         let scale = self.cube.scale.map(|s| _mm256_set1_ps(s));
         let stride = [1, n, n * n].map(|s| _mm256_set1_epi32(s * ENTRY as i32));
         let stride_ps = stride.map(|s| _mm256_castsi256_ps(s));
-        let stride_f = [1, n, n * n].map(|s| _mm256_set1_ps((s * ENTRY as i32) as f32));
+        let stride_f = [1, n].map(|s| _mm256_set1_ps((s * ENTRY as i32) as f32));
         let axis = [1, self.cube.size, self.cube.size * self.cube.size].map(|s| s * ENTRY);
         let diagonal = axis[0] + axis[1] + axis[2];
         // Deinterleave: after the blends, lane k holds channel c of some pixel; these permutes
@@ -216,8 +216,8 @@ impl Avx2Lut {
                     _mm256_blend_ps::<0b1001_0010>(_mm256_blend_ps::<0b0100_1001>(a, b), c),
                     order[2],
                 );
-                // Cell and fraction, in floats: the cell is a whole number, so `v - whole` and
-                // the entry index (below 2^24) are exact, the portable kernel's bits. `max(v, 0)`
+                // Cell and fraction, in floats: the cell is a whole number, so `v - whole` is
+                // exact, the portable kernel's bits. `max(v, 0)`
                 // returns 0 for NaN (the second operand), so NaN goes to the domain minimum, as
                 // in the portable kernel.
                 let cell = |x: __m256, ch: usize| {
@@ -229,11 +229,16 @@ impl Avx2Lut {
                 let (wr, fr) = cell(shape(red, 0), 0);
                 let (wg, fg) = cell(shape(green, 1), 1);
                 let (wb, fb) = cell(shape(blue, 2), 2);
-                let base = _mm256_cvttps_epi32(_mm256_fmadd_ps(
-                    wb,
-                    stride_f[2],
-                    _mm256_fmadd_ps(wg, stride_f[1], _mm256_mul_ps(wr, stride_f[0])),
-                ));
+                // Red and green in floats (at most 3·254·257 < 2^24 for the largest cube), blue in
+                // integers: its part reaches 3·254·256², past what a float holds exactly.
+                let base = _mm256_add_epi32(
+                    _mm256_cvttps_epi32(_mm256_fmadd_ps(
+                        wg,
+                        stride_f[1],
+                        _mm256_mul_ps(wr, stride_f[0]),
+                    )),
+                    _mm256_mullo_epi32(_mm256_cvttps_epi32(wb), stride[2]),
+                );
                 let store_i = |dst: &mut [i32; 8], v: __m256i| {
                     // SAFETY: `dst` holds eight i32, 32-byte aligned (`Staged`).
                     #[allow(unsafe_code)]

@@ -308,6 +308,46 @@ mod tests {
         }
     }
 
+    /// A cube big enough that its entry offsets pass 2^24 (past what an f32 holds exactly): the
+    /// SIMD kernels must still find every entry.
+    #[test]
+    fn kernels_index_cubes_whose_offsets_pass_f32_precision() {
+        let n = 181;
+        let data = Cube::identity(n, [0.0; 3], [1.0; 3])
+            .expect("identity")
+            .data()
+            .iter()
+            .map(|v| [v[0], v[1] * 0.5, v[2] * v[2]])
+            .collect();
+        let lut = Lut::new(Cube::new(n, [0.0; 3], [1.0; 3], data).expect("cube"));
+        let mut rng = fastrand::Rng::with_seed(3);
+        let pixels: Vec<Rgb> = (0..2003)
+            .map(|i| match i {
+                0 => [1.0; 3],
+                1 => [0.0, 0.0, 1.0],
+                _ => [rng.f32(), rng.f32(), 0.9 + 0.1 * rng.f32()],
+            })
+            .collect();
+        for interp in [Interpolation::Tetrahedral, Interpolation::Trilinear] {
+            let mut expected = pixels.clone();
+            block::BlockKernel::new(&lut.cube, None, interp == Interpolation::Trilinear)
+                .run(&mut expected);
+            for (name, kernel) in &simd_kernels(&lut, interp) {
+                let mut got = pixels.clone();
+                kernel(&mut got);
+                for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
+                    for c in 0..3 {
+                        assert!(
+                            (g[c] - e[c]).abs() <= 1e-6,
+                            "{name} {interp:?}, pixel {i} {:?}: {g:?} vs {e:?}",
+                            pixels[i]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
     /// The AVX2 kernel sends the pixels before a 32-byte boundary through its padded path, so a
     /// slice starting anywhere must give each pixel the bits it gets in the whole image.
     #[test]
