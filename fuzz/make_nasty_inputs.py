@@ -42,6 +42,11 @@ def text_inputs():
     write("houdini-nasty-3d-256-tiny-body", "Version 3\nType 3D+1D\nFrom 0 1\nLength 256 131072\nLUT:\nPre {\n0\n1\n}\n3D {\n0 0 0\n}\n")
     write("houdini-nasty-length-overflows-usize", "Version 2\nType 3D\nFrom 0 1\nLength 18446744073709551616\nLUT:\n{\n0 0 0\n}\n")
     write("houdini-nasty-never-closes", "Version 2\nType 3D\nFrom 0 1\nLength 2\nLUT:\n{\n" + "0 0 0\n" * 8)
+    # Discreet 1D .lut (read through the Houdini target, which hands it on by content): the
+    # largest tables over a tiny body, a count past usize, half-float codes that are NaN.
+    write("houdini-nasty-discreet-4-tables-65535-tiny-body", "LUT: 4 65535\n0\n")
+    write("houdini-nasty-discreet-count-overflows-usize", "LUT: 3 18446744073709551616\n0\n")
+    write("houdini-nasty-discreet-half-nan", "LUT: 1 4 65536f\n" + "65535\n" * 4)
     # Truelight .cub: the largest width and input LUT over a tiny body, rows before any section.
     write("truelight-nasty-width-256-tiny-body", "# Truelight Cube v2.0\n# lutLength 131072\n# width 256 256 256\n# Cube\n0 0 0\n# end\n")
     write("truelight-nasty-width-overflows-usize", "# Truelight Cube v2.0\n# width 18446744073709551616 2 2\n# Cube\n0 0 0\n")

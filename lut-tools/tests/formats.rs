@@ -178,7 +178,13 @@ proptest! {
     #[test]
     fn damaged_files_error_and_never_panic(lut in lut_strategy(1.0), cut in 0.0f64..1.0, flip in any::<(usize, u8)>()) {
         for format in Format::ALL {
-            let Ok(bytes) = format.write(&lut, WriteOptions::default()) else { continue };
+            // Kiln does not write Discreet 1D LUTs: damage a hand-written one.
+            let bytes = if format == Format::Discreet {
+                discreet_sample().into_bytes()
+            } else {
+                let Ok(bytes) = format.write(&lut, WriteOptions::default()) else { continue };
+                bytes
+            };
             let truncated = &bytes[..(bytes.len() as f64 * cut) as usize];
             let _ = format.read(truncated, "cut");
             let mut flipped = bytes.clone();
@@ -194,6 +200,17 @@ proptest! {
             let _ = format.read(&bytes, "noise");
         }
     }
+}
+
+/// A Discreet 1D LUT: three 12-bit tables of 4096 entries.
+fn discreet_sample() -> String {
+    let mut text = "LUT: 3 4096\n".to_string();
+    for c in 0..3 {
+        for i in 0..4096 {
+            text += &format!("{}\n", (i * (c + 1) / 3).min(4095));
+        }
+    }
+    text
 }
 
 fn read_text(format: Format, text: &str) -> Result<Lut, String> {
@@ -431,7 +448,11 @@ fn sniffing_finds_every_format() {
         } else {
             &lut
         };
-        let bytes = format.write(lut, WriteOptions::default()).expect("write");
+        let bytes = if format == Format::Discreet {
+            discreet_sample().into_bytes()
+        } else {
+            format.write(lut, WriteOptions::default()).expect("write")
+        };
         // `.itx` is a subset of `.cube`'s grammar, and reads the same through it.
         let expected = if format == Format::Itx {
             Format::Cube
@@ -524,4 +545,26 @@ fn houdini_1d_luts_read_and_write_as_1d_luts() {
             "{body:?}: {err}"
         );
     }
+}
+
+#[test]
+fn a_lut_file_is_houdini_or_discreet_by_its_content() {
+    let houdini = Format::Houdini
+        .write(
+            &Lut::new(Cube::identity(2, [0.0; 3], [1.0; 3]).expect("identity")),
+            WriteOptions::default(),
+        )
+        .expect("write");
+    let discreet = discreet_sample().into_bytes();
+    assert_eq!(Format::Houdini.of_content(&houdini), Format::Houdini);
+    assert_eq!(Format::Houdini.of_content(&discreet), Format::Discreet);
+    let lut = Format::Houdini
+        .read(&discreet, "grade.lut")
+        .expect("read as Discreet");
+    let shaper = lut.as_one_dimensional().expect("a 1D LUT");
+    assert_eq!(shaper.data()[4095], [1365.0 / 4095.0, 2730.0 / 4095.0, 1.0]);
+    let err = Format::Discreet
+        .write(&lut, WriteOptions::default())
+        .expect_err("read only");
+    assert!(err.to_string().contains("does not write"), "{err}");
 }

@@ -9,8 +9,8 @@ with the same file, within 1e-6, for tetrahedral and trilinear interpolation:
   shaper, Cinespace .csp with and without a shaper, Sony .spi3d);
 - hand-written .csp files whose pre-LUTs exercise Cinespace's spline (sparse, non-uniform,
   overshooting, falling, identity and two-point pre-LUTs);
-- hand-written Nuke .vf (with and without a scale global_transform), 12-bit Pandora .mga and
-  Iridas .look files, formats OCIO reads but no tool here writes.
+- hand-written Nuke .vf (with and without a scale global_transform), 12-bit Pandora .mga,
+  Iridas .look and Discreet 1D .lut files, formats OCIO reads but no tool here writes.
 
 Tolerance: 1e-6 for every format, integer .3dl included. Both readers start from the same
 integers: OCIO infers the code range from the largest value in the file (12-bit codes for the
@@ -330,6 +330,28 @@ class ForeignLuts(RefCase):
                         f'  </shaders>\n  <mask/>\n  <LUT>\n    <size>"{n}"</size>\n    <data>"\n      {wrapped}"\n'
                         "    </data>\n  </LUT>\n</look>\n")
         self.compare(path)
+
+    def test_handwritten_discreet_1d(self):
+        """Discreet/Autodesk 1D .lut files (Flame), which share the .lut extension with Houdini's:
+        three 12-bit tables; the old header-less form (one table of 256); 10-bit in with 16-bit
+        out from the header; 10-bit in with 12-bit out from the file name (`10to12`); and half
+        float output (`65536f`)."""
+        def write(name, header, tables):
+            path = self.tmp / name
+            path.write_text(header + "".join(f"{int(v)}\n" for t in tables for v in t))
+            return path
+        # OCIO warns that a 1D LUT has no tetrahedral interpolation (it applies linear, as Kiln does).
+        level = ocio.GetLoggingLevel()
+        ocio.SetLoggingLevel(ocio.LOGGING_LEVEL_NONE)
+        self.addCleanup(ocio.SetLoggingLevel, level)
+        x = np.linspace(0, 1, 4096)
+        self.compare(write("three.lut", "LUT: 3 4096\n", [np.round(4095 * x ** p) for p in (0.45, 0.6, 1.2)]))
+        self.compare(write("old.lut", "", [np.round(255 * (1 - np.linspace(0, 1, 256)) ** 2)]))
+        x = np.linspace(0, 1, 1024)
+        self.compare(write("deep.lut", "LUT: 1 1024 65536\n", [np.round(65535 * x ** 0.7)]))
+        self.compare(write("lin10to12log.lut", "# Flame\nLUT: 1 1024\n", [np.round(4095 * x ** 0.5)]))
+        halves = np.frombuffer((0.25 + 1.5 * x ** 2).astype(np.float16).tobytes(), np.uint16)
+        self.compare(write("half.lut", "LUT: 1 1024 65536f\n", [halves]))
 
     def test_colour_spi3d(self):
         import colour

@@ -4,6 +4,7 @@
 pub mod clf;
 pub mod csp;
 pub mod cube;
+pub mod discreet;
 pub mod hald;
 pub mod houdini;
 pub mod look;
@@ -31,6 +32,7 @@ pub enum Format {
     Spi1d,
     ThreeDl,
     Houdini,
+    Discreet,
     Truelight,
     NukeVf,
     Pandora,
@@ -50,13 +52,14 @@ pub struct WriteOptions {
 }
 
 impl Format {
-    pub const ALL: [Format; 15] = [
+    pub const ALL: [Format; 16] = [
         Format::Cube,
         Format::Itx,
         Format::Spi3d,
         Format::Spi1d,
         Format::ThreeDl,
         Format::Houdini,
+        Format::Discreet,
         Format::Truelight,
         Format::NukeVf,
         Format::Pandora,
@@ -76,6 +79,7 @@ impl Format {
             Format::Spi1d => "spi1d",
             Format::ThreeDl => "3dl",
             Format::Houdini => "houdini",
+            Format::Discreet => "discreet",
             Format::Truelight => "truelight",
             Format::NukeVf => "vf",
             Format::Pandora => "pandora",
@@ -92,7 +96,7 @@ impl Format {
     pub fn extension(self) -> &'static str {
         match self {
             Format::Hald => "hald.png",
-            Format::Houdini => "lut",
+            Format::Houdini | Format::Discreet => "lut",
             Format::Truelight => "cub",
             Format::Pandora => "mga",
             other => other.name(),
@@ -106,6 +110,9 @@ impl Format {
             Format::Itx => "Iridas .itx: 0–1 domain only, no shaper",
             Format::Spi3d => "Imageworks .spi3d: 0–1 domain only",
             Format::Houdini => "Houdini .lut: 3D, or 3D+1D with one pre-curve",
+            Format::Discreet => {
+                "Discreet/Autodesk 1D .lut (Flame, Smoke): read only, 1D, integer or half codes"
+            }
             Format::Truelight => "Truelight .cub: 0–1 domain, optional input LUT",
             Format::NukeVf => "Nuke .vf vector field: a domain from 0, no shaper",
             Format::Pandora => "Pandora .mga/.m3d: 0–1 domain and values, integer codes",
@@ -172,10 +179,13 @@ impl Format {
     }
 
     /// The format of `bytes` that were named as this one: a square PNG is a Hald CLUT whatever
-    /// its name.
+    /// its name, and a `.lut` that does not start with `Version` is a Discreet 1D LUT.
     pub fn of_content(self, bytes: &[u8]) -> Format {
         match self {
             Format::Png if hald::is_square_png(bytes) => Format::Hald,
+            Format::Houdini if std::str::from_utf8(bytes).is_ok_and(discreet::looks_like) => {
+                Format::Discreet
+            }
             other => other,
         }
     }
@@ -206,6 +216,8 @@ impl Format {
             Some(Format::Spi1d)
         } else if head.starts_with("Version") && head.contains("LUT:") {
             Some(Format::Houdini)
+        } else if head.len() >= 4 && head[..4].eq_ignore_ascii_case("lut:") {
+            Some(Format::Discreet)
         } else if head.starts_with("CSPLUTV100") {
             Some(Format::Csp)
         } else if head.starts_with("<look") || (head.starts_with("<?xml") && head.contains("<look"))
@@ -242,7 +254,15 @@ impl Format {
             Format::Cube | Format::Itx => cube::read(text()?),
             Format::Spi3d => spi3d::read(text()?),
             Format::Spi1d => spi1d::read(text()?),
-            Format::Houdini => houdini::read(text()?),
+            // `.lut` is Houdini's extension and Discreet's: the content tells them apart.
+            Format::Houdini | Format::Discreet => {
+                let text = text()?;
+                if discreet::looks_like(text) {
+                    discreet::read(text, source)
+                } else {
+                    houdini::read(text)
+                }
+            }
             Format::Truelight => truelight::read(text()?),
             Format::NukeVf => vf::read(text()?),
             Format::Pandora => pandora::read(text()?),
@@ -264,6 +284,11 @@ impl Format {
             Format::Spi3d => spi3d::write(lut)?.into_bytes(),
             Format::Spi1d => spi1d::write(lut)?.into_bytes(),
             Format::Houdini => houdini::write(lut)?.into_bytes(),
+            Format::Discreet => {
+                return Err(Error::Unsupported(
+                    "Kiln reads Discreet 1D .lut files but does not write them (nor does OpenColorIO); write Houdini .lut, .spi1d or .cube instead".into(),
+                ))
+            }
             Format::Truelight => truelight::write(lut)?.into_bytes(),
             Format::NukeVf => vf::write(lut)?.into_bytes(),
             Format::Pandora => pandora::write(lut)?.into_bytes(),
