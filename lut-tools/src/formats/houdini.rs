@@ -161,55 +161,32 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
     let bytes_left = bytes_after(text, length_text);
     guard_entries(n * n * n, 6, bytes_left, length_line, "Length")?;
     guard_entries(pre_len, 2, bytes_left, length_line, "Length")?;
-    let mut section =
-        |name: &str, count: usize, parse: &mut dyn FnMut(&str, usize) -> Result<(), ParseError>| {
-            let (line, open) = lines.next().ok_or_else(|| {
-                ParseError::at(last, format!("the file ends before the {name} section"))
-            })?;
-            if !(open == "{" || open.split_ascii_whitespace().collect::<Vec<_>>() == [name, "{"]) {
-                return Err(ParseError::at(
-                    line,
-                    format!("expected `{name} {{`, found `{open}`"),
-                ));
-            }
-            last = line;
-            for seen in 0..=count {
-                let (line, content) = lines.next().ok_or_else(|| {
-                    ParseError::invalid_at(
-                        last,
-                        if seen == count {
-                            format!("the file ends before the {name} section's closing `}}`")
-                        } else {
-                            format!("the file ends after {seen} of the {name} section's {count} entries")
-                        },
-                    )
-                })?;
-                last = line;
-                if content == "}" {
-                    if seen < count {
-                        return Err(ParseError::invalid_at(line, format!("the {name} section holds {seen} entries, `Length` declares {count}")));
-                    }
-                    return Ok(());
-                }
-                if seen == count {
-                    return Err(ParseError::invalid_at(line, format!("the {name} section holds more than the {count} entries `Length` declares")));
-                }
-                parse(content, line)?;
-            }
-            Ok(())
-        };
     let mut pre: Vec<Rgb> = Vec::with_capacity(pre_len);
     if with_pre {
-        section("Pre", pre_len, &mut |content, line| {
-            pre.push([parse_floats::<1>(content, line, "1D entry")?[0]; 3]);
-            Ok(())
-        })?;
+        read_section(
+            &mut lines,
+            &mut last,
+            &["Pre"],
+            true,
+            pre_len,
+            &mut |content, line| {
+                pre.push([parse_floats::<1>(content, line, "1D entry")?[0]; 3]);
+                Ok(())
+            },
+        )?;
     }
     let mut data: Vec<Rgb> = Vec::with_capacity(n * n * n);
-    section("3D", n * n * n, &mut |content, line| {
-        data.push(parse_floats::<3>(content, line, "3D entry")?);
-        Ok(())
-    })?;
+    read_section(
+        &mut lines,
+        &mut last,
+        &["3D"],
+        true,
+        n * n * n,
+        &mut |content, line| {
+            data.push(parse_floats::<3>(content, line, "3D entry")?);
+            Ok(())
+        },
+    )?;
     if let Some((line, content)) = lines.next() {
         return Err(ParseError::at(
             line,
@@ -226,6 +203,62 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             Cube::new(n, [lo; 3], [hi; 3], data).map_err(refuse)?,
         ))
     }
+}
+
+/// Reads one `NAME { … }` section of exactly `count` entries, handing each entry line to
+/// `parse`; `names` are the names it may have (the first one in messages), and `bare` lets a
+/// lone `{` open it too. `last` follows the last line read, for errors at the end of the file.
+fn read_section<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+    last: &mut usize,
+    names: &[&str],
+    bare: bool,
+    count: usize,
+    parse: &mut dyn FnMut(&str, usize) -> Result<(), ParseError>,
+) -> Result<(), ParseError> {
+    let name = names[0];
+    let (line, open) = lines
+        .next()
+        .ok_or_else(|| ParseError::at(*last, format!("the file ends before the {name} section")))?;
+    let tokens: Vec<&str> = open.split_ascii_whitespace().collect();
+    let named = matches!(tokens[..], [n, "{"] if names.contains(&n));
+    if !(named || bare && open == "{") {
+        return Err(ParseError::at(
+            line,
+            format!("expected `{name} {{`, found `{open}`"),
+        ));
+    }
+    *last = line;
+    for seen in 0..=count {
+        let (line, content) = lines.next().ok_or_else(|| {
+            ParseError::invalid_at(
+                *last,
+                if seen == count {
+                    format!("the file ends before the {name} section's closing `}}`")
+                } else {
+                    format!("the file ends after {seen} of the {name} section's {count} entries")
+                },
+            )
+        })?;
+        *last = line;
+        if content == "}" {
+            if seen < count {
+                return Err(ParseError::invalid_at(
+                    line,
+                    format!("the {name} section holds {seen} entries, `Length` declares {count}"),
+                ));
+            }
+            return Ok(());
+        }
+        if seen == count {
+            return Err(ParseError::invalid_at(
+                line,
+                format!("the {name} section holds more than the {count} entries `Length` declares"),
+            ));
+        }
+        parse(content, line)?;
+    }
+    Ok(())
 }
 
 /// The kinds of Houdini LUT (`Type`).
@@ -276,54 +309,11 @@ fn read_curves<'a>(
     let mut last = length_line;
     let mut curves: Vec<Vec<f32>> = Vec::with_capacity(sections.len());
     for names in sections {
-        let (line, open) = lines.next().ok_or_else(|| {
-            ParseError::at(
-                last,
-                format!("the file ends before the {} section", names[0]),
-            )
-        })?;
-        let tokens: Vec<&str> = open.split_ascii_whitespace().collect();
-        if !matches!(tokens[..], [name, "{"] if names.iter().any(|n| n.eq_ignore_ascii_case(name)))
-        {
-            return Err(ParseError::at(
-                line,
-                format!("expected `{} {{`, found `{open}`", names[0]),
-            ));
-        }
-        last = line;
         let mut curve = Vec::with_capacity(m);
-        loop {
-            let (line, content) = lines.next().ok_or_else(|| {
-                ParseError::invalid_at(
-                    last,
-                    format!("the file ends inside the {} section", names[0]),
-                )
-            })?;
-            last = line;
-            if content == "}" {
-                break;
-            }
-            if curve.len() == m {
-                return Err(ParseError::invalid_at(
-                    line,
-                    format!(
-                        "the {} section holds more than the {m} entries `Length` declares",
-                        names[0]
-                    ),
-                ));
-            }
+        read_section(lines, &mut last, names, false, m, &mut |content, line| {
             curve.push(parse_floats::<1>(content, line, "1D entry")?[0]);
-        }
-        if curve.len() < m {
-            return Err(ParseError::invalid_at(
-                last,
-                format!(
-                    "the {} section holds {} entries, `Length` declares {m}",
-                    names[0],
-                    curve.len()
-                ),
-            ));
-        }
+            Ok(())
+        })?;
         curves.push(curve);
     }
     if let Some((line, content)) = lines.next() {
