@@ -4,13 +4,9 @@
 
 use roxmltree::{Document, Node};
 
-use super::text::push_f32;
+use super::text::{line_of, push_f32};
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
-
-fn line_of(doc: &Document, node: Node) -> usize {
-    doc.text_pos_at(node.range().start).row as usize
-}
 
 fn bit_depth_scale(depth: &str, line: usize) -> Result<f64, ParseError> {
     Ok(match depth {

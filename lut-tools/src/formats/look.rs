@@ -16,14 +16,12 @@
 //! A look with a non-empty `<mask>` (a grade confined to part of the frame) is refused, as
 //! OpenColorIO refuses it: no LUT can hold it.
 
-use roxmltree::{Document, Node};
+use roxmltree::Document;
+
+use super::text::line_of;
 
 use crate::error::{ParseError, Result};
 use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
-
-fn line_of(doc: &Document, node: Node) -> usize {
-    doc.text_pos_at(node.range().start).row as usize
-}
 
 pub fn read(text: &str) -> Result<Lut, ParseError> {
     let doc = Document::parse(text)

@@ -12,7 +12,7 @@ pub mod pandora;
 pub mod spi1d;
 pub mod spi3d;
 pub mod strip;
-mod text;
+pub(crate) mod text;
 pub mod threedl;
 pub mod truelight;
 pub mod vf;

@@ -4,6 +4,11 @@
 use crate::error::ParseError;
 use crate::lut::Rgb;
 
+/// The 1-based line an XML element starts on (CLF, CDL and `.look` errors name it).
+pub fn line_of(doc: &roxmltree::Document, node: roxmltree::Node) -> usize {
+    doc.text_pos_at(node.range().start).row as usize
+}
+
 /// Non-empty lines with their 1-based numbers, trimmed. `#` starts a comment line.
 pub fn content_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
     text.lines()

@@ -18,19 +18,24 @@
 //! ignores them.
 
 use super::text::{
-    bytes_after, guard_entries, parse_cube_size, parse_f32, push_f32, push_triple, read_triples,
+    bytes_after, content_lines, guard_entries, parse_cube_size, parse_f32, push_f32, push_triple,
+    read_triples,
 };
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut};
 
 pub fn read(text: &str) -> Result<Lut, ParseError> {
-    let mut lines = content_lines_with_magic(text);
-    match lines.next() {
-        Some((_, first)) if first.to_ascii_lowercase().starts_with("#inventor") => {}
-        Some((line, first)) => {
+    let first = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .find(|(_, l)| !l.is_empty());
+    match first {
+        Some((_, l)) if l.to_ascii_lowercase().starts_with("#inventor") => {}
+        Some((line, l)) => {
             return Err(ParseError::at(
                 line,
-                format!("expected `#Inventor V2.1 ascii`, found `{first}`"),
+                format!("expected `#Inventor V2.1 ascii`, found `{l}`"),
             ))
         }
         None => {
@@ -39,7 +44,8 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             ))
         }
     }
-    let mut lines = lines.filter(|(_, l)| !l.starts_with('#'));
+    // The magic line is a `#` comment too, so `content_lines` skips it with the others.
+    let mut lines = content_lines(text);
     let (mut size, mut scale) = (None, None);
     let (data_line, data_text) = loop {
         let Some((line, content)) = lines.next() else {
@@ -92,15 +98,6 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
     let cube =
         Cube::new(n, [0.0; 3], domain_max, data).map_err(|e| ParseError::refused_at(last, e))?;
     Ok(Lut::new(cube))
-}
-
-/// Numbered, trimmed, non-empty lines, the magic comment included (`#` lines are the
-/// caller's to skip).
-fn content_lines_with_magic(text: &str) -> impl Iterator<Item = (usize, &str)> {
-    text.lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty())
 }
 
 /// The diagonal of a scale-only `global_transform` (sixteen numbers, row-major).

@@ -11,10 +11,7 @@ use roxmltree::{Document, Node};
 use super::{Domain, Input, LatticeSpacing, Op, Output, Recipe};
 use crate::error::{ParseError, Result};
 use crate::formats::clf::check_depth;
-
-fn line_of(doc: &Document, node: Node) -> usize {
-    doc.text_pos_at(node.range().start).row as usize
-}
+use crate::formats::text::line_of;
 
 /// The element's three (or, for `Saturation`, one) numbers, each passing `ok` (the rule in
 /// words: `rule`).
