@@ -130,9 +130,14 @@ pub fn read(text: &str, source: &str) -> Result<Lut, ParseError> {
             format!("{length} entries per table: expected 2..65536"),
         ));
     }
-    let (codes, half) = depth
-        .or_else(|| depth_from_name(source))
-        .unwrap_or((length, false));
+    let named = depth.or_else(|| depth_from_name(source));
+    if named.is_none() && ![256, 1024, 4096].contains(&length) {
+        return Err(ParseError::invalid_at(
+            head_line,
+            format!("{length} entries a table and no output depth: name it as the header's third value (`LUT: {tables} {length} 4096`)"),
+        ));
+    }
+    let (codes, half) = named.unwrap_or((length, false));
     let scale = output_scale(codes, half, head_line)?;
     // Shortest line: `0\n` per entry. `head` lies in `text` (a trimmed line of it).
     let rest = text.len() - (head.as_ptr() as usize - text.as_ptr() as usize);
@@ -258,6 +263,7 @@ mod tests {
             ("LUT: 2 4\n".to_string() + &body, "1, 3 or 4"),
             ("LUT: 1 65536\n0\n".to_string(), "half-float input"),
             ("LUT: 1 4 512\n".to_string() + &body, "output depth `512`"),
+            ("LUT: 1 4\n".to_string() + &body, "no output depth"),
             ("LUT: 1 4096 4096\n0\n".to_string(), "do not fit"),
             (
                 "LUT: 1 4 4096\n0\n1\n\n\n\n\n".to_string(),
