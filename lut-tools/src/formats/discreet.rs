@@ -17,7 +17,7 @@
 //! entries are indexed by the bits of a half-float input, which an evenly spaced 1D LUT cannot
 //! hold, so they are refused; Kiln does not write this format.
 
-use super::text::content_lines;
+use super::text::{bytes_after, content_lines, guard_entries};
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Lut, Shaper};
 
@@ -139,14 +139,15 @@ pub fn read(text: &str, source: &str) -> Result<Lut, ParseError> {
     }
     let (codes, half) = named.unwrap_or((length, false));
     let scale = output_scale(codes, half, head_line)?;
-    // Shortest line: `0\n` per entry. `head` lies in `text` (a trimmed line of it).
-    let rest = text.len() - (head.as_ptr() as usize - text.as_ptr() as usize);
-    if tables.saturating_mul(length).saturating_mul(2) > rest + 1 {
-        return Err(ParseError::invalid_at(
-            head_line,
-            format!("{tables} tables of {length} entries do not fit in the {rest} bytes left"),
-        ));
-    }
+    // Shortest line: `0\n` per entry. In the header-less form `head` is the first entry, which
+    // the guard's one byte of slack covers.
+    guard_entries(
+        tables.saturating_mul(length),
+        2,
+        bytes_after(text, head),
+        head_line,
+        "the header",
+    )?;
     let mut columns: Vec<Vec<f32>> = Vec::with_capacity(tables);
     let mut last = head_line;
     for table in 0..tables {
@@ -264,7 +265,7 @@ mod tests {
             ("LUT: 1 65536\n0\n".to_string(), "half-float input"),
             ("LUT: 1 4 512\n".to_string() + &body, "output depth `512`"),
             ("LUT: 1 4\n".to_string() + &body, "no output depth"),
-            ("LUT: 1 4096 4096\n0\n".to_string(), "do not fit"),
+            ("LUT: 1 4096 4096\n0\n".to_string(), "bytes follow"),
             (
                 "LUT: 1 4 4096\n0\n1\n\n\n\n\n".to_string(),
                 "ends after 2 of its 4",
