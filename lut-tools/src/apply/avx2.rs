@@ -2,14 +2,19 @@
 //! chosen at run time by [`Avx2Lut::new`]).
 //!
 //! Per block of pixels:
-//! - Pass 1 splits eight interleaved pixels into red, green and blue vectors with two blends and
-//!   a permute each, then computes the cell, the tetrahedron's corners (Kasson, Nin & Plouffe
+//! - Pass 1 loads eight interleaved pixels as pixels 0–3 in the low 128-bit lanes and 4–7 in the
+//!   high ones, splits them into red, green and blue vectors with two blends and an in-lane
+//!   permute each, then computes the cell, the tetrahedron's corners (Kasson, Nin & Plouffe
 //!   1995: step the axis with the largest fraction first) and its four weights in vector
 //!   registers, and stores the corners and the weights (transposed to four per pixel) to an
 //!   aligned array. The cell stays in floats (a floor, and the red and green part of the entry
 //!   index from a multiply and an FMA, exact below 2^24), and the median fraction comes from the
 //!   same two blends that pick the second step: fewer instructions than integer multiplies and
-//!   a min/max network, for the same bits.
+//!   a min/max network, for the same bits. Pass 1 waits on its own latency (its ops for one group
+//!   fill the scheduler), so its chain is kept short: in-lane permutes instead of lane-crossing
+//!   ones, no subtraction of a domain minimum of 0, and the clamp to the last cell taken beside
+//!   the clamp to the domain rather than after the floor (together +5–8% for the whole apply on a
+//!   Zen 3, the same bits).
 //! - Pass 2 takes two pixels a step, each in one 128-bit lane: four table entries per pixel, the
 //!   weights spread over each lane by four in-lane permutes, one multiply and three FMAs. Then
 //!   eight pixels at a time go back as three interleaved vectors. Against one pixel a step on
@@ -129,19 +134,13 @@ impl Avx2Lut {
         let last = _mm256_set1_ps((self.cube.size - 1) as f32);
         let top = _mm256_set1_ps((n - 2) as f32);
         let min = self.cube.min.map(|m| _mm256_set1_ps(m));
+        let zero_min = self.cube.min == [0.0; 3];
         let scale = self.cube.scale.map(|s| _mm256_set1_ps(s));
         let stride = [1, n, n * n].map(|s| _mm256_set1_epi32(s * ENTRY as i32));
         let stride_ps = stride.map(|s| _mm256_castsi256_ps(s));
         let stride_f = [1, n].map(|s| _mm256_set1_ps((s * ENTRY as i32) as f32));
         let axis = [1, self.cube.size, self.cube.size * self.cube.size].map(|s| s * ENTRY);
         let diagonal = axis[0] + axis[1] + axis[2];
-        // Deinterleave: after the blends, lane k holds channel c of some pixel; these permutes
-        // put pixels back in order.
-        let order = [
-            _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5),
-            _mm256_setr_epi32(1, 4, 7, 2, 5, 0, 3, 6),
-            _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7),
-        ];
         // The shaper as `BlockKernel::shape` evaluates it: clamp the node coordinate to the
         // table (NaN to 0: `max` returns its second operand), then node + f·step, unfused.
         let shape = |x: __m256, ch: usize| {
@@ -198,33 +197,44 @@ impl Avx2Lut {
                 #[allow(unsafe_code)]
                 let (a, b, c) = unsafe {
                     let p = flat.as_ptr();
-                    (
-                        _mm256_loadu_ps(p),
-                        _mm256_loadu_ps(p.add(8)),
-                        _mm256_loadu_ps(p.add(16)),
-                    )
+                    let pair = |lo: usize| {
+                        _mm256_insertf128_ps::<1>(
+                            _mm256_castps128_ps256(_mm_loadu_ps(p.add(lo))),
+                            _mm_loadu_ps(p.add(lo + 12)),
+                        )
+                    };
+                    (pair(0), pair(4), pair(8))
                 };
-                let red = _mm256_permutevar8x32_ps(
-                    _mm256_blend_ps::<0b0010_0100>(_mm256_blend_ps::<0b1001_0010>(a, b), c),
-                    order[0],
-                );
-                let green = _mm256_permutevar8x32_ps(
-                    _mm256_blend_ps::<0b0100_1001>(_mm256_blend_ps::<0b0010_0100>(a, b), c),
-                    order[1],
-                );
-                let blue = _mm256_permutevar8x32_ps(
-                    _mm256_blend_ps::<0b1001_0010>(_mm256_blend_ps::<0b0100_1001>(a, b), c),
-                    order[2],
-                );
+                // Per lane: a = [r0 g0 b0 r1], b = [g1 b1 r2 g2], c = [b2 r3 g3 b3] (pixels 4–7
+                // likewise in the high lane).
+                let red = _mm256_permute_ps::<0b01_10_11_00>(_mm256_blend_ps::<0b0010_0010>(
+                    _mm256_blend_ps::<0b0100_0100>(a, b),
+                    c,
+                ));
+                let green = _mm256_permute_ps::<0b10_11_00_01>(_mm256_blend_ps::<0b0100_0100>(
+                    _mm256_blend_ps::<0b1001_1001>(a, b),
+                    c,
+                ));
+                let blue = _mm256_permute_ps::<0b11_00_01_10>(_mm256_blend_ps::<0b1001_1001>(
+                    _mm256_blend_ps::<0b0010_0010>(a, b),
+                    c,
+                ));
                 // Cell and fraction, in floats: the cell is a whole number, so `v - whole` is
                 // exact, the portable kernel's bits. `max(v, 0)`
                 // returns 0 for NaN (the second operand), so NaN goes to the domain minimum, as
                 // in the portable kernel.
+                // `min(v, top)` before the floor is `min(floor(v), top)` for v >= 0.
                 let cell = |x: __m256, ch: usize| {
-                    let v = _mm256_mul_ps(_mm256_sub_ps(x, min[ch]), scale[ch]);
-                    let v = _mm256_min_ps(_mm256_max_ps(v, _mm256_setzero_ps()), last);
-                    let whole = _mm256_min_ps(_mm256_floor_ps(v), top);
-                    (whole, _mm256_sub_ps(v, whole))
+                    // `x - 0` is `x` to the bit (and -0 goes to 0 at the `max`).
+                    let x = if zero_min {
+                        x
+                    } else {
+                        _mm256_sub_ps(x, min[ch])
+                    };
+                    let v = _mm256_mul_ps(x, scale[ch]);
+                    let v = _mm256_max_ps(v, _mm256_setzero_ps());
+                    let whole = _mm256_floor_ps(_mm256_min_ps(v, top));
+                    (whole, _mm256_sub_ps(_mm256_min_ps(v, last), whole))
                 };
                 let (wr, fr) = cell(shape(red, 0), 0);
                 let (wg, fg) = cell(shape(green, 1), 1);
