@@ -301,11 +301,15 @@ impl Avx2Lut {
                     stride_ps[0],
                     red_mid,
                 );
-                let mid = _mm256_blendv_ps(_mm256_blendv_ps(fg, fb, blue_mid), fr, red_mid);
-                let hi = _mm256_max_ps(_mm256_max_ps(fr, fg), fb);
-                let lo = _mm256_min_ps(_mm256_min_ps(fr, fg), fb);
+                let (max_rg, min_rg) = (_mm256_max_ps(fr, fg), _mm256_min_ps(fr, fg));
+                let hi = _mm256_max_ps(max_rg, fb);
+                let lo = _mm256_min_ps(min_rg, fb);
+                let mid = _mm256_max_ps(min_rg, _mm256_min_ps(max_rg, fb));
                 let c1 = _mm256_add_epi32(base, _mm256_castps_si256(first));
-                let c2 = _mm256_add_epi32(c1, _mm256_castps_si256(second));
+                let c2 = _mm256_add_epi32(
+                    base,
+                    _mm256_add_epi32(_mm256_castps_si256(first), _mm256_castps_si256(second)),
+                );
                 store_i(&mut staged.corner[1], c1);
                 store_i(&mut staged.corner[2], c2);
                 store_weights(
