@@ -95,13 +95,16 @@ impl Avx2Lut {
         let (lead, rest) = pixels.split_at_mut(lead);
         self.run_short(lead);
         let mut groups = rest.chunks_exact_mut(8);
+        // Blocks of 64 pixels for tables that fit L2 and of 1024 for larger ones: on a Zen 3
+        // (512 KB L2), 64 against 128 gained 1–6% tetrahedral and 3–8% trilinear at 17³–33³,
+        // and lost 1–2% at 5³; past L2, long blocks keep more misses in flight.
         // SAFETY: `new` returned `Some`, so the CPU has AVX2 and FMA.
         #[allow(unsafe_code)]
         unsafe {
             match (self.cube.fits_l2(), self.trilinear) {
-                (true, false) => self.run_blocks::<16, false>(groups.by_ref()),
+                (true, false) => self.run_blocks::<8, false>(groups.by_ref()),
                 (false, false) => self.run_blocks::<128, false>(groups.by_ref()),
-                (true, true) => self.run_blocks::<16, true>(groups.by_ref()),
+                (true, true) => self.run_blocks::<8, true>(groups.by_ref()),
                 (false, true) => self.run_blocks::<128, true>(groups.by_ref()),
             }
         }
