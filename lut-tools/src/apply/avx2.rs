@@ -44,7 +44,7 @@
 use std::arch::x86_64::*;
 
 use super::block::ShaperTable;
-use super::simd::{run_padded, PaddedCube, ENTRY};
+use super::simd::{self, run_padded, Layout, PaddedCube};
 use crate::lut::{Cube, Rgb, Shaper};
 
 /// Pass 1's output for one group of eight pixels. Aligned so that none of its 32-byte stores
@@ -80,7 +80,14 @@ impl Avx2Lut {
         Some(Self {
             trilinear,
             shaper: shaper.map(ShaperTable::new),
-            cube: PaddedCube::new(cube),
+            cube: PaddedCube::new(
+                cube,
+                if simd::fits_l2(cube.size()) {
+                    Layout::Packed
+                } else {
+                    Layout::Lines
+                },
+            ),
         })
     }
 
@@ -101,11 +108,11 @@ impl Avx2Lut {
         // SAFETY: `new` returned `Some`, so the CPU has AVX2 and FMA.
         #[allow(unsafe_code)]
         unsafe {
-            match (self.cube.fits_l2(), self.trilinear) {
-                (true, false) => self.run_blocks::<8, false>(groups.by_ref()),
-                (false, false) => self.run_blocks::<128, false>(groups.by_ref()),
-                (true, true) => self.run_blocks::<8, true>(groups.by_ref()),
-                (false, true) => self.run_blocks::<128, true>(groups.by_ref()),
+            match (self.cube.layout, self.trilinear) {
+                (Layout::Packed, false) => self.run_blocks::<8, false, false>(groups.by_ref()),
+                (Layout::Lines, false) => self.run_blocks::<128, false, true>(groups.by_ref()),
+                (Layout::Packed, true) => self.run_blocks::<8, true, false>(groups.by_ref()),
+                (Layout::Lines, true) => self.run_blocks::<128, true, true>(groups.by_ref()),
             }
         }
         self.run_short(groups.into_remainder());
@@ -117,19 +124,21 @@ impl Avx2Lut {
             // SAFETY: as in `run`.
             #[allow(unsafe_code)]
             unsafe {
-                if self.trilinear {
-                    self.run_blocks::<1, true>(std::iter::once(group))
-                } else {
-                    self.run_blocks::<1, false>(std::iter::once(group))
+                let group = std::iter::once(group);
+                match (self.cube.layout, self.trilinear) {
+                    (Layout::Packed, false) => self.run_blocks::<1, false, false>(group),
+                    (Layout::Lines, false) => self.run_blocks::<1, false, true>(group),
+                    (Layout::Packed, true) => self.run_blocks::<1, true, false>(group),
+                    (Layout::Lines, true) => self.run_blocks::<1, true, true>(group),
                 }
             }
         });
     }
 
     /// Runs every group of exactly eight pixels, `G` groups per block, tetrahedral or
-    /// (`TRILINEAR`) trilinear.
+    /// (`TRILINEAR`) trilinear, on a table in `Layout::Lines` (`LINES`) or `Layout::Packed`.
     #[target_feature(enable = "avx2,fma")]
-    fn run_blocks<'a, const G: usize, const TRILINEAR: bool>(
+    fn run_blocks<'a, const G: usize, const TRILINEAR: bool, const LINES: bool>(
         &self,
         groups: impl Iterator<Item = &'a mut [Rgb]>,
     ) {
@@ -139,11 +148,12 @@ impl Avx2Lut {
         let min = self.cube.min.map(|m| _mm256_set1_ps(m));
         let zero_min = self.cube.min == [0.0; 3];
         let scale = self.cube.scale.map(|s| _mm256_set1_ps(s));
-        let stride = [1, n, n * n].map(|s| _mm256_set1_epi32(s * ENTRY as i32));
-        let stride_ps = stride.map(|s| _mm256_castsi256_ps(s));
-        let stride_f = [1, n].map(|s| _mm256_set1_ps((s * ENTRY as i32) as f32));
-        let axis = [1, self.cube.size, self.cube.size * self.cube.size].map(|s| s * ENTRY);
+        debug_assert_eq!(self.cube.layout == Layout::Lines, LINES);
+        let axis = self.cube.step;
         let diagonal = axis[0] + axis[1] + axis[2];
+        let stride = axis.map(|s| _mm256_set1_epi32(s as i32));
+        let stride_ps = stride.map(|s| _mm256_castsi256_ps(s));
+        let stride_f = [axis[0], axis[1]].map(|s| _mm256_set1_ps(s as f32));
         // The shaper as `BlockKernel::shape` evaluates it: clamp the node coordinate to the
         // table (NaN to 0: `max` returns its second operand), then node + f·step, unfused.
         let shape = |x: __m256, ch: usize| {
@@ -242,14 +252,18 @@ impl Avx2Lut {
                 let (wr, fr) = cell(shape(red, 0), 0);
                 let (wg, fg) = cell(shape(green, 1), 1);
                 let (wb, fb) = cell(shape(blue, 2), 2);
-                // Red and green in floats (at most 3·254·257 < 2^24 for the largest cube), blue in
-                // integers: its part reaches 3·254·256², past what a float holds exactly.
+                // Red and green in floats (at most 16·64·254 + 3·254 + 4·63 < 2^24 for the
+                // largest cube), blue in integers: its part reaches 254·16·64·256, past what a
+                // float holds exactly. Lines: 3r + 4·⌊r/4⌋ (`r/4` is exact).
+                let red = _mm256_mul_ps(wr, stride_f[0]);
+                let red = if LINES {
+                    let line = _mm256_floor_ps(_mm256_mul_ps(wr, _mm256_set1_ps(0.25)));
+                    _mm256_fmadd_ps(line, _mm256_set1_ps(4.0), red)
+                } else {
+                    red
+                };
                 let base = _mm256_add_epi32(
-                    _mm256_cvttps_epi32(_mm256_fmadd_ps(
-                        wg,
-                        stride_f[1],
-                        _mm256_mul_ps(wr, stride_f[0]),
-                    )),
+                    _mm256_cvttps_epi32(_mm256_fmadd_ps(wg, stride_f[1], red)),
                     _mm256_mullo_epi32(_mm256_cvttps_epi32(wb), stride[2]),
                 );
                 let store_i = |dst: &mut [i32; 8], v: __m256i| {
@@ -327,18 +341,18 @@ impl Avx2Lut {
             }
             // Pass 2, two pixels a step, each in its own 128-bit lane: four table entries per
             // pixel, blended with one multiply and three FMAs in the portable kernel's order.
-            let t = self.cube.table.as_ptr();
+            let t = self.cube.table();
             for (group, staged) in block.iter_mut().zip(&staged) {
                 let flat = group.as_flattened_mut();
                 let [corner0, corner1, corner2] = &staged.corner;
                 let mut out = [_mm256_setzero_ps(); 4];
                 for (k, o) in out.iter_mut().enumerate() {
                     let (a, b) = (k, k + 4);
-                    // SAFETY: every cell coordinate was clamped to 0..=N-2 above, so
-                    // c0 <= 3·(N-2)(1+N+N²) and c0 + diagonal <= 3·(N³-1): each 4-lane load
-                    // starts at an entry and ends at most one float past the last one, which
-                    // is the padding. `staged.weight[2 * k..]` starts with the pair's two
-                    // records (eight floats, 32-byte aligned).
+                    // SAFETY: every cell coordinate was clamped to 0..=N-2 above, so c0 is a
+                    // cell's base offset and every corner is c0 plus distinct steps: an entry,
+                    // from which a 4-lane load stays in the table (`PaddedCube`).
+                    // `staged.weight[2 * k..]` starts with the pair's two records (eight
+                    // floats, 32-byte aligned).
                     #[allow(unsafe_code)]
                     unsafe {
                         let entries = |c: [usize; 2]| {

@@ -21,7 +21,7 @@
 use std::arch::x86_64::*;
 
 use super::block::ShaperTable;
-use super::simd::{run_padded, PaddedCube, ENTRY};
+use super::simd::{run_padded, Layout, PaddedCube, ENTRY};
 use crate::lut::{Cube, Rgb, Shaper};
 
 /// Pixels per step.
@@ -67,7 +67,7 @@ impl Avx512Lut {
         Some(Self {
             trilinear,
             shaper: shaper.map(ShaperTable::new),
-            cube: PaddedCube::new(cube),
+            cube: PaddedCube::new(cube, Layout::Packed),
         })
     }
 
@@ -250,7 +250,7 @@ impl Avx512Lut {
                 store_f(&mut weight[2], _mm512_sub_ps(mid, lo));
                 store_f(&mut weight[3], lo);
             }
-            let t = self.cube.table.as_ptr();
+            let t = self.cube.table();
             for (g, group) in block.iter_mut().enumerate() {
                 let flat = group.as_flattened_mut();
                 for quad in 0..LANES / 4 {

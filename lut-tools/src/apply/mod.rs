@@ -247,7 +247,14 @@ mod tests {
     #[test]
     fn every_kernel_agrees_with_the_portable_one() {
         let mut rng = fastrand::Rng::with_seed(5);
-        for (size, with_shaper, len) in [(2, false, 7), (17, true, 1001), (33, false, 4099)] {
+        // 47 and 65: tables past L2, which the AVX2 kernel lays out in lines (`simd::Layout`).
+        for (size, with_shaper, len) in [
+            (2, false, 7),
+            (17, true, 1001),
+            (33, false, 4099),
+            (47, true, 4099),
+            (65, false, 2003),
+        ] {
             let data: Vec<Rgb> = (0..size * size * size)
                 .map(|_| [rng.f32(), rng.f32() * 4.0 - 1.0, rng.f32()])
                 .collect();
