@@ -28,11 +28,15 @@
 //!
 //! Gathers are not used: on CPUs with the Gather Data Sampling mitigation they are microcoded
 //! and slower than separate loads, and on a Zen 3, which has none, a kernel that gathered the
-//! entries channel by channel still ran at half this one's speed with the table in L1. The
-//! table holds three floats per entry (a 65³ cube is 3.3 MB instead of 4.4 MB, so more of it
-//! stays in L2); a 4-lane load of the last entry reads one padding float. On a Zen 3, 16-byte
-//! entries, five entries to a cache line so that none straddles two, or 2×2 red-green bricks of
-//! 16-byte entries, one to a line (a fifth fewer lines per pixel), ran no faster.
+//! entries channel by channel still ran at half this one's speed with the table in L1.
+//!
+//! The table holds three floats per entry, in rows of 64-byte lines that hold five red entries
+//! each and overlap by one (`Layout::Lines`), so that a cell's two red corners always share a
+//! line: about 3.0 distinct lines a pixel instead of 3.6, for a third more table. On a Zen 3,
+//! against the same entries packed one after another: tetrahedral +1–3% at 3³–9³, +5–12% at
+//! 13³–65³; trilinear ±1% at 9³, +1–8% at 17³–65³. Earlier tries on packed tables ran no
+//! faster: 16-byte entries, five entries to a line without the overlap (whose red step varies
+//! per pixel), and 2×2 red-green bricks of 16-byte entries, one to a line.
 //!
 //! The passes stay apart on purpose: pass 2's cache misses bound large cubes, and staging the
 //! next block between its lookups (software pipelining) left fewer of them in flight, 25–48%
@@ -44,7 +48,7 @@
 use std::arch::x86_64::*;
 
 use super::block::ShaperTable;
-use super::simd::{self, run_padded, Layout, PaddedCube};
+use super::simd::{run_padded, Layout, PaddedCube};
 use crate::lut::{Cube, Rgb, Shaper};
 
 /// Pass 1's output for one group of eight pixels. Aligned so that none of its 32-byte stores
@@ -80,14 +84,7 @@ impl Avx2Lut {
         Some(Self {
             trilinear,
             shaper: shaper.map(ShaperTable::new),
-            cube: PaddedCube::new(
-                cube,
-                if simd::fits_l2(cube.size()) {
-                    Layout::Packed
-                } else {
-                    Layout::Lines
-                },
-            ),
+            cube: PaddedCube::new(cube, Layout::Lines),
         })
     }
 
@@ -108,11 +105,11 @@ impl Avx2Lut {
         // SAFETY: `new` returned `Some`, so the CPU has AVX2 and FMA.
         #[allow(unsafe_code)]
         unsafe {
-            match (self.cube.layout, self.trilinear) {
-                (Layout::Packed, false) => self.run_blocks::<8, false, false>(groups.by_ref()),
-                (Layout::Lines, false) => self.run_blocks::<128, false, true>(groups.by_ref()),
-                (Layout::Packed, true) => self.run_blocks::<8, true, false>(groups.by_ref()),
-                (Layout::Lines, true) => self.run_blocks::<128, true, true>(groups.by_ref()),
+            match (self.cube.fits_l2(), self.trilinear) {
+                (true, false) => self.run_blocks::<8, false>(groups.by_ref()),
+                (false, false) => self.run_blocks::<128, false>(groups.by_ref()),
+                (true, true) => self.run_blocks::<8, true>(groups.by_ref()),
+                (false, true) => self.run_blocks::<128, true>(groups.by_ref()),
             }
         }
         self.run_short(groups.into_remainder());
@@ -124,21 +121,19 @@ impl Avx2Lut {
             // SAFETY: as in `run`.
             #[allow(unsafe_code)]
             unsafe {
-                let group = std::iter::once(group);
-                match (self.cube.layout, self.trilinear) {
-                    (Layout::Packed, false) => self.run_blocks::<1, false, false>(group),
-                    (Layout::Lines, false) => self.run_blocks::<1, false, true>(group),
-                    (Layout::Packed, true) => self.run_blocks::<1, true, false>(group),
-                    (Layout::Lines, true) => self.run_blocks::<1, true, true>(group),
+                if self.trilinear {
+                    self.run_blocks::<1, true>(std::iter::once(group))
+                } else {
+                    self.run_blocks::<1, false>(std::iter::once(group))
                 }
             }
         });
     }
 
     /// Runs every group of exactly eight pixels, `G` groups per block, tetrahedral or
-    /// (`TRILINEAR`) trilinear, on a table in `Layout::Lines` (`LINES`) or `Layout::Packed`.
+    /// (`TRILINEAR`) trilinear.
     #[target_feature(enable = "avx2,fma")]
-    fn run_blocks<'a, const G: usize, const TRILINEAR: bool, const LINES: bool>(
+    fn run_blocks<'a, const G: usize, const TRILINEAR: bool>(
         &self,
         groups: impl Iterator<Item = &'a mut [Rgb]>,
     ) {
@@ -148,7 +143,7 @@ impl Avx2Lut {
         let min = self.cube.min.map(|m| _mm256_set1_ps(m));
         let zero_min = self.cube.min == [0.0; 3];
         let scale = self.cube.scale.map(|s| _mm256_set1_ps(s));
-        debug_assert_eq!(self.cube.layout == Layout::Lines, LINES);
+        debug_assert_eq!(self.cube.layout, Layout::Lines);
         let axis = self.cube.step;
         let diagonal = axis[0] + axis[1] + axis[2];
         let stride = axis.map(|s| _mm256_set1_epi32(s as i32));
@@ -252,16 +247,13 @@ impl Avx2Lut {
                 let (wr, fr) = cell(shape(red, 0), 0);
                 let (wg, fg) = cell(shape(green, 1), 1);
                 let (wb, fb) = cell(shape(blue, 2), 2);
-                // Red and green in floats (at most 16·64·254 + 3·254 + 4·63 < 2^24 for the
-                // largest cube), blue in integers: its part reaches 254·16·64·256, past what a
-                // float holds exactly. Lines: 3r + 4·⌊r/4⌋ (`r/4` is exact).
-                let red = _mm256_mul_ps(wr, stride_f[0]);
-                let red = if LINES {
-                    let line = _mm256_floor_ps(_mm256_mul_ps(wr, _mm256_set1_ps(0.25)));
-                    _mm256_fmadd_ps(line, _mm256_set1_ps(4.0), red)
-                } else {
-                    red
-                };
+                // The entry's offset in its row of lines is 3r + 4·⌊r/4⌋ (`r/4` is exact). Red
+                // and green in floats (at most 3·254 + 4·63 + 254·16·64 < 2^24 for the largest
+                // cube), blue in integers: its part reaches 254·16·64·256, past what a float
+                // holds exactly.
+                let line = _mm256_floor_ps(_mm256_mul_ps(wr, _mm256_set1_ps(0.25)));
+                let red =
+                    _mm256_fmadd_ps(line, _mm256_set1_ps(4.0), _mm256_mul_ps(wr, stride_f[0]));
                 let base = _mm256_add_epi32(
                     _mm256_cvttps_epi32(_mm256_fmadd_ps(wg, stride_f[1], red)),
                     _mm256_mullo_epi32(_mm256_cvttps_epi32(wb), stride[2]),

@@ -247,7 +247,7 @@ mod tests {
     #[test]
     fn every_kernel_agrees_with_the_portable_one() {
         let mut rng = fastrand::Rng::with_seed(5);
-        // 47 and 65: tables past L2, which the AVX2 kernel lays out in lines (`simd::Layout`).
+        // 47 and 65: tables past L2, which the SIMD kernels run in long blocks.
         for (size, with_shaper, len) in [
             (2, false, 7),
             (17, true, 1001),

@@ -23,8 +23,7 @@ pub enum Layout {
     /// neighbouring lines share an entry and a cell's two red corners are always in one line.
     /// A cell with red index r finds itself at float 3r + 4·⌊r/4⌋ of its row, and its red
     /// neighbour 3 floats on; rows are `step[1]` floats apart. A third more table than
-    /// `Packed`, for a sixth fewer lines a pixel: on a Zen 3, 65³ tetrahedral +5–8%; at 33³
-    /// the bigger table no longer fits L2 and loses.
+    /// `Packed`, for a sixth fewer lines a pixel (the AVX2 kernel's layout; see there).
     Lines,
 }
 
