@@ -24,51 +24,40 @@ pub enum Interpolation {
     Trilinear,
 }
 
-/// A LUT ready to sample: the portable block kernel, and the widest SIMD kernel the CPU has
-/// for the interpolation (AVX-512, else AVX2 with FMA).
+/// A LUT ready to sample with the widest kernel the CPU has for the interpolation: AVX-512,
+/// else AVX2 with FMA, else the portable block kernel. Only the chosen kernel builds its table.
 pub struct Sampler {
-    block: block::BlockKernel,
-    /// Boxed: the kernels carry their own tables, and a sampler is moved around by value.
+    kernel: Kernel,
+}
+
+/// Each runs the LUT's shaper itself.
+enum Kernel {
     #[cfg(target_arch = "x86_64")]
-    simd: Option<Box<SimdKernel>>,
-}
-
-#[cfg(target_arch = "x86_64")]
-enum SimdKernel {
     Avx512(avx512::Avx512Lut),
+    #[cfg(target_arch = "x86_64")]
     Avx2(avx2::Avx2Lut),
-}
-
-#[cfg(target_arch = "x86_64")]
-impl SimdKernel {
-    fn new(lut: &Lut, interpolation: Interpolation) -> Option<Self> {
-        let trilinear = interpolation == Interpolation::Trilinear;
-        if let Some(k) = avx512::Avx512Lut::new(&lut.cube, lut.shaper.as_ref(), trilinear) {
-            return Some(Self::Avx512(k));
-        }
-        avx2::Avx2Lut::new(&lut.cube, lut.shaper.as_ref(), trilinear).map(Self::Avx2)
-    }
-
-    /// Each runs the LUT's shaper itself.
-    fn run(&self, pixels: &mut [Rgb]) {
-        match self {
-            Self::Avx512(k) => k.run(pixels),
-            Self::Avx2(k) => k.run(pixels),
-        }
-    }
+    Portable(block::BlockKernel),
 }
 
 impl Sampler {
     pub fn new(lut: &Lut, interpolation: Interpolation) -> Self {
-        let block = block::BlockKernel::new(
-            &lut.cube,
-            lut.shaper.as_ref(),
-            interpolation == Interpolation::Trilinear,
-        );
+        let (cube, shaper) = (&lut.cube, lut.shaper.as_ref());
+        let trilinear = interpolation == Interpolation::Trilinear;
+        #[cfg(target_arch = "x86_64")]
+        {
+            if let Some(k) = avx512::Avx512Lut::new(cube, shaper, trilinear) {
+                return Self {
+                    kernel: Kernel::Avx512(k),
+                };
+            }
+            if let Some(k) = avx2::Avx2Lut::new(cube, shaper, trilinear) {
+                return Self {
+                    kernel: Kernel::Avx2(k),
+                };
+            }
+        }
         Self {
-            block,
-            #[cfg(target_arch = "x86_64")]
-            simd: SimdKernel::new(lut, interpolation).map(Box::new),
+            kernel: Kernel::Portable(block::BlockKernel::new(cube, shaper, trilinear)),
         }
     }
 
@@ -81,12 +70,13 @@ impl Sampler {
 
     /// Samples every pixel in place.
     pub fn sample_slice(&self, pixels: &mut [Rgb]) {
-        #[cfg(target_arch = "x86_64")]
-        if let Some(simd) = &self.simd {
-            simd.run(pixels);
-            return;
+        match &self.kernel {
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512(k) => k.run(pixels),
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2(k) => k.run(pixels),
+            Kernel::Portable(k) => k.run(pixels),
         }
-        self.block.run(pixels);
     }
 }
 
