@@ -8,13 +8,13 @@
 //!   1995: step the axis with the largest fraction first) and its four weights in vector
 //!   registers, and stores the corners and the weights (transposed to four per pixel) to an
 //!   aligned array. The cell stays in floats (a floor, and the red and green part of the entry
-//!   index from a multiply and an FMA, exact below 2^24), and the median fraction comes from the
-//!   same two blends that pick the second step: fewer instructions than integer multiplies and
-//!   a min/max network, for the same bits. Pass 1 waits on its own latency (its ops for one group
-//!   fill the scheduler), so its chain is kept short: in-lane permutes instead of lane-crossing
-//!   ones, no subtraction of a domain minimum of 0, and the clamp to the last cell taken beside
-//!   the clamp to the domain rather than after the floor (together +5–8% for the whole apply on a
-//!   Zen 3, the same bits).
+//!   index from multiplies and FMAs, exact below 2^24), which takes fewer instructions than
+//!   integer multiplies, for the same bits. Pass 1 waits on its own latency (its ops for one
+//!   group fill the scheduler), so its chain is kept short: in-lane permutes instead of
+//!   lane-crossing ones, no subtraction of a domain minimum of 0, the clamp to the last cell
+//!   taken beside the clamp to the domain rather than after the floor, and the median fraction
+//!   from the min/max pair the extremes use (together +8–9% for the whole apply on a 5³ table on
+//!   a Zen 3, the same bits).
 //! - Pass 2 takes two pixels a step, each in one 128-bit lane: four table entries per pixel, the
 //!   weights spread over each lane by four in-lane permutes, one multiply and three FMAs. Then
 //!   eight pixels at a time go back as three interleaved vectors. Against one pixel a step on
@@ -33,8 +33,8 @@
 //! The table holds three floats per entry, in rows of 64-byte lines that hold five red entries
 //! each and overlap by one (`Layout::Lines`), so that a cell's two red corners always share a
 //! line: about 3.0 distinct lines a pixel instead of 3.6, for a third more table. On a Zen 3,
-//! against the same entries packed one after another: tetrahedral +1–3% at 3³–9³, +5–12% at
-//! 13³–65³; trilinear ±1% at 9³, +1–8% at 17³–65³. Earlier tries on packed tables ran no
+//! against the same entries packed one after another: tetrahedral −1 to +3% at 3³–9³, +1–14%
+//! at 13³–65³; trilinear −1% at 9³, +1–10% at 17³–65³. Earlier tries on packed tables ran no
 //! faster: 16-byte entries, five entries to a line without the overlap (whose red step varies
 //! per pixel), and 2×2 red-green bricks of 16-byte entries, one to a line.
 //!
