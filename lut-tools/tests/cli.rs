@@ -210,6 +210,67 @@ fn identity_strip_applied_to_an_image_changes_nothing_inside_the_domain() {
     }
 }
 
+/// A graded still as Photoshop or Resolve saves it: a 16-bit TIFF in, a 16-bit TIFF out (and
+/// a JPEG preview), through an identity LUT.
+#[test]
+fn apply_reads_and_writes_tiff_and_jpeg() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let identity = path(dir.path(), "id.cube");
+    assert!(lut(&[
+        "identity",
+        "--size",
+        "17",
+        "--input-max",
+        "1",
+        "-o",
+        &identity
+    ])
+    .status
+    .success());
+    let pixels: Vec<[f32; 3]> = (0..64)
+        .map(|i| [i as f32 / 63.0, 1.0 - i as f32 / 63.0, (i % 5) as f32 / 4.0])
+        .collect();
+    let image = lut_tools::image_io::RgbImage {
+        width: 8,
+        height: 8,
+        pixels: pixels.clone(),
+        alpha: None,
+    };
+    let input = dir.path().join("still.tif");
+    lut_tools::image_io::write_image(&input, &image).expect("write");
+    // 16-bit TIFF to the code; JPEG (8 bits, chroma subsampled) close on average.
+    for (name, max_error, mean_error) in [
+        ("out.tiff", 0.51 / 65535.0, 0.51 / 65535.0),
+        ("out.jpg", 32.0 / 255.0, 4.0 / 255.0),
+    ] {
+        let output = path(dir.path(), name);
+        let run = lut(&["apply", &identity, &input.display().to_string(), &output]);
+        assert!(run.status.success(), "{}", stderr(&run));
+        let back = lut_tools::image_io::read_image(Path::new(&output)).expect("read");
+        assert_eq!((back.width, back.height), (8, 8));
+        let errors: Vec<f32> = back
+            .pixels
+            .iter()
+            .zip(&pixels)
+            .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
+            .collect();
+        let max = errors.iter().copied().fold(0.0, f32::max);
+        let mean = errors.iter().sum::<f32>() / errors.len() as f32;
+        assert!(
+            max <= max_error && mean <= mean_error,
+            "{name}: max {max}, mean {mean}"
+        );
+    }
+    let run = lut(&[
+        "apply",
+        &identity,
+        &input.display().to_string(),
+        &path(dir.path(), "out.bmp"),
+    ]);
+    assert_eq!(run.status.code(), Some(2));
+    assert!(stderr(&run).contains(".tif/.tiff"), "{}", stderr(&run));
+}
+
 /// `lut apply LUT` on an 8×8 EXR of `pixels`, in `dir`; the output's pixels.
 fn apply_to_8x8(dir: &Path, lut_path: &str, pixels: &[[f32; 3]]) -> Vec<[f32; 3]> {
     let image = lut_tools::image_io::RgbImage {

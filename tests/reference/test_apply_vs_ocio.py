@@ -1,7 +1,8 @@
 """Check 2: `lut apply` equals OpenColorIO's CPU processor (getDefaultCPUProcessor, float32
 PackedImageDesc) on the same LUT file and EXR image, within 1e-6, including out-of-domain values
 (negative, > domain max, ±1e30), ±Inf and NaN in every channel position and every combination,
-for tetrahedral and trilinear (OCIO INTERP_LINEAR) interpolation.
+for tetrahedral and trilinear (OCIO INTERP_LINEAR) interpolation; and on 16-bit and float
+TIFF stills written by another library.
 
 OCIO's semantics (checked on 2.6.0): the input is clamped to the LUT's domain per channel; NaN
 maps to the domain minimum (as -Inf does), +Inf to the maximum; a 1D shaper (Resolve .cube
@@ -108,6 +109,35 @@ class ApplyVsOcio(RefCase):
                 got = lut_apply(path, img, self.tmp, interp, extra=("--encode-input", "srgb"))
                 self.assertClose(got, want, TOL, inputs=img,
                                  what=f"--encode-input srgb --interp {interp} vs OCIO(IEC encode)")
+
+    def test_tiff_stills(self):
+        """TIFFs written by another library (imageio's tifffile): a 16-bit RGB still graded to a
+        16-bit TIFF, which equals OCIO on the decoded codes to the code (one code of slack where
+        the two differ by 1e-7 across a rounding midpoint), and a 32-bit float RGB TIFF graded
+        to EXR, which equals OCIO within 1e-6."""
+        import imageio.v2 as iio
+
+        path = self.bake("recipe_cube33")
+        rng = np.random.default_rng(21)
+        codes = rng.integers(0, 65536, (48, 64, 3), dtype=np.uint16)
+        codes.flat[:6] = [0, 65535, 0, 65535, 32768, 1]
+        src, dst = self.tmp / "still16.tif", self.tmp / "graded16.tif"
+        iio.imwrite(src, codes, format="TIFF")
+        common.run_lut("apply", path, src, dst)
+        got = iio.imread(dst, format="TIFF")
+        self.assertEqual((got.dtype, got.shape), (np.dtype(np.uint16), codes.shape))
+        want = common.ocio_apply_file(path, (codes / 65535.0).astype(np.float32))
+        want_codes = np.round(np.clip(want, 0.0, 1.0) * 65535.0)
+        worst = np.abs(got.astype(np.float64) - want_codes).max()
+        self.assertLessEqual(worst, 1.0, f"16-bit TIFF off OCIO by {worst} codes")
+
+        floats = special_image(seed=23)
+        finite = np.where(np.isfinite(floats), floats, 0.5).astype(np.float32)
+        src, dst = self.tmp / "still32.tif", self.tmp / "graded32.exr"
+        iio.imwrite(src, finite, format="TIFF")
+        common.run_lut("apply", path, src, dst)
+        self.assertClose(common.read_exr(dst), common.ocio_apply_file(path, finite), TOL,
+                         inputs=finite, what="float TIFF in, EXR out vs OCIO")
 
 
 if __name__ == "__main__":
