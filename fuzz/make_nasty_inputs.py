@@ -229,8 +229,37 @@ def image_inputs():
     write("png-nasty-domain-not-finite", png(4, 2, 16, 2, 0, zlib.compress(rows), domain))
 
 
+def tiff(width, height, strip_offset, strip_bytes, data=b"", compression=1, bits=16):
+    """A little-endian RGB TIFF with one strip, whose header says what the arguments say."""
+    entries = [
+        (256, 4, 1, width), (257, 4, 1, height), (258, 3, 3, 0), (259, 3, 1, compression),
+        (262, 3, 1, 2), (273, 4, 1, strip_offset), (277, 3, 1, 3), (278, 4, 1, height),
+        (279, 4, 1, strip_bytes), (284, 3, 1, 1),
+    ]
+    ifd_size = 2 + 12 * len(entries) + 4
+    bits_at = 8 + ifd_size
+    out = b"II*\0" + struct.pack("<I", 8) + struct.pack("<H", len(entries))
+    for tag, kind, count, value in entries:
+        if tag == 258:
+            value = bits_at
+        packed = struct.pack("<HH", value, 0) if kind == 3 else struct.pack("<I", value)
+        out += struct.pack("<HHI", tag, kind, count) + packed
+    return out + struct.pack("<I", 0) + struct.pack("<HHH", bits, bits, bits) + data
+
+
+def tiff_inputs():
+    # A 256³ strip (65536×256 16-bit RGB, 96 MiB of pixels) with almost none of them present.
+    write("tiff-nasty-65536x256-strip-past-end", tiff(65536, 256, 1 << 30, 65536 * 256 * 6))
+    write("tiff-nasty-65536x256-header-only", tiff(65536, 256, 72, 65536 * 256 * 6, b"\0" * 64))
+    # The same declared as Deflate-compressed, with a few bytes of stream.
+    write("tiff-nasty-65536x256-deflate-tiny", tiff(65536, 256, 72, 16, zlib.compress(b"\0" * 4096)[:16], compression=8))
+    # Not a strip: 2^31−1 × 1 pixels; refused from the header alone.
+    write("tiff-nasty-huge-not-a-strip", tiff(0x7FFFFFFF, 1, 72, 0x7FFFFFFF))
+
+
 if __name__ == "__main__":
     os.makedirs(OUT, exist_ok=True)
     text_inputs()
     image_inputs()
+    tiff_inputs()
     print("\n".join(sorted(n for n in os.listdir(OUT) if "-nasty-" in n)))

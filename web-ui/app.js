@@ -14,10 +14,10 @@ import { HABLE_PRESETS, PIECEWISE_PRESETS, HABLE_FIELDS, PIECEWISE_FIELDS, OP_OR
 
 const $ = (id) => document.getElementById(id);
 // Downloads: `?format=` names, and their file endings where the name is not one.
-const FORMATS = ["cube", "spi3d", "3dl", "csp", "clf", "vf", "pandora", "exr", "png", "hald"];
-const EXTENSION = { hald: "hald.png", pandora: "mga" };
+const FORMATS = ["cube", "spi3d", "3dl", "csp", "clf", "vf", "pandora", "exr", "png", "tiff", "hald"];
+const EXTENSION = { hald: "hald.png", pandora: "mga", tiff: "tif" };
 // Uploads: every file ending the server's `?format=` knows (the rest are sniffed from content).
-const UPLOAD_EXTENSIONS = ["cube", "itx", "look", "spi3d", "spi1d", "3dl", "lut", "cub", "vf", "mga", "m3d", "csp", "clf", "ctf", "xml", "exr", "png"];
+const UPLOAD_EXTENSIONS = ["cube", "itx", "look", "spi3d", "spi1d", "3dl", "lut", "cub", "vf", "mga", "m3d", "csp", "clf", "ctf", "xml", "exr", "png", "tif", "tiff"];
 
 // ---------------------------------------------------------------- state and the recipe
 // White balance at D65's correlated colour temperature is left out of the recipe.

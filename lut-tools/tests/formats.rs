@@ -110,6 +110,7 @@ proptest! {
     fn quantising_formats_are_stable_after_one_trip(lut in display_lut_strategy()) {
         let cases = [
             (Format::Png, WriteOptions::default()),
+            (Format::Tiff, WriteOptions::default()),
             (Format::Exr, WriteOptions { exr_half: true, ..Default::default() }),
             (Format::ThreeDl, WriteOptions { threedl_depth: ThreeDlDepth::Integer(12), ..Default::default() }),
             (Format::Pandora, WriteOptions::default()),
@@ -567,4 +568,126 @@ fn a_lut_file_is_houdini_or_discreet_by_its_content() {
         .write(&lut, WriteOptions::default())
         .expect_err("read only");
     assert!(err.to_string().contains("does not write"), "{err}");
+}
+
+/// TIFF strips: the domain survives in the image description; 8-bit, 16-bit and float strips
+/// as editors save them read back; what is not a strip is refused by name.
+#[test]
+fn tiff_strips_keep_the_domain_and_read_what_editors_save() {
+    let n = 5;
+    let code = |i: usize| (i as f32 * 523.0 % 65536.0).round() / 65535.0;
+    let data: Vec<[f32; 3]> = (0..n * n * n)
+        .map(|i| [code(i), code(i + 7), code(3 * i)])
+        .collect();
+    for max in [1.0, 2.0] {
+        let lut = Lut::new(Cube::new(n, [0.0; 3], [max; 3], data.clone()).expect("cube"));
+        let bytes = Format::Tiff
+            .write(&lut, WriteOptions::default())
+            .expect("write");
+        assert_eq!(Format::sniff(&bytes), Some(Format::Tiff));
+        let back = Format::Tiff.read(&bytes, "s.tif").expect("read");
+        assert_eq!(
+            (back.cube.domain_min, back.cube.domain_max),
+            ([0.0; 3], [max; 3])
+        );
+        assert_eq!(
+            back.cube.data(),
+            lut.cube.data(),
+            "16-bit codes read back exactly"
+        );
+        // The same strip as a PNG: the same cube.
+        let png = Format::Png
+            .write(&lut, WriteOptions::default())
+            .expect("png");
+        assert_eq!(
+            Format::Png.read(&png, "s.png").expect("png").cube.data(),
+            back.cube.data()
+        );
+    }
+    // Strip pixel (x, y) is lattice entry (x mod N, y, x div N), as in every strip.
+    let (w, h) = ((n * n) as u32, n as u32);
+    let value = |x: u32, y: u32, c: u32| (x * 31 + y * 7 + c) as f32 / 1000.0 - 0.25;
+    let float =
+        image::Rgb32FImage::from_fn(w, h, |x, y| image::Rgb([0, 1, 2].map(|c| value(x, y, c))));
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    image::DynamicImage::ImageRgb32F(float)
+        .write_to(&mut bytes, image::ImageFormat::Tiff)
+        .expect("float tiff");
+    let back = Format::Tiff
+        .read(bytes.get_ref(), "nuke.tif")
+        .expect("float strip");
+    assert_eq!(
+        back.cube.domain_max, [2.0; 3],
+        "no description: the 0–2 default"
+    );
+    for (x, y) in [(0, 0), (7, 3), (24, 4)] {
+        let (r, g, b) = (x as usize % n, y as usize, x as usize / n);
+        assert_eq!(
+            back.cube.at(r, g, b),
+            [0, 1, 2].map(|c| value(x, y, c)),
+            "({x}, {y})"
+        );
+    }
+    let rgba8 = image::RgbaImage::from_fn(w, h, |x, y| image::Rgba([x as u8, y as u8, 9, 128]));
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    image::DynamicImage::ImageRgba8(rgba8)
+        .write_to(&mut bytes, image::ImageFormat::Tiff)
+        .expect("rgba8 tiff");
+    let back = Format::Tiff
+        .read(bytes.get_ref(), "ps.tif")
+        .expect("8-bit RGBA strip");
+    assert_eq!(
+        back.cube.at(3, 2, 4),
+        [23.0 / 255.0, 2.0 / 255.0, 9.0 / 255.0]
+    );
+
+    let refused = |image: image::DynamicImage, name: &str| {
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        image
+            .write_to(&mut bytes, image::ImageFormat::Tiff)
+            .expect("tiff");
+        let e = Format::Tiff
+            .read(bytes.get_ref(), name)
+            .expect_err(name)
+            .to_string();
+        assert!(e.contains(name), "{e}");
+        e
+    };
+    let grey = refused(
+        image::DynamicImage::ImageLuma16(image::ImageBuffer::new(w, h)),
+        "grey.tif",
+    );
+    assert!(grey.contains("RGB or RGBA"), "{grey}");
+    let shape = refused(
+        image::DynamicImage::ImageRgb16(image::ImageBuffer::new(w, h + 1)),
+        "tall.tif",
+    );
+    assert!(shape.contains("N·N × N"), "{shape}");
+}
+
+/// TIFF headers that declare more pixels than the file can hold are refused before the pixels
+/// are allocated (see `fuzz_regressions.rs` for the allocation bound).
+#[test]
+fn tiff_headers_that_declare_more_than_the_file_holds_are_refused() {
+    let cases: [(&str, &[u8]); 3] = [
+        (
+            "can hold",
+            include_bytes!("fuzz-regressions/tiff-nasty-65536x256-header-only"),
+        ),
+        (
+            "can hold",
+            include_bytes!("fuzz-regressions/tiff-nasty-65536x256-deflate-tiny"),
+        ),
+        (
+            "N·N × N",
+            include_bytes!("fuzz-regressions/tiff-nasty-huge-not-a-strip"),
+        ),
+    ];
+    for (why, bytes) in cases {
+        let e = Format::Tiff
+            .read(bytes, "lying.tif")
+            .expect_err("lying header")
+            .to_string();
+        assert!(e.contains("lying.tif") && e.contains(why), "{e}");
+    }
 }

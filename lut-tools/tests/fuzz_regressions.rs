@@ -93,6 +93,7 @@ fn run_target(target: &str, bytes: &[u8], source: &str) {
         "clf" => Format::Clf,
         "exr" => Format::Exr,
         "png" => Format::Png,
+        "tiff" => Format::Tiff,
         "hald" => Format::Hald,
         "cdl" => {
             if let Ok(text) = std::str::from_utf8(bytes) {
@@ -188,7 +189,7 @@ fn every_regression_input_returns_without_panicking() {
 
 #[test]
 fn every_file_name_names_a_fuzz_target() {
-    const TARGETS: [&str; 16] = [
+    const TARGETS: [&str; 17] = [
         "cube",
         "spi3d",
         "spi1d",
@@ -202,6 +203,7 @@ fn every_file_name_names_a_fuzz_target() {
         "clf",
         "exr",
         "png",
+        "tiff",
         "hald",
         "recipe",
         "cdl",

@@ -474,6 +474,48 @@ async fn a_hald_clut_uploads_as_a_png_and_downloads_back() {
 }
 
 #[tokio::test]
+async fn a_tiff_strip_uploads_as_image_tiff_and_downloads_back() {
+    // Its own server, as above.
+    let state = &serve::build_state(&small(None)).expect("state");
+    let tiff = lut_tools::formats::Format::Tiff
+        .write(&scaled_lut(0.4, 9), Default::default())
+        .expect("tiff");
+    let request = Request::builder()
+        .method("PUT")
+        .uri("/api/lut")
+        .header(header::CONTENT_TYPE, "image/tiff")
+        .body(Body::from(tiff.clone()))
+        .expect("request");
+    let answer = send(serve::router(state.clone()), request).await;
+    answer.assert_ok();
+    let json = answer.json();
+    assert_eq!(
+        (json["format"].as_str(), json["size"].as_u64()),
+        (Some("tiff"), Some(9))
+    );
+    let back = send(
+        serve::router(state.clone()),
+        req("GET", "/api/lut?format=tiff", ""),
+    )
+    .await;
+    back.assert_ok();
+    assert_eq!(
+        back.headers.get(header::CONTENT_TYPE).map(|v| v.as_bytes()),
+        Some(&b"image/tiff"[..])
+    );
+    let disposition = back
+        .headers
+        .get(header::CONTENT_DISPOSITION)
+        .expect("disposition");
+    assert!(
+        disposition.to_str().expect("ascii").ends_with(".tif\""),
+        "{disposition:?}"
+    );
+    // The same codes and domain come back.
+    assert_eq!(back.body, tiff);
+}
+
+#[tokio::test]
 async fn documents_and_probes() {
     let state = ok_state();
     let health = send(serve::router(state.clone()), req("GET", "/healthz", "")).await;

@@ -10,7 +10,9 @@ with the same file, within 1e-6, for tetrahedral and trilinear interpolation:
 - hand-written .csp files whose pre-LUTs exercise Cinespace's spline (sparse, non-uniform,
   overshooting, falling, identity and two-point pre-LUTs);
 - hand-written Nuke .vf (with and without a scale global_transform), 12-bit Pandora .mga,
-  Iridas .look and Discreet 1D .lut files, formats OCIO reads but no tool here writes.
+  Iridas .look and Discreet 1D .lut files, formats OCIO reads but no tool here writes;
+- an identity TIFF strip graded and saved by another tool (numpy through imageio), which OCIO
+  cannot read: converted to .cube, it is what OCIO applies at the lattice nodes.
 
 Tolerance: 1e-6 for every format, integer .3dl included. Both readers start from the same
 integers: OCIO infers the code range from the largest value in the file (12-bit codes for the
@@ -352,6 +354,31 @@ class ForeignLuts(RefCase):
         self.compare(write("lin10to12log.lut", "# Flame\nLUT: 1 1024\n", [np.round(4095 * x ** 0.5)]))
         halves = np.frombuffer((0.25 + 1.5 * x ** 2).astype(np.float16).tobytes(), np.uint16)
         self.compare(write("half.lut", "LUT: 1 1024 65536f\n", [halves]))
+
+    def test_identity_tiff_graded_by_another_tool(self):
+        """The talk's workflow with a TIFF: `lut identity` writes a 16-bit TIFF strip, another
+        tool (numpy through imageio) grades its pixels and saves a 16-bit TIFF, and the result,
+        converted to .cube, is what OCIO applies: at every lattice node, the grade of that
+        node's identity value, to the 16-bit code. The other tool keeps no `kiln:domain`
+        description, so the strip reads over the default 0–2 domain, the identity's own."""
+        import imageio.v2 as iio
+
+        n = 9
+        identity, graded, cube = self.tmp / "id.tif", self.tmp / "graded.tif", self.tmp / "graded.cube"
+        common.run_lut("identity", "--size", n, "-o", identity)
+        codes = iio.imread(identity, format="TIFF")
+        self.assertEqual((codes.dtype, codes.shape), (np.dtype(np.uint16), (n, n * n, 3)))
+        x = codes / 65535.0
+        grade = np.stack([x[..., 0] ** 0.8, 0.2 + 0.7 * x[..., 1], (x[..., 2] + x[..., 0]) / 2], axis=-1)
+        iio.imwrite(graded, np.round(grade * 65535).astype(np.uint16), format="TIFF")
+        common.run_lut("convert", graded, cube)
+        # Strip pixel (x, y) is lattice node (x mod n, y, x div n).
+        xs, ys = np.meshgrid(np.arange(n * n), np.arange(n))
+        nodes = 2.0 * np.stack([xs % n, ys, xs // n], axis=-1) / (n - 1)
+        want = np.round(grade * 65535) / 65535
+        got = common.ocio_apply_file(cube, nodes.astype(np.float32))
+        self.assertClose(got, want.astype(np.float32), TOL, inputs=nodes,
+                         what="OCIO on the .cube of a TIFF strip graded elsewhere, at the nodes")
 
     def test_colour_spi3d(self):
         import colour

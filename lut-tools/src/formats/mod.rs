@@ -41,6 +41,7 @@ pub enum Format {
     Clf,
     Exr,
     Png,
+    Tiff,
     Hald,
 }
 
@@ -52,7 +53,7 @@ pub struct WriteOptions {
 }
 
 impl Format {
-    pub const ALL: [Format; 16] = [
+    pub const ALL: [Format; 17] = [
         Format::Cube,
         Format::Itx,
         Format::Spi3d,
@@ -68,6 +69,7 @@ impl Format {
         Format::Clf,
         Format::Exr,
         Format::Png,
+        Format::Tiff,
         Format::Hald,
     ];
 
@@ -88,6 +90,7 @@ impl Format {
             Format::Clf => "clf",
             Format::Exr => "exr",
             Format::Png => "png",
+            Format::Tiff => "tiff",
             Format::Hald => "hald",
         }
     }
@@ -99,6 +102,7 @@ impl Format {
             Format::Houdini | Format::Discreet => "lut",
             Format::Truelight => "cub",
             Format::Pandora => "mga",
+            Format::Tiff => "tif",
             other => other.name(),
         }
     }
@@ -123,6 +127,7 @@ impl Format {
             Format::Clf => "ACES CLF: Range + optional LUT1D + LUT3D",
             Format::Exr => "EXR image strip (half or float), domain in a header attribute",
             Format::Png => "16-bit PNG image strip, 0–1 values",
+            Format::Tiff => "TIFF image strip: written 16-bit, 0–1 values; read 8/16-bit or float",
             Format::Hald => "Hald CLUT (square PNG, cube size L²): 0–1 domain only",
         }
     }
@@ -138,6 +143,7 @@ impl Format {
                 "lut" => Some(Format::Houdini),
                 "cub" => Some(Format::Truelight),
                 "mga" | "m3d" => Some(Format::Pandora),
+                "tif" => Some(Format::Tiff),
                 _ => None,
             })
     }
@@ -162,13 +168,14 @@ impl Format {
             .or(match ext.as_str() {
                 "xml" | "ctf" => Some(Format::Clf),
                 "m3d" => Some(Format::Pandora),
+                "tiff" => Some(Format::Tiff),
                 _ => None,
             })
             .ok_or_else(|| {
                 let known: Vec<_> = Format::ALL
                     .iter()
                     .map(|f| format!(".{}", f.extension()))
-                    .chain([".ctf".to_string(), ".m3d".to_string()])
+                    .chain([".ctf", ".m3d", ".tiff"].map(String::from))
                     .collect();
                 Error::Usage(format!(
                     "{}: unknown LUT extension `.{ext}`; known: {}",
@@ -200,6 +207,9 @@ impl Format {
         }
         if bytes.starts_with(b"\x89PNG") {
             return Some(Format::Png);
+        }
+        if bytes.starts_with(b"II*\0") || bytes.starts_with(b"MM\0*") {
+            return Some(Format::Tiff);
         }
         let head = std::str::from_utf8(&bytes[..bytes.len().min(4096)])
             .unwrap_or("")
@@ -272,6 +282,7 @@ impl Format {
             Format::Clf => clf::read(text()?),
             Format::Exr => strip::read_exr(bytes),
             Format::Png => strip::read_png(bytes),
+            Format::Tiff => strip::read_tiff(bytes),
             Format::Hald => hald::read(bytes),
         };
         result.map_err(|e| e.in_source(source))
@@ -298,6 +309,7 @@ impl Format {
             Format::Clf => clf::write(lut)?.into_bytes(),
             Format::Exr => strip::write_exr(lut, options.exr_half)?,
             Format::Png => strip::write_png(lut)?,
+            Format::Tiff => strip::write_tiff(lut)?,
             Format::Hald => hald::write(lut)?,
         })
     }

@@ -4,7 +4,9 @@
 //!
 //! EXR strips (half or float) hold values as they are and record the domain in a
 //! `kilnDomainMin`/`kilnDomainMax` attribute (default 0–2 when absent). 16-bit PNG strips hold
-//! 0–1 codes; the domain goes in a `kiln:domain` text chunk (default 0–2).
+//! 0–1 codes; the domain goes in a `kiln:domain` text chunk (default 0–2). TIFF strips (the
+//! 16-bit files Photoshop saves) are written as 16-bit codes with `kiln:domain MIN MAX` as the
+//! image description, and read from 8- or 16-bit codes or 32-bit floats.
 
 use std::io::Cursor;
 
@@ -231,26 +233,148 @@ pub fn read_png(bytes: &[u8]) -> Result<Lut, ParseError> {
         size = strip_size(width, height)?;
         Ok(())
     })?;
-    let (lo, hi) = match domain {
-        None => (0.0, DEFAULT_INPUT_MAX as f32),
-        Some(text) => {
-            let v: Vec<f32> = text
-                .split_ascii_whitespace()
-                .filter_map(|t| t.parse().ok())
-                .collect();
-            match v[..] {
-                [lo, hi] if lo.is_finite() && hi.is_finite() => (lo, hi),
-                _ => {
-                    return Err(ParseError::whole(format!(
-                        "the {PNG_DOMAIN_KEY} text `{text}` is not `min max`"
-                    )))
-                }
-            }
-        }
-    };
+    let (lo, hi) = parse_domain(domain.as_deref(), "text")?;
     let cube = Cube::new(size, [lo; 3], [hi; 3], strip_to_lattice(size, &pixels))
         .map_err(|e| ParseError::invalid_whole(e.to_string()))?;
     Ok(Lut::new(cube))
+}
+
+/// The `min max` after `kiln:domain` (0–2 when there is none). `place` names where it was.
+fn parse_domain(text: Option<&str>, place: &str) -> Result<(f32, f32), ParseError> {
+    let Some(text) = text else {
+        return Ok((0.0, DEFAULT_INPUT_MAX as f32));
+    };
+    let v: Vec<f32> = text
+        .split_ascii_whitespace()
+        .filter_map(|t| t.parse().ok())
+        .collect();
+    match v[..] {
+        [lo, hi] if lo.is_finite() && hi.is_finite() => Ok((lo, hi)),
+        _ => Err(ParseError::whole(format!(
+            "the {PNG_DOMAIN_KEY} {place} `{text}` is not `min max`"
+        ))),
+    }
+}
+
+/// Reads an RGB or RGBA TIFF strip of 8- or 16-bit codes (0–1) or 32-bit floats (as they are).
+/// The header's size is checked, and the decoder limited to what that size needs, before any
+/// pixel is read.
+pub fn read_tiff(bytes: &[u8]) -> Result<Lut, ParseError> {
+    use tiff::decoder::{Decoder, DecodingResult, Limits};
+    let bad = |e: tiff::TiffError| ParseError::whole(format!("not a readable TIFF: {e}"));
+    let mut decoder = Decoder::new(Cursor::new(bytes)).map_err(bad)?;
+    let (width, height) = decoder.dimensions().map_err(bad)?;
+    let (width, height) = (width as usize, height as usize);
+    let n = strip_size(width, height)?;
+    let (channels, bits) = match decoder.colortype().map_err(bad)? {
+        tiff::ColorType::RGB(bits) => (3, bits),
+        tiff::ColorType::RGBA(bits) => (4, bits),
+        other => {
+            return Err(ParseError::whole(format!(
+                "a LUT image must be RGB or RGBA; this TIFF is {other:?}"
+            )))
+        }
+    };
+    // The most bytes one byte of each compression can decode to, so that a file too short for
+    // the pixels its header declares is refused before they are allocated: none; PackBits
+    // (2 bytes to 128); LZW (9-bit codes of up to 4096 bytes); Deflate, as for PNG.
+    let compression = decoder
+        .find_tag_unsigned::<u16>(tiff::tags::Tag::Compression)
+        .map_err(bad)?
+        .unwrap_or(1);
+    let expansion = match compression {
+        1 => 1,
+        32773 => 64,
+        5 => 3641,
+        8 | 32946 => DEFLATE_MAX_EXPANSION,
+        other => {
+            return Err(ParseError::whole(format!(
+            "TIFF compression {other} is not one a LUT strip uses (none, LZW, Deflate or PackBits)"
+        )))
+        }
+    };
+    let raw = (width * height * channels).saturating_mul(usize::from(bits).div_ceil(8));
+    if raw / expansion > bytes.len() {
+        return Err(ParseError::whole(format!(
+            "the header declares {width}×{height} pixels ({raw} bytes), more than a {}-byte TIFF \
+             can hold",
+            bytes.len()
+        )));
+    }
+    let mut limits = Limits::default();
+    limits.decoding_buffer_size = width * height * channels * 4;
+    let mut decoder = decoder.with_limits(limits);
+    let description = decoder
+        .get_tag_ascii_string(tiff::tags::Tag::ImageDescription)
+        .ok();
+    let domain = description
+        .as_deref()
+        .and_then(|d| d.strip_prefix(PNG_DOMAIN_KEY));
+    let samples: Vec<f32> = match decoder.read_image().map_err(bad)? {
+        DecodingResult::U8(v) => v.iter().map(|&c| f32::from(c) / 255.0).collect(),
+        DecodingResult::U16(v) => v.iter().map(|&c| f32::from(c) / 65535.0).collect(),
+        DecodingResult::F32(v) => v,
+        _ => {
+            return Err(ParseError::whole(
+                "a LUT TIFF holds 8- or 16-bit integers or 32-bit floats",
+            ))
+        }
+    };
+    if samples.len() != width * height * channels {
+        return Err(ParseError::whole(format!(
+            "the TIFF decoded to {} samples, not the {width}×{height}×{channels} its header declares",
+            samples.len()
+        )));
+    }
+    let pixels: Vec<Rgb> = samples
+        .chunks_exact(channels)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect();
+    if let Some(i) = pixels.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+        return Err(ParseError::invalid_whole(format!(
+            "pixel ({}, {}) is not finite: {:?}",
+            i % width,
+            i / width,
+            pixels[i]
+        )));
+    }
+    let (lo, hi) = parse_domain(domain, "image description")?;
+    let cube = Cube::new(n, [lo; 3], [hi; 3], strip_to_lattice(n, &pixels))
+        .map_err(|e| ParseError::invalid_whole(e.to_string()))?;
+    Ok(Lut::new(cube))
+}
+
+/// Writes 16-bit codes (0–1, clamped) as an RGB TIFF strip, the domain in its description.
+pub fn write_tiff(lut: &Lut) -> Result<Vec<u8>> {
+    no_shaper(lut, "TIFF")?;
+    let cube = &lut.cube;
+    let (lo, hi) = cube
+        .uniform_domain()
+        .ok_or_else(|| Error::Unsupported("TIFF strips hold one domain for all channels".into()))?;
+    let n = cube.size();
+    let mut codes = Vec::with_capacity(n * n * n * 3);
+    for y in 0..n {
+        for x in 0..n * n {
+            codes.extend(
+                lattice_pixel(cube, x, y).map(|c| (c.clamp(0.0, 1.0) * 65535.0).round() as u16),
+            );
+        }
+    }
+    let failed = |e: tiff::TiffError| Error::Unsupported(format!("TIFF encoding failed: {e}"));
+    let mut out = Cursor::new(Vec::new());
+    let mut encoder = tiff::encoder::TiffEncoder::new(&mut out).map_err(failed)?;
+    let mut image = encoder
+        .new_image::<tiff::encoder::colortype::RGB16>((n * n) as u32, n as u32)
+        .map_err(failed)?;
+    image
+        .encoder()
+        .write_tag(
+            tiff::tags::Tag::ImageDescription,
+            format!("{PNG_DOMAIN_KEY} {lo} {hi}").as_str(),
+        )
+        .map_err(failed)?;
+    image.write_data(&codes).map_err(failed)?;
+    Ok(out.into_inner())
 }
 
 /// Writes 16-bit codes of `values` (0–1, clamped) as a strip.

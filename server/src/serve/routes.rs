@@ -205,6 +205,7 @@ pub async fn get_lut(
     let content_type = match format {
         Format::Exr => "image/x-exr",
         Format::Png | Format::Hald => "image/png",
+        Format::Tiff => "image/tiff",
         Format::Clf => "application/xml",
         _ => "text/plain; charset=utf-8",
     };

@@ -196,8 +196,8 @@ fn run(command: Command) -> Result<Exit> {
             let format = Format::from_path(&output)?;
             let max = input_max as f32;
             let mut cube = Cube::identity(size, [0.0; 3], [max; 3])?;
-            if matches!(format, Format::Png | Format::Hald) {
-                // PNG holds 0–1: the lattice coordinate as a fraction of the domain.
+            if matches!(format, Format::Png | Format::Tiff | Format::Hald) {
+                // 16-bit codes hold 0–1: the lattice coordinate as a fraction of the domain.
                 let data = cube.data().iter().map(|v| v.map(|c| c / max)).collect();
                 cube = Cube::new(size, [0.0; 3], [max; 3], data)?;
             }
