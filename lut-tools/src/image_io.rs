@@ -8,6 +8,7 @@ use std::path::Path;
 use exr::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::formats::strip::code16;
 use crate::lut::Rgb;
 
 /// The most pixels an input image may declare (8K × 8K); checked before allocating.
@@ -228,15 +229,6 @@ pub fn encode_exr(image: &RgbImage) -> Result<Vec<u8>> {
         }
     }
     Ok(out.into_inner())
-}
-
-/// A 0–1 value as a 16-bit code (NaN and below 0 to 0).
-fn code16(v: f32) -> u16 {
-    if v > 0.0 {
-        (v.min(1.0) * 65535.0).round() as u16
-    } else {
-        0
-    }
 }
 
 /// A 0–1 value as an 8-bit code (NaN and below 0 to 0).

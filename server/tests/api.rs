@@ -425,38 +425,38 @@ async fn a_65_cubed_text_cube_fits_the_body_limit_and_downloads_back() {
     assert_eq!(String::from_utf8_lossy(&got.body), recipe);
 }
 
-#[tokio::test]
-async fn a_hald_clut_uploads_as_a_png_and_downloads_back() {
-    // Its own server: the other tests' downloads must see their own uploads.
+/// On a server of its own (the other tests' downloads must see their own uploads): PUTs
+/// `bytes` as `content_type`, checks the answer names `format` and `size`, and GETs the LUT
+/// back as `format`, checking its content type and file name ending.
+async fn upload_then_download(
+    bytes: Vec<u8>,
+    content_type: &str,
+    (format, size): (&str, u64),
+    file_ending: &str,
+) -> Answer {
     let state = &serve::build_state(&small(None)).expect("state");
-    let base = scaled_lut(0.9, 16);
-    let unit =
-        lut_tools::lut::Cube::new(16, [0.0; 3], [1.0; 3], base.cube.data().to_vec()).expect("cube");
-    let hald = lut_tools::formats::Format::Hald
-        .write(&lut_tools::Lut::new(unit), Default::default())
-        .expect("hald");
     let request = Request::builder()
         .method("PUT")
         .uri("/api/lut")
-        .header(header::CONTENT_TYPE, "image/png")
-        .body(Body::from(hald.clone()))
+        .header(header::CONTENT_TYPE, content_type)
+        .body(Body::from(bytes))
         .expect("request");
     let answer = send(serve::router(state.clone()), request).await;
     answer.assert_ok();
     let json = answer.json();
     assert_eq!(
         (json["format"].as_str(), json["size"].as_u64()),
-        (Some("hald"), Some(16))
+        (Some(format), Some(size))
     );
     let back = send(
         serve::router(state.clone()),
-        req("GET", "/api/lut?format=hald", ""),
+        req("GET", &format!("/api/lut?format={format}"), ""),
     )
     .await;
     back.assert_ok();
     assert_eq!(
         back.headers.get(header::CONTENT_TYPE).map(|v| v.as_bytes()),
-        Some(&b"image/png"[..])
+        Some(content_type.as_bytes())
     );
     let disposition = back
         .headers
@@ -466,51 +466,31 @@ async fn a_hald_clut_uploads_as_a_png_and_downloads_back() {
         disposition
             .to_str()
             .expect("ascii")
-            .ends_with(".hald.png\""),
+            .ends_with(&format!("{file_ending}\"")),
         "{disposition:?}"
     );
+    back
+}
+
+#[tokio::test]
+async fn a_hald_clut_uploads_as_a_png_and_downloads_back() {
+    let base = scaled_lut(0.9, 16);
+    let unit =
+        lut_tools::lut::Cube::new(16, [0.0; 3], [1.0; 3], base.cube.data().to_vec()).expect("cube");
+    let hald = lut_tools::formats::Format::Hald
+        .write(&lut_tools::Lut::new(unit), Default::default())
+        .expect("hald");
+    let back = upload_then_download(hald.clone(), "image/png", ("hald", 16), ".hald.png").await;
     // 16-bit codes read back to the same codes.
     assert_eq!(back.body, hald);
 }
 
 #[tokio::test]
 async fn a_tiff_strip_uploads_as_image_tiff_and_downloads_back() {
-    // Its own server, as above.
-    let state = &serve::build_state(&small(None)).expect("state");
     let tiff = lut_tools::formats::Format::Tiff
         .write(&scaled_lut(0.4, 9), Default::default())
         .expect("tiff");
-    let request = Request::builder()
-        .method("PUT")
-        .uri("/api/lut")
-        .header(header::CONTENT_TYPE, "image/tiff")
-        .body(Body::from(tiff.clone()))
-        .expect("request");
-    let answer = send(serve::router(state.clone()), request).await;
-    answer.assert_ok();
-    let json = answer.json();
-    assert_eq!(
-        (json["format"].as_str(), json["size"].as_u64()),
-        (Some("tiff"), Some(9))
-    );
-    let back = send(
-        serve::router(state.clone()),
-        req("GET", "/api/lut?format=tiff", ""),
-    )
-    .await;
-    back.assert_ok();
-    assert_eq!(
-        back.headers.get(header::CONTENT_TYPE).map(|v| v.as_bytes()),
-        Some(&b"image/tiff"[..])
-    );
-    let disposition = back
-        .headers
-        .get(header::CONTENT_DISPOSITION)
-        .expect("disposition");
-    assert!(
-        disposition.to_str().expect("ascii").ends_with(".tif\""),
-        "{disposition:?}"
-    );
+    let back = upload_then_download(tiff.clone(), "image/tiff", ("tiff", 9), ".tif").await;
     // The same codes and domain come back.
     assert_eq!(back.body, tiff);
 }

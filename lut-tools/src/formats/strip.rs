@@ -344,22 +344,32 @@ pub fn read_tiff(bytes: &[u8]) -> Result<Lut, ParseError> {
     Ok(Lut::new(cube))
 }
 
-/// Writes 16-bit codes (0–1, clamped) as an RGB TIFF strip, the domain in its description.
-pub fn write_tiff(lut: &Lut) -> Result<Vec<u8>> {
-    no_shaper(lut, "TIFF")?;
+/// A 0–1 value as a 16-bit code, clamped (NaN to 0).
+pub(crate) fn code16(c: f32) -> u16 {
+    (c.clamp(0.0, 1.0) * 65535.0).round() as u16
+}
+
+/// A 16-bit strip's one domain and its codes in scanline order (PNG and TIFF strips).
+fn strip_codes16(lut: &Lut, format: &str) -> Result<((f32, f32), Vec<u16>)> {
+    no_shaper(lut, format)?;
     let cube = &lut.cube;
-    let (lo, hi) = cube
-        .uniform_domain()
-        .ok_or_else(|| Error::Unsupported("TIFF strips hold one domain for all channels".into()))?;
+    let domain = cube.uniform_domain().ok_or_else(|| {
+        Error::Unsupported(format!("{format} strips hold one domain for all channels"))
+    })?;
     let n = cube.size();
     let mut codes = Vec::with_capacity(n * n * n * 3);
     for y in 0..n {
         for x in 0..n * n {
-            codes.extend(
-                lattice_pixel(cube, x, y).map(|c| (c.clamp(0.0, 1.0) * 65535.0).round() as u16),
-            );
+            codes.extend(lattice_pixel(cube, x, y).map(code16));
         }
     }
+    Ok((domain, codes))
+}
+
+/// Writes 16-bit codes (0–1, clamped) as an RGB TIFF strip, the domain in its description.
+pub fn write_tiff(lut: &Lut) -> Result<Vec<u8>> {
+    let ((lo, hi), codes) = strip_codes16(lut, "TIFF")?;
+    let n = lut.cube.size();
     let failed = |e: tiff::TiffError| Error::Unsupported(format!("TIFF encoding failed: {e}"));
     let mut out = Cursor::new(Vec::new());
     let mut encoder = tiff::encoder::TiffEncoder::new(&mut out).map_err(failed)?;
@@ -379,25 +389,16 @@ pub fn write_tiff(lut: &Lut) -> Result<Vec<u8>> {
 
 /// Writes 16-bit codes of `values` (0–1, clamped) as a strip.
 pub fn write_png(lut: &Lut) -> Result<Vec<u8>> {
-    no_shaper(lut, "PNG")?;
-    let cube = &lut.cube;
-    let (lo, hi) = cube
-        .uniform_domain()
-        .ok_or_else(|| Error::Unsupported("PNG strips hold one domain for all channels".into()))?;
-    let n = cube.size();
-    let mut data = Vec::with_capacity(n * n * n * 6);
-    for y in 0..n {
-        for x in 0..n * n {
-            push_codes16(&mut data, lattice_pixel(cube, x, y));
-        }
-    }
+    let ((lo, hi), codes) = strip_codes16(lut, "PNG")?;
+    let n = lut.cube.size();
+    let data: Vec<u8> = codes.iter().flat_map(|c| c.to_be_bytes()).collect();
     encode_png16(&data, (n * n) as u32, n as u32, Some(format!("{lo} {hi}")))
 }
 
 /// The entry's channels as big-endian 16-bit codes, clamped to 0–1, as PNG stores them.
 pub(super) fn push_codes16(data: &mut Vec<u8>, entry: Rgb) {
     for c in entry {
-        data.extend_from_slice(&((c.clamp(0.0, 1.0) * 65535.0).round() as u16).to_be_bytes());
+        data.extend_from_slice(&code16(c).to_be_bytes());
     }
 }
 
