@@ -62,7 +62,7 @@ fn unknown_extension(path: &Path) -> Error {
 }
 
 /// TIFF and JPEG through the `image` crate. The declared size is checked before any pixel is
-/// decoded, and the decoder's own allocation limit is set to what that size needs.
+/// decoded, and the decoder's allocations are capped at what the largest allowed image needs.
 fn read_with_image(path: &Path, bytes: &[u8], format: image::ImageFormat) -> Result<RgbImage> {
     use image::ImageDecoder;
     let name = format!("{format:?}").to_ascii_uppercase();
