@@ -570,6 +570,15 @@ fn a_lut_file_is_houdini_or_discreet_by_its_content() {
     assert!(err.to_string().contains("does not write"), "{err}");
 }
 
+/// `image` as a TIFF, as another tool writes one.
+fn tiff_of(image: image::DynamicImage) -> Vec<u8> {
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    image
+        .write_to(&mut bytes, image::ImageFormat::Tiff)
+        .expect("tiff");
+    bytes.into_inner()
+}
+
 /// TIFF strips: the domain survives in the image description; 8-bit, 16-bit and float strips
 /// as editors save them read back; what is not a strip is refused by name.
 #[test]
@@ -609,12 +618,11 @@ fn tiff_strips_keep_the_domain_and_read_what_editors_save() {
     let value = |x: u32, y: u32, c: u32| (x * 31 + y * 7 + c) as f32 / 1000.0 - 0.25;
     let float =
         image::Rgb32FImage::from_fn(w, h, |x, y| image::Rgb([0, 1, 2].map(|c| value(x, y, c))));
-    let mut bytes = std::io::Cursor::new(Vec::new());
-    image::DynamicImage::ImageRgb32F(float)
-        .write_to(&mut bytes, image::ImageFormat::Tiff)
-        .expect("float tiff");
     let back = Format::Tiff
-        .read(bytes.get_ref(), "nuke.tif")
+        .read(
+            &tiff_of(image::DynamicImage::ImageRgb32F(float)),
+            "nuke.tif",
+        )
         .expect("float strip");
     assert_eq!(
         back.cube.domain_max, [2.0; 3],
@@ -629,12 +637,8 @@ fn tiff_strips_keep_the_domain_and_read_what_editors_save() {
         );
     }
     let rgba8 = image::RgbaImage::from_fn(w, h, |x, y| image::Rgba([x as u8, y as u8, 9, 128]));
-    let mut bytes = std::io::Cursor::new(Vec::new());
-    image::DynamicImage::ImageRgba8(rgba8)
-        .write_to(&mut bytes, image::ImageFormat::Tiff)
-        .expect("rgba8 tiff");
     let back = Format::Tiff
-        .read(bytes.get_ref(), "ps.tif")
+        .read(&tiff_of(image::DynamicImage::ImageRgba8(rgba8)), "ps.tif")
         .expect("8-bit RGBA strip");
     assert_eq!(
         back.cube.at(3, 2, 4),
@@ -642,12 +646,8 @@ fn tiff_strips_keep_the_domain_and_read_what_editors_save() {
     );
 
     let refused = |image: image::DynamicImage, name: &str| {
-        let mut bytes = std::io::Cursor::new(Vec::new());
-        image
-            .write_to(&mut bytes, image::ImageFormat::Tiff)
-            .expect("tiff");
         let e = Format::Tiff
-            .read(bytes.get_ref(), name)
+            .read(&tiff_of(image), name)
             .expect_err(name)
             .to_string();
         assert!(e.contains(name), "{e}");
