@@ -88,17 +88,12 @@ impl PaddedCube {
         self.table.as_ptr().cast()
     }
 
-    /// See [`fits_l2`].
+    /// Small tables sit in L2 and favour short blocks (the corner arrays stay in L1); large
+    /// ones wait on memory and favour long blocks (measured on a 2 MB-L2 Xeon and a 512 KB-L2
+    /// Zen 3). Judged on the packed table, whatever the layout.
     pub fn fits_l2(&self) -> bool {
-        fits_l2(self.size)
+        self.size.pow(3) * ENTRY * 4 <= 1 << 20
     }
-}
-
-/// Small tables sit in L2 and favour short blocks (the corner arrays stay in L1); large ones
-/// wait on memory and favour long blocks (measured on a 2 MB-L2 Xeon and a 512 KB-L2 Zen 3).
-/// Judged on the packed table of a `size`³ cube, whatever the layout.
-pub fn fits_l2(size: usize) -> bool {
-    size.pow(3) * ENTRY * 4 <= 1 << 20
 }
 
 /// Runs `kernel` on the last pixels (fewer than `LANES`), copied into a zero-padded group of
