@@ -17,6 +17,8 @@ const $ = (id) => document.getElementById(id);
 const FORMATS = ["cube", "spi3d", "3dl", "csp", "clf", "vf", "pandora", "exr", "png", "tiff", "hald"];
 const EXTENSION = { hald: "hald.png", pandora: "mga", tiff: "tif" };
 // Uploads: every file ending the server's `?format=` knows (the rest are sniffed from content).
+// The identity lattice to grade in another tool (`/api/identity?format=`).
+const IDENTITY_FORMATS = ["png", "tif", "exr"];
 const UPLOAD_EXTENSIONS = ["cube", "itx", "look", "spi3d", "spi1d", "3dl", "lut", "cub", "vf", "mga", "m3d", "csp", "clf", "ctf", "xml", "exr", "png", "tif", "tiff"];
 
 // ---------------------------------------------------------------- state and the recipe
@@ -561,14 +563,14 @@ function setupLutPanel() {
   $("interp").addEventListener("change", () => sendInterpolation($("interp").value));
   $("downloads").append(...FORMATS.map((f) => { const a = document.createElement("a"); a.href = `/api/lut?format=${f}`; a.textContent = `.${EXTENSION[f] ?? f}`; a.download = ""; return a; }));
   const identity = $("identity");
-  for (const f of ["png", "exr"]) {
+  for (const f of IDENTITY_FORMATS) {
     const a = document.createElement("a");
     a.textContent = `.${f}`;
     a.download = "";
     a.id = `identity-${f}`;
     identity.append(a);
   }
-  const setIdentity = () => { for (const f of ["png", "exr"]) $(`identity-${f}`).href = `/api/identity?size=${state.size}&format=${f}&max=${state.domainMax}`; };
+  const setIdentity = () => { for (const f of IDENTITY_FORMATS) $(`identity-${f}`).href = `/api/identity?size=${state.size}&format=${f}&max=${state.domainMax}`; };
   setIdentity();
   $("cube-size").addEventListener("change", setIdentity);
   // The recipe's frame: its domain, lattice spacing, input and output.

@@ -341,6 +341,36 @@ fn clf_at_ten_bits_and_with_a_range_reads_to_floats() {
     assert_eq!(lut.cube.at(1, 0, 1), [1.0, 0.0, 1.0]);
 }
 
+/// The lattice an artist grades elsewhere: integer image strips carry each coordinate as a
+/// fraction of the domain (their codes hold 0–1), the rest carry the coordinate, and every one
+/// reads back with the domain it was made for.
+#[test]
+fn grading_identity_holds_the_lattice_each_format_can_carry() {
+    for (format, max, fraction) in [
+        (Format::Png, 2.0f32, true),
+        (Format::Tiff, 4.0, true),
+        (Format::Hald, 1.0, true),
+        (Format::Exr, 2.0, false),
+        (Format::Cube, 2.0, false),
+    ] {
+        let size = if format == Format::Hald { 4 } else { 5 };
+        let lut = format.grading_identity(size, max).expect("identity");
+        let bytes = format.write(&lut, WriteOptions::default()).expect("write");
+        let back = format.read(&bytes, "identity").expect("read");
+        assert_eq!(back.cube.domain_max, [max; 3], "{format:?}");
+        let top = if fraction { 1.0 } else { max };
+        let half = (size - 1) / 2;
+        let corner = back.cube.at(size - 1, half, 0);
+        let want = [top, top * half as f32 / (size - 1) as f32, 0.0];
+        for (got, want) in corner.iter().zip(want) {
+            assert!(
+                (got - want).abs() < 1e-4,
+                "{format:?}: {corner:?}, want {want}"
+            );
+        }
+    }
+}
+
 #[test]
 fn zero_to_one_formats_refuse_the_talks_domain_and_say_which_can() {
     let lut = Lut::new(Cube::identity(3, [0.0; 3], [2.0; 3]).expect("identity"));

@@ -65,19 +65,29 @@ fn before_next_and_identity() {
     for (format, max) in [
         (Format::Exr, 2.0f32),
         (Format::Png, 2.0),
+        (Format::Tiff, 2.0),
         (Format::Exr, 4.0),
     ] {
         let reply = server.get(&format!(
             "/api/identity?size=5&format={}&max={max}",
-            format.name()
+            format.extension()
         ));
         assert_eq!(reply.status, 200, "{}", reply.text());
+        let file = format!("kiln-identity-5.{}", format.extension());
+        assert!(
+            reply
+                .header("content-disposition")
+                .is_some_and(|d| d.contains(&file)),
+            "{:?}",
+            reply.header("content-disposition")
+        );
         let lut = format.read(&reply.body, "identity").expect("reads back");
         assert_eq!(lut.cube.size(), 5);
         let (_, hi) = lut.input_domain();
         assert_eq!(hi, [max; 3]);
-        // PNG holds 0–1: the lattice coordinate as a fraction of the domain (as `lut identity`).
-        let top = if format == Format::Png { 1.0 } else { max };
+        // PNG and TIFF hold 0–1: the lattice coordinate as a fraction of the domain (as `lut
+        // identity`).
+        let top = if format == Format::Exr { max } else { 1.0 };
         let corner = lut.cube.at(4, 2, 0);
         for (got, want) in corner.iter().zip([top, top / 2.0, 0.0]) {
             assert!((got - want).abs() < 1e-4, "{corner:?} at max {max}");

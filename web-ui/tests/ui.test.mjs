@@ -235,6 +235,25 @@ test("the LUT panel sets the recipe's domain, lattice spacing, input and output"
   assert.deepEqual([back.domain.max, back.domain.shaper, back.input ?? "srgb", back.output], [2, "srgb", "srgb", "srgb"]);
 });
 
+test("every download link on the LUT panel fetches the file or says why not, the identity lattice at the panel's size", async () => {
+  const links = await page.$$eval("#downloads a, #identity a", (as) => as.map((a) => a.href));
+  const identity = links.filter((h) => h.includes("/api/identity"));
+  assert.deepEqual(identity.map((h) => new URL(h).searchParams.get("format")), ["png", "tif", "exr"]);
+  const size = await page.$eval("#cube-size", (e) => e.value);
+  for (const href of identity) assert.equal(new URL(href).searchParams.get("size"), size, href);
+  // A format that cannot hold the 0–2 domain (.spi3d, .3dl, .hald) is a 422 that says which can.
+  for (const href of links) {
+    const reply = await fetch(href);
+    const body = Buffer.from(await reply.arrayBuffer());
+    if (reply.status === 422 && href.includes("/api/lut")) {
+      assert.match(body.toString(), /0–1.*\.cube/, href);
+      continue;
+    }
+    assert.equal(reply.status, 200, `${href}: ${reply.status} ${body}`);
+    assert.ok(body.length > 0, href);
+  }
+});
+
 test("a recipe that repeats an op says that the page's next change keeps one", async () => {
   const put = (recipe) => fetch(`${server.url}/api/recipe`, { method: "PUT", headers: { "content-type": "application/json" }, body: JSON.stringify(recipe) });
   const recipe = { ops: [{ op: "exposure", stops: 0.5 }, { op: "tonemap", preset: "uncharted2-blog" }, { op: "exposure", stops: -0.25 }] };

@@ -22,7 +22,7 @@ use std::path::Path;
 pub use threedl::ThreeDlDepth;
 
 use crate::error::{Error, Result};
-use crate::lut::Lut;
+use crate::lut::{Cube, Lut};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Format {
@@ -183,6 +183,19 @@ impl Format {
                     known.join(", ")
                 ))
             })
+    }
+
+    /// The identity lattice over [0, `max`]³ as this format should carry it to be graded in
+    /// another tool (the talk's workflow): the integer image strips (PNG, TIFF, Hald) hold 0–1,
+    /// so they store each coordinate as a fraction of the domain; every other format stores
+    /// the coordinate itself.
+    pub fn grading_identity(self, size: usize, max: f32) -> Result<Lut> {
+        let cube = Cube::identity(size, [0.0; 3], [max; 3])?;
+        if !matches!(self, Format::Png | Format::Tiff | Format::Hald) {
+            return Ok(Lut::new(cube));
+        }
+        let data = cube.data().iter().map(|v| v.map(|c| c / max)).collect();
+        Ok(Lut::new(Cube::new(size, [0.0; 3], [max; 3], data)?))
     }
 
     /// The format of `bytes` that were named as this one: a square PNG is a Hald CLUT whatever

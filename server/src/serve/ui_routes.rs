@@ -9,7 +9,6 @@ use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use lut_tools::color::srgb;
 use lut_tools::formats::{Format, WriteOptions};
-use lut_tools::{Cube, Lut};
 
 use super::errors::ApiError;
 use super::frames::{self, Encoding};
@@ -60,8 +59,9 @@ pub async fn get_frame_before(
     Ok(encoded.into_image_response(encoding, false))
 }
 
-/// `GET /api/identity?size=33&format=png|exr&max=2`: the identity lattice as an image strip, as
-/// `lut identity` writes it (EXR holds the input values, PNG a fraction of the domain).
+/// `GET /api/identity?size=33&format=png|exr|tif&max=2`: the identity lattice as an image strip,
+/// as `lut identity` writes it (EXR holds the input values, PNG and TIFF a fraction of the
+/// domain).
 pub async fn get_identity(RawQuery(query): RawQuery) -> Result<Response, ApiError> {
     let size = bake_size(&query)?;
     let max = match query_param(&query, "max") {
@@ -75,30 +75,33 @@ pub async fn get_identity(RawQuery(query): RawQuery) -> Result<Response, ApiErro
     let format = match query_param(&query, "format").unwrap_or("png") {
         "png" => Format::Png,
         "exr" => Format::Exr,
-        other => return Err(ApiError::bad_query(format!("format `{other}`: png or exr"))),
+        "tif" | "tiff" => Format::Tiff,
+        other => {
+            return Err(ApiError::bad_query(format!(
+                "format `{other}`: png, exr or tif"
+            )))
+        }
     };
     let bytes = tokio::task::spawn_blocking(move || {
-        let mut cube = Cube::identity(size, [0.0; 3], [max; 3])?;
-        if format == Format::Png {
-            let data = cube.data().iter().map(|v| v.map(|c| c / max)).collect();
-            cube = Cube::new(size, [0.0; 3], [max; 3], data)?;
-        }
-        format.write(&Lut::new(cube), WriteOptions::default())
+        format.write(
+            &format.grading_identity(size, max)?,
+            WriteOptions::default(),
+        )
     })
     .await
     .map_err(|e| ApiError::internal(e.to_string()))?
     .map_err(|e| ApiError::from_lut(&e))?;
-    let content_type = if format == Format::Png {
-        "image/png"
-    } else {
-        "image/x-exr"
+    let content_type = match format {
+        Format::Png => "image/png",
+        Format::Tiff => "image/tiff",
+        _ => "image/x-exr",
     };
     let mut response = bytes.into_response();
     let h = response.headers_mut();
     h.insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
     if let Ok(v) = HeaderValue::from_str(&format!(
         "attachment; filename=\"kiln-identity-{size}.{}\"",
-        format.name()
+        format.extension()
     )) {
         h.insert(header::CONTENT_DISPOSITION, v);
     }

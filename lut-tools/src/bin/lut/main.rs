@@ -15,7 +15,7 @@ use lut_tools::bake::bake;
 use lut_tools::check::{check, sample_domain, Reference};
 use lut_tools::formats::{self, Format, WriteOptions};
 use lut_tools::image_io;
-use lut_tools::lut::{Cube, Lut};
+use lut_tools::lut::Lut;
 use lut_tools::recipe::Recipe;
 use lut_tools::{bench, report, Error, Result, Sampler};
 
@@ -194,14 +194,8 @@ fn run(command: Command) -> Result<Exit> {
                 )));
             }
             let format = Format::from_path(&output)?;
-            let max = input_max as f32;
-            let mut cube = Cube::identity(size, [0.0; 3], [max; 3])?;
-            if matches!(format, Format::Png | Format::Tiff | Format::Hald) {
-                // 16-bit codes hold 0–1: the lattice coordinate as a fraction of the domain.
-                let data = cube.data().iter().map(|v| v.map(|c| c / max)).collect();
-                cube = Cube::new(size, [0.0; 3], [max; 3], data)?;
-            }
-            let bytes = format.write(&Lut::new(cube), write_options(half, None)?)?;
+            let lut = format.grading_identity(size, input_max as f32)?;
+            let bytes = format.write(&lut, write_options(half, None)?)?;
             std::fs::write(&output, bytes).map_err(|e| Error::io(&output, e))?;
         }
         Command::Check {
