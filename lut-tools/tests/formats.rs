@@ -494,6 +494,26 @@ fn sniffing_finds_every_format() {
     }
 }
 
+/// Text whose first characters are not ASCII is no panic (a byte-order mark across the end of
+/// `LUT:` once was, found by `cargo fuzz`), and a 4 KB head cut inside a character still sniffs.
+#[test]
+fn sniffing_survives_characters_that_are_not_ascii() {
+    for text in ["Ve\u{feff}k", "lu\u{feff}", "\u{feff}", "é", "LUT\u{e9}"] {
+        assert_eq!(Format::sniff(text.as_bytes()), None, "{text:?}");
+        assert!(
+            Format::Houdini.read(text.as_bytes(), "x.lut").is_err(),
+            "{text:?}"
+        );
+    }
+    let mut long = String::from("CSPLUTV100\n3D\n#");
+    while long.len() < 4095 {
+        long.push('x');
+    }
+    long.push('é'); // bytes 4095 and 4096: the head ends inside it
+    assert_eq!(long.len(), 4097);
+    assert_eq!(Format::sniff(long.as_bytes()), Some(Format::Csp));
+}
+
 /// A PNG header that declares more rows than its bytes can decode to (deflate expands at most
 /// 1032-fold) is refused from the header, before the rows are allocated.
 #[test]

@@ -79,6 +79,8 @@ fn regressions_dir() -> PathBuf {
 
 /// The same calls as the fuzz target of that name (`fuzz/fuzz_targets/<target>.rs`).
 fn run_target(target: &str, bytes: &[u8], source: &str) {
+    // Every input is also sniffed, as an upload without a known extension would be.
+    let _ = Format::sniff(bytes);
     let format = match target {
         "cube" => Format::Cube,
         "spi3d" => Format::Spi3d,

@@ -17,7 +17,7 @@
 //! entries are indexed by the bits of a half-float input, which an evenly spaced 1D LUT cannot
 //! hold, so they are refused; Kiln does not write this format.
 
-use super::text::{bytes_after, content_lines, guard_entries};
+use super::text::{bytes_after, content_lines, guard_entries, starts_with_ignore_case};
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Lut, Shaper};
 
@@ -25,8 +25,7 @@ use crate::lut::{Lut, Shaper};
 /// starts with `LUT:` or a digit.
 pub fn looks_like(text: &str) -> bool {
     content_lines(text).next().is_some_and(|(_, first)| {
-        first.len() >= 4 && first[..4].eq_ignore_ascii_case("lut:")
-            || first.starts_with(|c: char| c.is_ascii_digit())
+        starts_with_ignore_case(first, "lut:") || first.starts_with(|c: char| c.is_ascii_digit())
     })
 }
 

@@ -224,7 +224,10 @@ impl Format {
         if bytes.starts_with(b"II*\0") || bytes.starts_with(b"MM\0*") {
             return Some(Format::Tiff);
         }
-        let head = std::str::from_utf8(&bytes[..bytes.len().min(4096)])
+        // The first 4 KB, up to the first byte that is not UTF-8 (the cut may split a character).
+        let head = &bytes[..bytes.len().min(4096)];
+        let head = std::str::from_utf8(head)
+            .or_else(|e| std::str::from_utf8(&head[..e.valid_up_to()]))
             .unwrap_or("")
             .trim_start();
         if head.starts_with("# Truelight Cube") {
@@ -239,7 +242,7 @@ impl Format {
             Some(Format::Spi1d)
         } else if head.starts_with("Version") && head.contains("LUT:") {
             Some(Format::Houdini)
-        } else if head.len() >= 4 && head[..4].eq_ignore_ascii_case("lut:") {
+        } else if text::starts_with_ignore_case(head, "lut:") {
             Some(Format::Discreet)
         } else if head.starts_with("CSPLUTV100") {
             Some(Format::Csp)

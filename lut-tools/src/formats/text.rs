@@ -9,6 +9,14 @@ pub fn line_of(doc: &roxmltree::Document, node: roxmltree::Node) -> usize {
     doc.text_pos_at(node.range().start).row as usize
 }
 
+/// Whether `text` starts with `prefix`, ignoring ASCII case. Compares bytes, so that a
+/// multi-byte character across the prefix's end is no panic, just no match.
+pub fn starts_with_ignore_case(text: &str, prefix: &str) -> bool {
+    text.as_bytes()
+        .get(..prefix.len())
+        .is_some_and(|head| head.eq_ignore_ascii_case(prefix.as_bytes()))
+}
+
 /// Non-empty lines with their 1-based numbers, trimmed. `#` starts a comment line.
 pub fn content_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
     text.lines()
