@@ -23,8 +23,12 @@
 //!   corners in pass 2 unfused, in the portable kernel's order: the same bits as that kernel.
 //!
 //! A 1D shaper, where the LUT has one, runs first in pass 1: its index arithmetic eight values
-//! at a time, its table read by eight separate loads, and `node + f·step` unfused as in the
-//! portable kernel, so the shaped values are the portable kernel's to the bit.
+//! at a time, each value's node and the next read by one 8-byte load and split into two vectors
+//! by two shuffles, and `v + f·(next − v)` unfused as in the portable kernel, so the shaped
+//! values are the portable kernel's to the bit. Against eight separate loads of precomputed
+//! (value, step) pairs from a table per channel: +15–30% for the whole apply on a log2-shaped
+//! cube at 17³–65³ on a Zen 3, mostly from the channels sharing one 16 KB table that stays in
+//! L1 (`ShaperTable`).
 //!
 //! Gathers are not used: on CPUs with the Gather Data Sampling mitigation they are microcoded
 //! and slower than separate loads, and on a Zen 3, which has none, a kernel that gathered the
@@ -149,13 +153,12 @@ impl Avx2Lut {
         let stride = axis.map(|s| _mm256_set1_epi32(s as i32));
         let stride_ps = stride.map(|s| _mm256_castsi256_ps(s));
         let stride_f = [axis[0], axis[1]].map(|s| _mm256_set1_ps(s as f32));
-        // The shaper as `BlockKernel::shape` evaluates it: clamp the node coordinate to the
-        // table (NaN to 0: `max` returns its second operand), then node + f·step, unfused.
+        // The shaper as `ShaperTable::eval` evaluates it: clamp the node coordinate to the
+        // table (NaN to 0: `max` returns its second operand), then v + f·(next − v), unfused.
         let shape = |x: __m256, ch: usize| {
             let Some(s) = &self.shaper else {
                 return x;
             };
-            let steps = &s.steps[ch];
             let idx = _mm256_mul_ps(
                 _mm256_sub_ps(x, _mm256_set1_ps(s.min[ch])),
                 _mm256_set1_ps(s.scale[ch]),
@@ -166,7 +169,7 @@ impl Avx2Lut {
             );
             let node = _mm256_min_epi32(
                 _mm256_cvttps_epi32(idx),
-                _mm256_set1_epi32(steps.len() as i32 - 1),
+                _mm256_set1_epi32(s.segments as i32 - 1),
             );
             let f = _mm256_sub_ps(idx, _mm256_cvtepi32_ps(node));
             let mut nodes = [0i32; 8];
@@ -175,20 +178,25 @@ impl Avx2Lut {
             unsafe {
                 _mm256_storeu_si256(nodes.as_mut_ptr().cast(), node)
             };
-            let (mut value, mut step) = ([0.0f32; 8], [0.0f32; 8]);
-            for k in 0..8 {
-                // 0 <= node <= steps.len() - 1 (clamped above).
-                [value[k], step[k]] = steps[nodes[k] as usize];
-            }
-            // SAFETY: `value` and `step` hold eight f32 each.
-            #[allow(unsafe_code)]
-            let (value, step) = unsafe {
-                (
-                    _mm256_loadu_ps(value.as_ptr()),
-                    _mm256_loadu_ps(step.as_ptr()),
-                )
+            let curve = s.nodes[s.start[ch]..].as_ptr();
+            // A node and the next as 64 bits.
+            let pair = |k: usize| {
+                // SAFETY: 0 <= node <= segments - 1 (clamped above), so the node and the next
+                // are two of the channel's segments + 1 nodes from `curve`.
+                #[allow(unsafe_code)]
+                unsafe {
+                    curve.add(nodes[k] as usize).cast::<f64>().read_unaligned()
+                }
             };
-            _mm256_add_ps(value, _mm256_mul_ps(f, step))
+            let lanes = |lo: usize| {
+                let two = |k: usize| _mm_castpd_ps(_mm_set_pd(pair(k + 1), pair(k)));
+                _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(two(lo)), two(lo + 4))
+            };
+            // [v0 n0 v1 n1 | v4 n4 v5 n5] and [v2 n2 v3 n3 | v6 n6 v7 n7] (n: the next node).
+            let (a, b) = (lanes(0), lanes(2));
+            let value = _mm256_shuffle_ps::<0b10_00_10_00>(a, b);
+            let next = _mm256_shuffle_ps::<0b11_01_11_01>(a, b);
+            _mm256_add_ps(value, _mm256_mul_ps(f, _mm256_sub_ps(next, value)))
         };
         let mut staged = [Staged::default(); G];
         let mut block: Vec<&mut [Rgb]> = Vec::with_capacity(G);

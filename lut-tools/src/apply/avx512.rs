@@ -3,8 +3,8 @@
 //!
 //! The same two passes as `avx2.rs`, wider:
 //! - Pass 1 splits sixteen interleaved pixels into red, green and blue with two two-source
-//!   permutes each, runs the 1D shaper if the LUT has one (two gathers per channel from its
-//!   node/step pairs, the portable kernel's arithmetic), computes cells, corners and weights
+//!   permutes each, runs the 1D shaper if the LUT has one (two gathers per channel, of each
+//!   node and the next, the portable kernel's arithmetic), computes cells, corners and weights
 //!   sixteen at a time (comparisons give mask registers, so the tetrahedron's steps are two
 //!   mask blends each) and stores them. Trilinear stores the cell and its three fractions.
 //! - Pass 2 blends four pixels per 512-bit register: each pixel's four table entries go into
@@ -120,13 +120,12 @@ impl Avx512Lut {
             }
         };
         let split = DEINTERLEAVE.map(|(ab, c)| (load_lanes(&ab), load_lanes(&c)));
-        // The shaper as `BlockKernel::shape` evaluates it: clamp the node coordinate to the
-        // table (NaN to 0: `max` returns its second operand), then node + f·step, unfused.
+        // The shaper as `ShaperTable::eval` evaluates it: clamp the node coordinate to the
+        // table (NaN to 0: `max` returns its second operand), then v + f·(next − v), unfused.
         let shape = |x: __m512, ch: usize| {
             let Some(s) = &self.shaper else {
                 return x;
             };
-            let steps = &s.steps[ch];
             let idx = _mm512_mul_ps(
                 _mm512_sub_ps(x, _mm512_set1_ps(s.min[ch])),
                 _mm512_set1_ps(s.scale[ch]),
@@ -137,21 +136,20 @@ impl Avx512Lut {
             );
             let node = _mm512_min_epi32(
                 _mm512_cvttps_epi32(idx),
-                _mm512_set1_epi32(steps.len() as i32 - 1),
+                _mm512_set1_epi32(s.segments as i32 - 1),
             );
             let f = _mm512_sub_ps(idx, _mm512_cvtepi32_ps(node));
-            let pairs = steps.as_ptr().cast::<f32>();
-            let at = _mm512_add_epi32(node, node);
-            // SAFETY: 0 <= node <= steps.len() - 1, so `at` and `at + 1` index the
-            // 2·steps.len() floats of `steps`.
+            let curve = s.nodes[s.start[ch]..].as_ptr();
+            // SAFETY: 0 <= node <= segments - 1, so `node` and `node + 1` index the channel's
+            // segments + 1 nodes from `curve`.
             #[allow(unsafe_code)]
-            let (value, step) = unsafe {
+            let (value, next) = unsafe {
                 (
-                    _mm512_i32gather_ps::<4>(at, pairs.cast()),
-                    _mm512_i32gather_ps::<4>(at, pairs.add(1).cast()),
+                    _mm512_i32gather_ps::<4>(node, curve.cast()),
+                    _mm512_i32gather_ps::<4>(node, curve.add(1).cast()),
                 )
             };
-            _mm512_add_ps(value, _mm512_mul_ps(f, step))
+            _mm512_add_ps(value, _mm512_mul_ps(f, _mm512_sub_ps(next, value)))
         };
         let spread = load_lanes(&SPREAD);
         let mut corner = [[0i32; B]; 3];

@@ -22,12 +22,17 @@ const BLOCK: usize = 256;
 #[repr(C, align(16))]
 struct Entry([f32; 4]);
 
-/// A 1D shaper in front of the cube, interpolated linearly between nodes. Each channel keeps,
-/// per node but the last, the node's value and the step to the next, so that a lookup is one
-/// 8-byte load: `v[i] + f·(v[i+1] − v[i])` with the difference taken once, in the same f32
-/// arithmetic as on the fly.
+/// A 1D shaper in front of the cube, interpolated linearly between nodes. The channels' node
+/// values lie in one table, where a channel whose curve repeats an earlier one's shares its
+/// nodes: a log2 or sRGB shaper is one curve three times, 16 KB at 4096 nodes instead of 48, so
+/// that it stays in L1 beside the cube. A lookup reads a node and the next together (one 8-byte
+/// load in the SIMD kernels) and evaluates `v[i] + f·(v[i+1] − v[i])` in f32.
 pub(super) struct ShaperTable {
-    pub(super) steps: [Vec<[f32; 2]>; 3],
+    pub(super) nodes: Vec<f32>,
+    /// Where each channel's nodes start in `nodes`.
+    pub(super) start: [usize; 3],
+    /// Segments per channel: one fewer than its nodes.
+    pub(super) segments: usize,
     pub(super) min: [f32; 3],
     pub(super) scale: [f32; 3],
     /// The last node's index, as f32.
@@ -36,8 +41,22 @@ pub(super) struct ShaperTable {
 
 impl ShaperTable {
     pub(super) fn new(shaper: &Shaper) -> Self {
+        let curve = |c: usize| shaper.data().iter().map(move |v| v[c].to_bits());
+        let mut nodes = Vec::with_capacity(3 * shaper.size());
+        let mut start = [0; 3];
+        for c in 0..3 {
+            start[c] = match (0..c).find(|&p| curve(p).eq(curve(c))) {
+                Some(p) => start[p],
+                None => {
+                    nodes.extend(curve(c).map(f32::from_bits));
+                    nodes.len() - shaper.size()
+                }
+            };
+        }
         Self {
-            steps: [0, 1, 2].map(|c| shaper.steps(c).collect()),
+            nodes,
+            start,
+            segments: shaper.size() - 1,
             min: shaper.domain_min,
             scale: shaper.node_scale(),
             last: (shaper.size() - 1) as f32,
@@ -46,13 +65,13 @@ impl ShaperTable {
 
     #[inline(always)]
     fn eval(&self, c: usize, v: f32) -> f32 {
-        let steps = &self.steps[c];
         let idx = (v - self.min[c]) * self.scale[c];
         let idx = if idx > 0.0 { idx.min(self.last) } else { 0.0 };
-        let i = (idx as usize).min(steps.len() - 1);
+        let i = (idx as usize).min(self.segments - 1);
         let f = idx - i as f32;
-        let [value, step] = steps[i];
-        value + f * step
+        let at = self.start[c] + i;
+        let (value, next) = (self.nodes[at], self.nodes[at + 1]);
+        value + f * (next - value)
     }
 }
 
@@ -252,5 +271,31 @@ fn min(a: f32, b: f32) -> f32 {
         a
     } else {
         b
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Channels with the same curve share its nodes; each channel evaluates its own curve, as
+    /// `v[i] + f·(v[i+1] − v[i])` at its own domain's node coordinate.
+    #[test]
+    fn shaper_channels_share_repeated_curves_and_evaluate_their_own() {
+        let curves = |t: f32| [t.sqrt(), t * t, t.sqrt()];
+        let data: Vec<Rgb> = (0..9).map(|i| curves(i as f32 / 8.0)).collect();
+        let shaper = Shaper::new([0.0, 1.0, 0.0], [1.0, 3.0, 1.0], data.clone()).expect("shaper");
+        let table = ShaperTable::new(&shaper);
+        assert_eq!(table.nodes.len(), 2 * 9);
+        assert_eq!(table.start, [0, 9, 0]);
+        for (c, x) in [(0, 0.3f32), (1, 1.6), (2, 0.3), (1, 3.0), (0, -1.0)] {
+            let idx = ((x - shaper.domain_min[c]) * shaper.node_scale()[c]).clamp(0.0, 8.0);
+            let i = (idx as usize).min(7);
+            let f = idx - i as f32;
+            let (v, next) = (data[i][c], data[i + 1][c]);
+            assert_eq!(table.eval(c, x), v + f * (next - v), "channel {c} at {x}");
+        }
+        let same = Shaper::new([0.0; 3], [1.0; 3], vec![[0.5; 3]; 4]).expect("flat");
+        assert_eq!(ShaperTable::new(&same).nodes.len(), 4);
     }
 }

@@ -250,9 +250,20 @@ mod tests {
                 .collect();
             let mut lut =
                 Lut::new(Cube::new(size, [-0.25, 0.0, 0.1], [2.0, 1.0, 1.5], data).expect("cube"));
+            // At 17³ one curve for all three channels (their nodes shared); at 47³ two curves,
+            // the third channel repeating the first, over different domains.
             if with_shaper {
-                let table = (0..64).map(|i| [(i as f32 / 63.0).sqrt(); 3]).collect();
-                lut.shaper = Some(Shaper::new([0.0; 3], [2.0; 3], table).expect("shaper"));
+                let shaper = if size == 17 {
+                    let table = (0..64).map(|i| [(i as f32 / 63.0).sqrt(); 3]).collect();
+                    Shaper::new([0.0; 3], [2.0; 3], table)
+                } else {
+                    let table = (0..100)
+                        .map(|i| i as f32 / 99.0)
+                        .map(|t| [t.sqrt(), t * t, t.sqrt()])
+                        .collect();
+                    Shaper::new([0.0, -0.5, 0.0], [2.0, 1.5, 2.0], table)
+                };
+                lut.shaper = Some(shaper.expect("shaper"));
             }
             let special = [
                 f32::NAN,
