@@ -539,6 +539,38 @@ fn extensions_pick_formats_case_blind_and_only_real_ones() {
     assert_eq!(pick("a.hald"), None);
 }
 
+/// A LUT saved without a known ending (a download's `file`, a mail attachment's `lut.bin`) is
+/// read as what its content shows; content that shows nothing keeps the ending's error.
+#[test]
+fn a_file_with_no_known_ending_is_read_by_its_content() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for ext in ["cube", "exr", "clf"] {
+        let named = path(dir.path(), &format!("a.{ext}"));
+        assert!(lut(&[
+            "bake",
+            "--preset",
+            "uncharted2-blog",
+            "--size",
+            "5",
+            "-o",
+            &named
+        ])
+        .status
+        .success());
+        let bare = path(dir.path(), &format!("{ext}-download"));
+        std::fs::rename(&named, &bare).expect("rename");
+        let info = lut(&["info", &bare, "--json"]);
+        assert!(info.status.success(), "{ext}: {}", stderr(&info));
+        let v: serde_json::Value = serde_json::from_slice(&info.stdout).expect("json");
+        assert_eq!(v["size"], 5, "{ext}");
+    }
+    let junk = write(dir.path(), "notes.bin", "nothing a LUT reader knows\n");
+    expect_refusal(
+        &["info", &junk],
+        &["notes.bin", "unknown LUT extension `.bin`"],
+    );
+}
+
 #[test]
 fn check_takes_a_cdl_file_as_the_unbaked_transform() {
     let dir = tempfile::tempdir().expect("tempdir");

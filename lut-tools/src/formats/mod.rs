@@ -347,9 +347,18 @@ fn require_unit_domain(lut: &Lut, format: &str) -> Result<()> {
     Ok(())
 }
 
+/// The format of a file's `bytes`: the one its name ends with, as the content refines it
+/// ([`Format::of_content`]), or for a name with no known ending, the one the content shows.
+pub fn format_of(path: &Path, bytes: &[u8]) -> Result<Format> {
+    match Format::from_path(path) {
+        Ok(format) => Ok(format.of_content(bytes)),
+        Err(unknown) => Format::sniff(bytes).ok_or(unknown),
+    }
+}
+
 pub fn read_file(path: &Path) -> Result<Lut> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    Format::from_path(path)?.read(&bytes, &path.display().to_string())
+    format_of(path, &bytes)?.read(&bytes, &path.display().to_string())
 }
 
 pub fn write_file(lut: &Lut, path: &Path, options: WriteOptions) -> Result<()> {

@@ -170,7 +170,7 @@ fn run(command: Command) -> Result<Exit> {
         }
         Command::Info { lut, json } => {
             let bytes = std::fs::read(&lut).map_err(|e| Error::io(&lut, e))?;
-            let format = Format::from_path(&lut)?.of_content(&bytes);
+            let format = formats::format_of(&lut, &bytes)?;
             let value = info(&format.read(&bytes, &lut.display().to_string())?, format);
             if json {
                 outln!(
