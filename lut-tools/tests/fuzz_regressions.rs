@@ -1,11 +1,13 @@
 //! Fuzz regressions: every file in `tests/fuzz-regressions/` is an input that once crashed, hung
 //! or blew up a parser under `cargo fuzz` (see `fuzz/README.md`), or a hand-made nasty input
 //! (huge declared sizes over tiny bodies, deep nesting, megabyte lines). The file-name prefix up
-//! to the first `-` names the fuzz target, and so the parser: `cube`, `spi3d`, `spi1d`, `threedl`, `houdini`, `truelight`, `csp`,
-//! `clf`, `exr`, `png`, `hald`, `recipe` or `cdl`. Each parser must return, Ok or Err, without panicking, in
-//! reasonable time, and without a huge allocation (which `cargo fuzz` reports as out-of-memory; in
-//! a plain process a huge zeroed allocation is lazily mapped and would go unnoticed, so this test
-//! counts the bytes live on the heap through a wrapper around the system allocator).
+//! to the first `-` names the fuzz target, and so the parser: `cube`, `spi3d`, `spi1d`,
+//! `threedl`, `houdini`, `truelight`, `csp`, `clf`, `exr`, `png`, `tiff`, `hald`, `vf`,
+//! `pandora`, `look`, `recipe`, `cdl` or `sniff` (sniffed, then read as what the sniff found).
+//! Each parser must return, Ok or Err, without panicking, in reasonable time, and without a huge
+//! allocation (which `cargo fuzz` reports as out-of-memory; in a plain process a huge zeroed
+//! allocation is lazily mapped and would go unnoticed, so this test counts the bytes live on the
+//! heap through a wrapper around the system allocator).
 
 // The counting allocator below is the only unsafe code: `GlobalAlloc` is an unsafe trait.
 #![allow(unsafe_code)]
@@ -97,6 +99,12 @@ fn run_target(target: &str, bytes: &[u8], source: &str) {
         "png" => Format::Png,
         "tiff" => Format::Tiff,
         "hald" => Format::Hald,
+        "sniff" => {
+            if let Some(format) = Format::sniff(bytes) {
+                let _ = format.read(bytes, source);
+            }
+            return;
+        }
         "cdl" => {
             if let Ok(text) = std::str::from_utf8(bytes) {
                 if let Ok(recipe) = lut_tools::recipe::asc_cdl::read(text, None) {

@@ -56,10 +56,59 @@ fn no_shaper(lut: &Lut, format: &str) -> Result<()> {
     Ok(())
 }
 
+/// The most bytes per pixel an EXR strip may carry: eight 32-bit channels (RGB or RGBA, and
+/// room for a few more that an editor may add).
+const EXR_MAX_PIXEL_BYTES: usize = 32;
+
+/// Refuses an EXR whose chunks the file cannot hold: the exr crate allocates each chunk's
+/// declared byte count before reading it (a 580-byte file from `cargo fuzz` asked for 1 GiB),
+/// so every chunk that the offset table, just after the single-part header at `table`, points
+/// to must lie inside `bytes` with its declared size. Also bounds the decoded pixel size.
+fn check_exr_chunks(
+    bytes: &[u8],
+    header: &exr::meta::header::Header,
+    table: usize,
+) -> Result<(), ParseError> {
+    if header.deep {
+        return Err(ParseError::whole("a deep EXR is not a LUT strip"));
+    }
+    let pixel_bytes = header.channels.bytes_per_pixel;
+    if pixel_bytes > EXR_MAX_PIXEL_BYTES {
+        return Err(ParseError::whole(format!(
+            "the EXR's channels take {pixel_bytes} bytes a pixel; a LUT strip takes at most \
+             {EXR_MAX_PIXEL_BYTES} (RGB or RGBA, and a few more)"
+        )));
+    }
+    let word = |at: usize, len: usize| bytes.get(at..at.checked_add(len)?);
+    let truncated = |what: &str| ParseError::whole(format!("the EXR is truncated: {what}"));
+    // A chunk starts with its coordinates: a scan line's y, or a tile's x, y and levels.
+    let coordinates = if header.blocks.has_tiles() { 16 } else { 4 };
+    for k in 0..header.chunk_count {
+        let entry = word(table + 8 * k, 8).ok_or_else(|| truncated("its offset table"))?;
+        let offset = u64::from_le_bytes(entry.try_into().expect("8 bytes"));
+        let chunk = usize::try_from(offset)
+            .ok()
+            .and_then(|o| o.checked_add(coordinates))
+            .and_then(|at| Some((at, word(at, 4)?)));
+        let Some((at, size)) = chunk else {
+            return Err(truncated(&format!("chunk {k} starts past the end")));
+        };
+        let size = i32::from_le_bytes(size.try_into().expect("4 bytes"));
+        let fits = usize::try_from(size).is_ok_and(|size| word(at + 4, size).is_some());
+        if !fits {
+            return Err(truncated(&format!(
+                "chunk {k} declares {size} bytes, more than the file holds"
+            )));
+        }
+    }
+    Ok(())
+}
+
 pub fn read_exr(bytes: &[u8]) -> Result<Lut, ParseError> {
     let bad = |e: exr::error::Error| ParseError::whole(format!("not a readable EXR: {e}"));
     // Check the size in the header before any pixel is allocated.
-    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false).map_err(bad)?;
+    let mut head = Cursor::new(bytes);
+    let meta = exr::meta::MetaData::read_from_buffered(&mut head, false).map_err(bad)?;
     let header = meta
         .headers
         .first()
@@ -72,6 +121,7 @@ pub fn read_exr(bytes: &[u8]) -> Result<Lut, ParseError> {
         )));
     }
     let n = strip_size(header.layer_size.width(), header.layer_size.height())?;
+    check_exr_chunks(bytes, header, head.position() as usize)?;
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
