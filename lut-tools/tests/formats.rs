@@ -519,16 +519,27 @@ fn sniffing_survives_characters_that_are_not_ascii() {
 #[test]
 fn exr_chunks_past_the_end_of_the_file_are_refused() {
     let lut = Lut::new(Cube::identity(5, [0.0; 3], [2.0; 3]).expect("identity"));
-    let bytes = Format::Exr.write(&lut, WriteOptions::default()).expect("write");
+    let bytes = Format::Exr
+        .write(&lut, WriteOptions::default())
+        .expect("write");
     assert!(Format::Exr.read(&bytes, "whole.exr").is_ok());
     let e = Format::Exr
         .read(&bytes[..bytes.len() - 9], "cut.exr")
         .expect_err("truncated")
         .to_string();
-    assert!(e.contains("cut.exr") && e.contains("truncated") && e.contains("chunk"), "{e}");
+    assert!(
+        e.contains("cut.exr") && e.contains("truncated") && e.contains("chunk"),
+        "{e}"
+    );
     let huge = include_bytes!("fuzz-regressions/exr-oom-tiled-chunk-declares-1-gib");
-    let e = Format::Exr.read(huge, "huge.exr").expect_err("lying chunk").to_string();
-    assert!(e.contains("declares") && e.contains("more than the file holds"), "{e}");
+    let e = Format::Exr
+        .read(huge, "huge.exr")
+        .expect_err("lying chunk")
+        .to_string();
+    assert!(
+        e.contains("declares") && e.contains("more than the file holds"),
+        "{e}"
+    );
 }
 
 /// A PNG header that declares more rows than its bytes can decode to (deflate expands at most

@@ -24,9 +24,10 @@ struct Entry([f32; 4]);
 
 /// A 1D shaper in front of the cube, interpolated linearly between nodes. The channels' node
 /// values lie in one table, where a channel whose curve repeats an earlier one's shares its
-/// nodes: a log2 or sRGB shaper is one curve three times, 16 KB at 4096 nodes instead of 48, so
-/// that it stays in L1 beside the cube. A lookup reads a node and the next together (one 8-byte
-/// load in the SIMD kernels) and evaluates `v[i] + f·(v[i+1] − v[i])` in f32.
+/// nodes: a log2 or sRGB shaper is one curve three times, 16 KB at 4096 nodes instead of 96 KB
+/// of per-channel (value, step) pairs, so that it stays in L1 beside the cube. A lookup reads a
+/// node and the next together (one 8-byte load in the SIMD kernels) and evaluates
+/// `v[i] + f·(v[i+1] − v[i])` in f32.
 pub(super) struct ShaperTable {
     pub(super) nodes: Vec<f32>,
     /// Where each channel's nodes start in `nodes`.
