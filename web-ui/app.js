@@ -561,13 +561,14 @@ function showRecipeFrame() {
 function setupLutPanel() {
   $("cube-size").addEventListener("change", (e) => { state.size = +$("cube-size").value; changed(e); });
   $("interp").addEventListener("change", () => sendInterpolation($("interp").value));
-  $("downloads").append(...FORMATS.map((f) => { const a = document.createElement("a"); a.href = `/api/lut?format=${f}`; a.textContent = `.${EXTENSION[f] ?? f}`; a.download = ""; return a; }));
+  $("downloads").append(...FORMATS.map((f) => { const a = document.createElement("a"); a.href = `/api/lut?format=${f}`; a.textContent = `.${EXTENSION[f] ?? f}`; a.download = ""; a.addEventListener("click", download); return a; }));
   const identity = $("identity");
   for (const f of IDENTITY_FORMATS) {
     const a = document.createElement("a");
     a.textContent = `.${f}`;
     a.download = "";
     a.id = `identity-${f}`;
+    a.addEventListener("click", download);
     identity.append(a);
   }
   const setIdentity = () => { for (const f of IDENTITY_FORMATS) $(`identity-${f}`).href = `/api/identity?size=${state.size}&format=${f}&max=${state.domainMax}`; };
@@ -605,6 +606,33 @@ async function upload(f) {
 
 // ---------------------------------------------------------------- status bar and events
 const frameEvents = { lut: null };
+/**
+ * A download link's click: fetched here, so that a refusal shows its reason in the status bar
+ * (a browser's own download of a 422 only says that it failed). A format that cannot hold the
+ * recipe's domain, .spi3d with a 0–2 domain say, is such a refusal.
+ */
+async function download(e) {
+  e.preventDefault();
+  const link = e.currentTarget;
+  try {
+    const res = await fetch(link.href);
+    if (!res.ok) {
+      const body = await res.json().catch(() => ({}));
+      showError(`${link.textContent}: ${body.detail ?? `${res.status} ${res.statusText}`}`);
+      return;
+    }
+    const name = /filename="([^"]+)"/.exec(res.headers.get("content-disposition") ?? "")?.[1] ?? `kiln${link.textContent}`;
+    const url = URL.createObjectURL(await res.blob());
+    const save = document.createElement("a");
+    save.href = url;
+    save.download = name;
+    save.click();
+    setTimeout(() => URL.revokeObjectURL(url), 60_000);
+  } catch (err) {
+    showError(`${link.textContent}: download failed: ${err.message}`);
+  }
+}
+
 function showError(message) { $("st-error").textContent = message; $("st-error").title = message; }
 function clearError() { $("st-error").textContent = ""; $("st-error").title = ""; }
 

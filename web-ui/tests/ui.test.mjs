@@ -2,7 +2,7 @@
 // 480×270. Screenshots of the main states go to out/web-ui/.
 import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
-import { mkdtempSync, rmSync, writeFileSync } from "node:fs";
+import { mkdtempSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import os from "node:os";
 import path from "node:path";
 import { startServer, launch, openPage, settle, canvasMean, diffAgainst, luma, ARTIFACTS } from "./harness.mjs";
@@ -252,6 +252,15 @@ test("every download link on the LUT panel fetches the file or says why not, the
     assert.equal(reply.status, 200, `${href}: ${reply.status} ${body}`);
     assert.ok(body.length > 0, href);
   }
+});
+
+test("a download the server refuses says why in the status bar, and one it serves saves the file", async () => {
+  await page.click("#downloads a:text-is('.spi3d')");
+  await page.waitForFunction(() => /\.spi3d: .*0–1.*\.cube/.test(document.getElementById("st-error").textContent), null, { timeout: 5_000 });
+  const [saved] = await Promise.all([page.waitForEvent("download"), page.click("#identity-tif")]);
+  assert.equal(saved.suggestedFilename(), `kiln-identity-${await page.$eval("#cube-size", (e) => e.value)}.tif`);
+  const bytes = readFileSync(await saved.path());
+  assert.deepEqual([...bytes.subarray(0, 4)], [0x49, 0x49, 0x2a, 0x00], "a little-endian TIFF");
 });
 
 test("a recipe that repeats an op says that the page's next change keeps one", async () => {
