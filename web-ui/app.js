@@ -40,8 +40,8 @@ const state = {
   // curve "none": a grade without a tonemap (a CDL from set, say).
   tonemap: { curve: "hable", preset: "uncharted2-blog", params: { ...HABLE_PRESETS["uncharted2-blog"] } },
   domainMax: 2,
-  // What the page has no control for, kept from the recipe it started from: the lattice spacing
-  // (`shaper`, `log2_offset`), `input` and `output`.
+  // The lattice spacing (`shaper`, and `log2_offset` for log2), kept with any other domain field
+  // from the recipe the page started from.
   domain: { shaper: "srgb" },
   input: "srgb",
   output: "srgb",
@@ -233,6 +233,7 @@ function showValidation(result, source) {
     if (result.op === "tonemap" && f) {
       for (const id of [`tm-${f}`, `tm-${f}-n`]) $(id)?.setAttribute("aria-invalid", "true");
     }
+    if (result.field === "domain.log2_offset") $("log2-offset").setAttribute("aria-invalid", "true");
     // The control being edited too (a pole is reported on shoulder_strength, as lut-tools does).
     if (source?.target?.closest?.(".ctl")) source.target.setAttribute("aria-invalid", "true");
     return;
@@ -554,6 +555,8 @@ function showRecipeFrame() {
   };
   pick("domain-max", state.domainMax);
   pick("lattice", state.domain.shaper ?? "srgb");
+  $("log2-offset").value = String(state.domain.log2_offset ?? 1 / 64);
+  $("log2-offset").disabled = (state.domain.shaper ?? "srgb") !== "log2";
   pick("lut-input", state.input);
   pick("lut-output", state.output);
 }
@@ -577,7 +580,16 @@ function setupLutPanel() {
   // The recipe's frame: its domain, lattice spacing, input and output.
   showRecipeFrame();
   $("domain-max").addEventListener("change", (e) => { state.domainMax = +$("domain-max").value; setIdentity(); changed(e); });
-  $("lattice").addEventListener("change", (e) => { state.domain = { ...state.domain, shaper: $("lattice").value }; changed(e); });
+  $("lattice").addEventListener("change", (e) => {
+    state.domain = { ...state.domain, shaper: $("lattice").value };
+    $("log2-offset").disabled = state.domain.shaper !== "log2";
+    changed(e);
+  });
+  // An empty or unparsable field is NaN, which the recipe's validation refuses by name.
+  $("log2-offset").addEventListener("input", (e) => {
+    state.domain = { ...state.domain, log2_offset: $("log2-offset").value === "" ? Number.NaN : +$("log2-offset").value };
+    changed(e);
+  });
   $("lut-input").addEventListener("change", (e) => { state.input = $("lut-input").value; changed(e); });
   $("lut-output").addEventListener("change", (e) => { state.output = $("lut-output").value; changed(e); });
   const drop = $("drop"), file = $("lut-file");

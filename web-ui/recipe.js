@@ -372,6 +372,8 @@ function stepBounds(step, input) {
 export function compileRecipe(recipe) {
   const max = recipe.domain?.max ?? 2;
   if (!(Number.isFinite(max) && max > 0 && max <= 16)) return { ok: false, field: "domain.max", message: `must be in (0, 16], got ${max}` };
+  const offset = recipe.domain?.log2_offset ?? 1 / 64;
+  if (!(Number.isFinite(offset) && offset > 0)) return { ok: false, field: "domain.log2_offset", message: `must be > 0, got ${offset}` };
   // `"input": "linear"`: the ops see the coordinate itself, not its sRGB decode.
   const decode = recipe.input === "linear" ? (u) => u : srgbDecode;
   let bounds = [0, 1, 2].map(() => ({ lo: 0, hi: decode(max) }));

@@ -77,6 +77,23 @@ test("the same parameters are refused, naming the same field", () => {
   }
 });
 
+test("a log2 lattice's offset is refused where lut-tools refuses it, and honoured where it is not", () => {
+  for (const log2_offset of [0, -0.01, Number.NaN]) {
+    const ours = compileRecipe({ domain: { shaper: "log2", log2_offset }, ops: [] });
+    assert.equal(ours.ok, false, String(log2_offset));
+    assert.equal(ours.field, "domain.log2_offset");
+  }
+  const file = path.join(dir, "bad-offset.json");
+  writeFileSync(file, JSON.stringify({ domain: { shaper: "log2", log2_offset: 0 }, ops: [] }));
+  let stderr = "";
+  try { execFileSync(LUT, ["bake", "--recipe", file, "-o", path.join(dir, "bad.cube")], { stdio: ["ignore", "ignore", "pipe"], timeout: 30_000 }); } catch (e) { stderr = String(e.stderr); }
+  assert.match(stderr, /domain\.log2_offset/);
+  const fine = { domain: { shaper: "log2", log2_offset: 0.001 }, ops: [{ op: "exposure", stops: 1 }] };
+  assert.equal(compileRecipe(fine).ok, true);
+  writeFileSync(file, JSON.stringify(fine));
+  execFileSync(LUT, ["bake", "--recipe", file, "-o", path.join(dir, "fine.cube")], { stdio: ["ignore", "ignore", "pipe"], timeout: 30_000 });
+});
+
 test("the talk's preset warns that it turns down over 0–2 sRGB, as lut-tools does", () => {
   const c = compileRecipe({ ops: [{ op: "tonemap", preset: "uncharted4-talk" }] });
   assert.ok(c.ok && c.warnings.some((w) => /not monotonic/.test(w)), JSON.stringify(c.warnings));

@@ -235,6 +235,33 @@ test("the LUT panel sets the recipe's domain, lattice spacing, input and output"
   assert.deepEqual([back.domain.max, back.domain.shaper, back.input ?? "srgb", back.output], [2, "srgb", "srgb", "srgb"]);
 });
 
+test("a log2 lattice's offset goes into the recipe, and one that is not > 0 is named and not sent", async () => {
+  const recipeNow = async () => (await fetch(`${server.url}/api/recipe`)).json();
+  assert.equal(await page.isDisabled("#log2-offset"), true, "no offset for an sRGB lattice");
+  let puts;
+  try {
+    await page.selectOption("#lattice", "log2");
+    assert.equal(await page.isDisabled("#log2-offset"), false);
+    await page.locator("#log2-offset").fill("0.001");
+    await settle(page);
+    assert.deepEqual([(await recipeNow()).domain.shaper, (await recipeNow()).domain.log2_offset], ["log2", 0.001]);
+    puts = putCount();
+    await page.locator("#log2-offset").fill("0");
+    await page.waitForSelector("#grade-error:not([hidden])");
+    assert.match(await page.textContent("#grade-error"), /domain\.log2_offset.*> 0/);
+    assert.equal(await page.getAttribute("#log2-offset", "aria-invalid"), "true");
+    await page.waitForTimeout(500);
+    assert.equal(puts.get(), 0, "no recipe was sent for an offset of 0");
+  } finally {
+    puts?.stop();
+    await page.locator("#log2-offset").fill("0.015625");
+    await page.selectOption("#lattice", "srgb");
+    await settle(page);
+  }
+  assert.equal(await page.isHidden("#grade-error"), true);
+  assert.equal((await recipeNow()).domain.shaper, "srgb");
+});
+
 test("every download link on the LUT panel fetches the file or says why not, the identity lattice at the panel's size", async () => {
   const links = await page.$$eval("#downloads a, #identity a", (as) => as.map((a) => a.href));
   const identity = links.filter((h) => h.includes("/api/identity"));
