@@ -26,7 +26,7 @@
 //! at a time, each value's node and the next read by one 8-byte load and split into two vectors
 //! by two shuffles, and `v + f·(next − v)` unfused as in the portable kernel, so the shaped
 //! values are the portable kernel's to the bit. Against eight separate loads of precomputed
-//! (value, step) pairs from a table per channel: +17–35% for the whole apply on a log2-shaped
+//! (value, step) pairs from a table per channel: +12–35% for the whole apply on a log2-shaped
 //! cube at 9³–33³ and +1–10% at 65³ on a Zen 3, mostly from the channels sharing one 16 KB
 //! table that stays in L1 (`ShaperTable`).
 //!
