@@ -202,6 +202,15 @@ pub async fn get_lut(
         .await
         .map_err(|e| ApiError::internal(e.to_string()))?
         .map_err(|e| ApiError::from_lut(&e))?;
+    let mut response = lut_download(bytes, format, &format!("kiln-{}", current.meta.id));
+    if let Ok(v) = HeaderValue::from_str(&current.meta.id) {
+        response.headers_mut().insert("x-kiln-lut-id", v);
+    }
+    Ok(response)
+}
+
+/// A LUT file as a download: its format's content type, saved as `{stem}.{extension}`.
+pub(super) fn lut_download(bytes: Vec<u8>, format: Format, stem: &str) -> Response {
     let content_type = match format {
         Format::Exr => "image/x-exr",
         Format::Png | Format::Hald => "image/png",
@@ -209,21 +218,14 @@ pub async fn get_lut(
         Format::Clf => "application/xml",
         _ => "text/plain; charset=utf-8",
     };
-    let disposition = format!(
-        "attachment; filename=\"kiln-{}.{}\"",
-        current.meta.id,
-        format.extension()
-    );
+    let disposition = format!("attachment; filename=\"{stem}.{}\"", format.extension());
     let mut response = bytes.into_response();
     let h = response.headers_mut();
     h.insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
     if let Ok(v) = HeaderValue::from_str(&disposition) {
         h.insert(header::CONTENT_DISPOSITION, v);
     }
-    if let Ok(v) = HeaderValue::from_str(&current.meta.id) {
-        h.insert("x-kiln-lut-id", v);
-    }
-    Ok(response)
+    response
 }
 
 /// `GET /api/frame?format=png|jpeg|exr&stage=final|hdr`.

@@ -5,7 +5,7 @@
 use std::time::Duration;
 
 use axum::extract::{RawQuery, State};
-use axum::http::{header, HeaderValue, StatusCode};
+use axum::http::{HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use lut_tools::color::srgb;
 use lut_tools::formats::{Format, WriteOptions};
@@ -13,6 +13,7 @@ use lut_tools::formats::{Format, WriteOptions};
 use super::errors::ApiError;
 use super::frames::{self, Encoding};
 use super::render_loop::{Pixels, Snapshot, Stage};
+use super::routes::lut_download;
 use super::routes::{bake_size, query_param};
 use super::state::AppState;
 
@@ -91,21 +92,11 @@ pub async fn get_identity(RawQuery(query): RawQuery) -> Result<Response, ApiErro
     .await
     .map_err(|e| ApiError::internal(e.to_string()))?
     .map_err(|e| ApiError::from_lut(&e))?;
-    let content_type = match format {
-        Format::Png => "image/png",
-        Format::Tiff => "image/tiff",
-        _ => "image/x-exr",
-    };
-    let mut response = bytes.into_response();
-    let h = response.headers_mut();
-    h.insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
-    if let Ok(v) = HeaderValue::from_str(&format!(
-        "attachment; filename=\"kiln-identity-{size}.{}\"",
-        format.extension()
-    )) {
-        h.insert(header::CONTENT_DISPOSITION, v);
-    }
-    Ok(response)
+    Ok(lut_download(
+        bytes,
+        format,
+        &format!("kiln-identity-{size}"),
+    ))
 }
 
 /// The longest `GET /api/frame/next` waits for a newer frame (`?wait_ms=` asks for less).
