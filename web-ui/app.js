@@ -10,7 +10,7 @@
 // the events stream (/api/events) drives the status bar and tells the page about LUTs from
 // elsewhere (HTTP, file watch).
 
-import { HABLE_PRESETS, PIECEWISE_PRESETS, HABLE_FIELDS, PIECEWISE_FIELDS, OP_ORDER, presetNames, compileRecipe, resolveTonemap, mergeOrder, moveOp, srgbDecode, srgbEncode, displayEncode } from "./recipe.js";
+import { HABLE_PRESETS, PIECEWISE_PRESETS, HABLE_FIELDS, PIECEWISE_FIELDS, OP_ORDER, DEFAULT_LOG2_OFFSET, presetNames, compileRecipe, resolveTonemap, mergeOrder, moveOp, srgbDecode, srgbEncode, displayEncode } from "./recipe.js";
 
 const $ = (id) => document.getElementById(id);
 // Downloads: `?format=` names, and their file endings where the name is not one.
@@ -555,7 +555,7 @@ function showRecipeFrame() {
   };
   pick("domain-max", state.domainMax);
   pick("lattice", state.domain.shaper ?? "srgb");
-  $("log2-offset").value = String(state.domain.log2_offset ?? 1 / 64);
+  $("log2-offset").value = String(state.domain.log2_offset ?? DEFAULT_LOG2_OFFSET);
   $("log2-offset").disabled = (state.domain.shaper ?? "srgb") !== "log2";
   pick("lut-input", state.input);
   pick("lut-output", state.output);

@@ -26,6 +26,9 @@ export const PIECEWISE_PRESETS = {
 export const HABLE_FIELDS = ["shoulder_strength", "linear_strength", "linear_angle", "toe_strength", "toe_numerator", "toe_denominator", "white_point", "exposure_bias"];
 export const PIECEWISE_FIELDS = ["toe_strength", "toe_length", "shoulder_strength", "shoulder_length", "shoulder_angle", "gamma", "exposure_bias"];
 
+/** `domain.log2_offset` when a recipe leaves it out, as in lut-tools (`default_log2_offset`). */
+export const DEFAULT_LOG2_OFFSET = 1 / 64;
+
 // ---- the page's op order ----
 /** The order the page puts ops in when nothing says otherwise (a multiply may also follow the tonemap). */
 export const OP_ORDER = ["white_balance", "exposure", "cdl", "multiply", "saturation", "contrast", "lift_gamma_gain", "tonemap"];
@@ -372,7 +375,7 @@ function stepBounds(step, input) {
 export function compileRecipe(recipe) {
   const max = recipe.domain?.max ?? 2;
   if (!(Number.isFinite(max) && max > 0 && max <= 16)) return { ok: false, field: "domain.max", message: `must be in (0, 16], got ${max}` };
-  const offset = recipe.domain?.log2_offset ?? 1 / 64;
+  const offset = recipe.domain?.log2_offset ?? DEFAULT_LOG2_OFFSET;
   if (!(Number.isFinite(offset) && offset > 0)) return { ok: false, field: "domain.log2_offset", message: `must be > 0, got ${offset}` };
   // `"input": "linear"`: the ops see the coordinate itself, not its sRGB decode.
   const decode = recipe.input === "linear" ? (u) => u : srgbDecode;
