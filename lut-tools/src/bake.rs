@@ -23,6 +23,16 @@ pub fn bake(recipe: &Recipe, size: usize) -> Result<Baked> {
 }
 
 pub fn bake_compiled(compiled: &Compiled, size: usize) -> Result<Baked> {
+    bake_compiled_until(compiled, size, &|| false)
+}
+
+/// As [`bake_compiled`], but `cancelled` is asked before each blue slice, and once it says
+/// true the bake ends with [`Error::Cancelled`]: a server drops a bake whose client has gone.
+pub fn bake_compiled_until(
+    compiled: &Compiled,
+    size: usize,
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Baked> {
     if !(2..=MAX_BAKE_SIZE).contains(&size) {
         return Err(Error::Usage(format!(
             "--size {size} is outside 2..={MAX_BAKE_SIZE}"
@@ -59,6 +69,9 @@ pub fn bake_compiled(compiled: &Compiled, size: usize) -> Result<Baked> {
         .par_chunks_mut(size * size)
         .enumerate()
         .filter_map(|(b, slice)| {
+            if cancelled() {
+                return None;
+            }
             // One blue slice at a time, op by op over the whole slice.
             let mut values = vec![[0.0f64; 3]; size * size];
             for (g, row) in values.chunks_exact_mut(size).enumerate() {
@@ -87,6 +100,9 @@ pub fn bake_compiled(compiled: &Compiled, size: usize) -> Result<Baked> {
             Some(b * size * size + i)
         })
         .min();
+    if cancelled() {
+        return Err(Error::Cancelled);
+    }
     if let Some(i) = first_non_finite {
         return Err(explain_non_finite(compiled, &axis, size, i));
     }
@@ -146,6 +162,23 @@ fn explain_non_finite(compiled: &Compiled, axis: &[f64], size: usize, index: usi
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cancelled_bake_stops_with_cancelled_and_an_uncancelled_one_matches_bake() {
+        let recipe = Recipe::from_preset("uncharted2-blog");
+        let compiled = recipe.compile().expect("compiles");
+        let asked = std::sync::atomic::AtomicUsize::new(0);
+        let e = bake_compiled_until(&compiled, 17, &|| {
+            asked.fetch_add(1, std::sync::atomic::Ordering::Relaxed) >= 3
+        })
+        .expect_err("cancelled after three slices");
+        assert!(matches!(e, Error::Cancelled), "{e:?}");
+        let whole = bake_compiled_until(&compiled, 17, &|| false).expect("bakes");
+        assert_eq!(
+            whole.lut.cube.data(),
+            bake(&recipe, 17).expect("bakes").lut.cube.data()
+        );
+    }
     use crate::recipe::{Op, TonemapSpec};
 
     #[test]

@@ -58,6 +58,10 @@ pub enum Error {
     /// Arguments that contradict each other or are out of range.
     #[error("{0}")]
     Usage(String),
+
+    /// The caller asked a long-running bake to stop.
+    #[error("the bake was cancelled")]
+    Cancelled,
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

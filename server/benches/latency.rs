@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use common::{cube_bytes, request, scaled_lut, TestServer};
 use renderer::Grading;
 use server::render::parse_size;
-use server::serve::ingest::lut_id;
+use server::serve::engine::lut_id;
 use server::serve::ServeArgs;
 
 fn arg<T: std::str::FromStr>(name: &str, default: T) -> T {

@@ -9,7 +9,7 @@ use axum::body::Body;
 use axum::http::{header, Request, StatusCode};
 use axum::Router;
 use common::{cube_bytes, scaled_lut};
-use server::serve::{self, state::AppState, ServeArgs};
+use server::serve::{self, AppState, ServeArgs};
 use tower::ServiceExt;
 
 fn small(token: Option<&str>) -> ServeArgs {
@@ -122,8 +122,14 @@ async fn every_bad_request_gets_its_status_and_the_lut_stays() {
     let json = expect_error(state, req("PUT", "/api/lut", body), StatusCode::BAD_REQUEST).await;
     assert_eq!(json["error"], "malformed");
     assert_eq!(json["line"], 5, "{json}");
-    // 400: empty body; POST is the same route.
-    expect_error(state, req("POST", "/api/lut", ""), StatusCode::BAD_REQUEST).await;
+    // 400: empty body; POST is the same route (with the header that shows it is no form).
+    let post = Request::builder()
+        .method("POST")
+        .uri("/api/lut")
+        .header("x-kiln", "1")
+        .body(Body::empty())
+        .expect("request");
+    expect_error(state, post, StatusCode::BAD_REQUEST).await;
 
     // 415: nothing a format recognises; a format name nobody knows.
     expect_error(
@@ -167,7 +173,7 @@ async fn every_bad_request_gets_its_status_and_the_lut_stays() {
     .await;
 
     // 413: over the limit, whether or not the length is declared.
-    let big = vec![b'0'; serve::routes::MAX_BODY + 1];
+    let big = vec![b'0'; serve::limits::Limits::default().max_body_bytes + 1];
     expect_error(
         state,
         req("PUT", "/api/lut", big.clone()),
@@ -179,7 +185,7 @@ async fn every_bad_request_gets_its_status_and_the_lut_stays() {
         .uri("/api/lut")
         .header(
             header::CONTENT_LENGTH,
-            (serve::routes::MAX_BODY + 1).to_string(),
+            (serve::limits::Limits::default().max_body_bytes + 1).to_string(),
         )
         .body(Body::from(big))
         .expect("request");
@@ -380,7 +386,11 @@ async fn a_65_cubed_text_cube_fits_the_body_limit_and_downloads_back() {
     let state = ok_state();
     let lut = scaled_lut(0.95, 65);
     let body = cube_bytes(&lut);
-    assert!(body.len() < serve::routes::MAX_BODY, "{} bytes", body.len());
+    assert!(
+        body.len() < serve::limits::Limits::default().max_body_bytes,
+        "{} bytes",
+        body.len()
+    );
     let request = Request::builder()
         .method("PUT")
         .uri("/api/lut")
@@ -407,7 +417,7 @@ async fn a_65_cubed_text_cube_fits_the_body_limit_and_downloads_back() {
     let back = lut_tools::formats::Format::Exr
         .read(&exr.body, "download")
         .expect("read back");
-    assert_eq!(serve::ingest::lut_id(&back), id);
+    assert_eq!(serve::engine::lut_id(&back), id);
 
     // A recipe: baked, swapped in, and served back.
     let recipe = lut_tools::Recipe::from_preset("uncharted2-blog").to_json();

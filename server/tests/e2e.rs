@@ -12,7 +12,7 @@ use common::{
     cube_bytes, final_vs_cpu, final_vs_cpu_with, request, scaled_lut, TestServer, FRAME_TOLERANCE,
 };
 use renderer::Grading;
-use server::serve::ingest::lut_id;
+use server::serve::engine::lut_id;
 
 #[test]
 fn a_put_lut_reaches_the_frame_and_the_event_stream() {

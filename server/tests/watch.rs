@@ -7,7 +7,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use common::{cube_bytes, scaled_lut, EventReader, TestServer};
-use server::serve::ingest::lut_id;
+use server::serve::engine::lut_id;
 
 const WAIT: Duration = Duration::from_secs(10);
 

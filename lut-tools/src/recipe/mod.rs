@@ -114,6 +114,29 @@ impl Recipe {
 
     /// Parses recipe JSON; the error names `source` with serde's line and the offending field.
     pub fn from_json(text: &str, source: &str) -> Result<Self> {
+        // serde reads a struct from an array too (fields by position); a recipe is an object.
+        let first = text.trim_start_matches(|c: char| c.is_whitespace() || c == '\u{feff}');
+        let not_object = !first.starts_with('{');
+        if let Some(found) = not_object
+            .then(|| serde_json::from_str::<serde_json::Value>(text).ok())
+            .flatten()
+            .map(|v| match v {
+                serde_json::Value::Array(_) => "an array",
+                serde_json::Value::String(_) => "a string",
+                serde_json::Value::Null => "null",
+                _ => "a scalar",
+            })
+        {
+            let line = 1 + text[..text.len() - first.len()].matches('\n').count();
+            return Err(Error::Parse {
+                location: crate::error::Location {
+                    source: source.to_string(),
+                    line: Some(line),
+                },
+                message: format!("bad recipe: a recipe is a JSON object, found {found}"),
+                kind: crate::error::ParseKind::Invalid,
+            });
+        }
         serde_json::from_str(text).map_err(|e| Error::Parse {
             location: crate::error::Location {
                 source: source.to_string(),
@@ -305,6 +328,47 @@ mod tests {
              {"op": "contrast", "amount": 1.1, "pivot": 0.18},
              {"op": "tonemap", "preset": "uncharted2-blog", "white_point": 9.0}],
      "output": "srgb"}"#;
+
+    #[test]
+    fn json_that_is_not_an_object_is_an_invalid_recipe_with_its_line() {
+        for (text, found, line) in [
+            ("[]", "an array", 1),
+            (
+                "\n\n  [{\"op\": \"exposure\", \"stops\": 1}]",
+                "an array",
+                3,
+            ),
+            ("3.5", "a scalar", 1),
+            ("\"srgb\"", "a string", 1),
+            ("null", "null", 1),
+        ] {
+            let e = Recipe::from_json(text, "r.json").expect_err(text);
+            assert_eq!(e.line(), Some(line), "{text}");
+            assert!(e.to_string().contains(found), "{text}: {e}");
+            assert!(
+                matches!(
+                    e,
+                    Error::Parse {
+                        kind: crate::error::ParseKind::Invalid,
+                        ..
+                    }
+                ),
+                "{text}: {e:?}"
+            );
+        }
+        let e = Recipe::from_json("nonsense", "r.json").expect_err("not JSON");
+        assert!(
+            matches!(
+                e,
+                Error::Parse {
+                    kind: crate::error::ParseKind::Malformed,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        assert!(Recipe::from_json("  {}", "r.json").is_ok());
+    }
 
     #[test]
     fn the_documented_example_parses_compiles_and_round_trips() {

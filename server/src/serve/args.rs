@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use clap::Args;
 use renderer::Grading;
 
+use super::limits::Limits;
 use crate::render::parse_size;
 use crate::KilnError;
 
@@ -43,9 +44,15 @@ pub struct ServeArgs {
     /// cores to the grading tool, the browser and the bakes.
     #[arg(long, value_enum, default_value_t = RenderMode::Continuous)]
     pub render: RenderMode,
-    /// Allow cross-origin requests from this origin (repeatable; `*` for any). Off by default.
+    /// Allow cross-origin requests from this origin (repeatable; `*` for any), such as a
+    /// grading tool's page on another port. Off by default: only the page Kiln serves may
+    /// change the grade.
     #[arg(long = "cors")]
     pub cors: Vec<String>,
+    /// Also answer requests whose `Host` is this name (repeatable). IP addresses and
+    /// `localhost` are always answered; any other name gets 421, which stops DNS rebinding.
+    #[arg(long = "allow-host")]
+    pub allow_hosts: Vec<String>,
     /// The folder of static files served at `/` (default: `web-ui` beside the sources).
     #[arg(long)]
     pub web_ui: Option<PathBuf>,
@@ -61,6 +68,8 @@ pub struct ServeArgs {
     /// fraction of the rasteriser's LUT pass, and the GPU otherwise.
     #[arg(long, default_value = "auto")]
     pub grading: Grading,
+    #[command(flatten)]
+    pub limits: Limits,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -83,10 +92,12 @@ impl ServeArgs {
             fps: 30,
             render: RenderMode::Continuous,
             cors: Vec::new(),
+            allow_hosts: Vec::new(),
             web_ui: None,
             watch_timeout_ms: 700,
             debounce_ms: 15,
             grading: Grading::Auto,
+            limits: Limits::default(),
         }
     }
 
@@ -104,6 +115,7 @@ impl ServeArgs {
                 self.addr
             )));
         }
+        self.limits.check().map_err(KilnError::Input)?;
         Ok(())
     }
 

@@ -1,38 +1,44 @@
-//! `kiln serve`: the live service. The render loop owns the renderer on its own thread; axum
-//! routes parse and validate LUTs off that thread and hand them over for an atomic swap
-//! between frames; `--watch` does the same for a file or folder.
+//! `kiln serve`: the live service, in three layers, each using only the ones below it:
+//!
+//! 1. [`engine`]: the render thread, which owns the renderer, its inbox, and its typed errors;
+//! 2. [`live`]: the live state the engine publishes, the event bus, the stats, and the ingest
+//!    that turns bytes into LUTs within the [`limits`];
+//! 3. the front ends: [`http`] (routes, guards, the connection loop) and [`watch`] (the
+//!    watched file or folder).
+//!
+//! This module builds them and stops them.
 
 mod args;
-pub mod errors;
-pub mod events;
-pub mod frames;
-mod guard;
-pub mod ingest;
-pub mod render_loop;
-pub mod routes;
-pub mod state;
-pub mod static_files;
-pub mod stats;
-pub mod ui_routes;
+pub mod engine;
+pub mod http;
+pub mod limits;
+pub mod live;
 pub mod watch;
 
 use std::net::SocketAddr;
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
-use axum::routing::get;
-use axum::Router;
 use lut_tools::formats::{self, Format};
 use lut_tools::{bake, Recipe};
 use renderer::Scene;
 use tokio::task::JoinHandle;
 
 pub use args::{RenderMode, ServeArgs};
-use ingest::{LutMeta, Source};
-use render_loop::{Engine, EngineConfig};
-use state::{AppState, Config, Current, Inner, Live};
+use engine::{Current, Engine, EngineConfig, EngineError, LutMeta, Source};
+pub use http::{router, AppState};
+use live::{Core, Live};
 
 use crate::KilnError;
+
+impl From<EngineError> for KilnError {
+    fn from(e: EngineError) -> Self {
+        match e {
+            EngineError::Scene(m) => KilnError::Input(m),
+            other => KilnError::Gpu(other.to_string()),
+        }
+    }
+}
 
 /// The starting LUT: `--lut`, `--recipe`, or the uncharted2-blog preset.
 fn startup_lut(args: &ServeArgs) -> Result<Current, KilnError> {
@@ -45,11 +51,12 @@ fn startup_lut(args: &ServeArgs) -> Result<Current, KilnError> {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| KilnError::Input(format!("{}: {e}", path.display())))?;
             let recipe = Recipe::from_json(&text, &path.display().to_string())?;
-            (bake(&recipe, 33)?.lut, "recipe", Some(text))
+            (bake(&recipe, bake::DEFAULT_SIZE)?.lut, "recipe", Some(text))
         }
         (None, None) => {
             let recipe = Recipe::from_preset("uncharted2-blog");
-            (bake(&recipe, 33)?.lut, "recipe", Some(recipe.to_json()))
+            let lut = bake(&recipe, bake::DEFAULT_SIZE)?.lut;
+            (lut, "recipe", Some(recipe.to_json()))
         }
     };
     let mut meta = LutMeta::of(&lut, format, Source::Startup);
@@ -67,10 +74,11 @@ pub fn build_state(args: &ServeArgs) -> Result<AppState, KilnError> {
     args.check()?;
     let scene = Scene::load(&args.scene).map_err(|e| KilnError::Input(e.to_string()))?;
     let current = startup_lut(args)?;
-    let live = Arc::new(Live::new(current));
+    let live = Arc::new(Live::new(current.clone()));
     let (engine, camera) = Engine::start(
         EngineConfig {
             scene,
+            initial: current,
             size: args.size,
             fps: args.fps,
             continuous: args.render == args::RenderMode::Continuous,
@@ -79,71 +87,24 @@ pub fn build_state(args: &ServeArgs) -> Result<AppState, KilnError> {
         live.clone(),
     )?;
     live.set_camera(camera);
-    let (shutdown, _) = tokio::sync::watch::channel(false);
-    Ok(AppState(Arc::new(Inner {
-        live,
-        engine,
-        config: Config {
+    let core = Arc::new(Core::new(live, engine, args.limits.clone()));
+    Ok(AppState::new(
+        core,
+        http::Config {
             token: args.token.clone(),
             cors: args.cors.clone(),
+            allow_hosts: args.allow_hosts.clone(),
             web_ui: args.web_ui_dir(),
             watch: args.watch.clone(),
         },
-        frames: Default::default(),
-        shutdown,
-    })))
-}
-
-/// Every route, with the auth and CORS guards.
-pub fn router(state: AppState) -> Router {
-    let api = Router::new()
-        .route("/healthz", get(routes::healthz))
-        .route(
-            "/api/lut",
-            get(routes::get_lut)
-                .put(routes::put_lut)
-                .post(routes::put_lut),
-        )
-        .route(
-            "/api/recipe",
-            get(routes::get_recipe)
-                .put(routes::put_recipe)
-                .post(routes::put_recipe),
-        )
-        .route("/api/frame", get(routes::get_frame))
-        .route("/api/frame/before", get(ui_routes::get_frame_before))
-        .route("/api/frame/next", get(ui_routes::get_frame_next))
-        .route("/api/identity", get(ui_routes::get_identity))
-        .route("/api/events", get(events::sse))
-        .route(
-            "/api/camera",
-            get(routes::get_camera).put(routes::put_camera),
-        )
-        .route(
-            "/api/settings",
-            get(routes::get_settings).put(routes::put_settings),
-        )
-        .route("/api/stats", get(routes::get_stats))
-        .route("/metrics", get(routes::metrics))
-        .route("/api/openapi.json", get(routes::openapi))
-        .fallback(static_files::serve)
-        .method_not_allowed_fallback(routes::method_not_allowed);
-    api.layer(axum::middleware::from_fn_with_state(
-        state.clone(),
-        guard::auth,
     ))
-    .layer(axum::middleware::from_fn_with_state(
-        state.clone(),
-        guard::cors,
-    ))
-    .with_state(state)
 }
 
 /// A running server.
 pub struct Server {
     pub addr: SocketAddr,
     pub state: AppState,
-    http: JoinHandle<std::io::Result<()>>,
+    http: JoinHandle<usize>,
     watch: Option<JoinHandle<()>>,
 }
 
@@ -163,7 +124,7 @@ pub async fn start(args: ServeArgs) -> Result<Server, KilnError> {
         .map_err(|e| KilnError::Input(e.to_string()))?;
     let watch = args.watch.clone().map(|path| {
         watch::spawn(
-            state.clone(),
+            state.core.clone(),
             watch::WatchConfig {
                 path,
                 debounce: Duration::from_millis(args.debounce_ms),
@@ -171,15 +132,14 @@ pub async fn start(args: ServeArgs) -> Result<Server, KilnError> {
             },
         )
     });
-    let mut shutdown = state.shutdown.subscribe();
-    let app = router(state.clone());
-    let http = tokio::spawn(async move {
-        axum::serve(listener, app)
-            .with_graceful_shutdown(async move {
-                let _ = shutdown.wait_for(|stop| *stop).await;
-            })
-            .await
-    });
+    let limits = &state.limits;
+    let http = tokio::spawn(http::serve(
+        listener,
+        router(state.clone()),
+        limits.header_timeout(),
+        state.shutdown.subscribe(),
+        limits.shutdown(),
+    ));
     tracing::info!(%addr, "kiln serve listening on http://{addr}/");
     Ok(Server {
         addr,
@@ -194,21 +154,39 @@ impl Server {
         format!("http://{}", self.addr)
     }
 
-    /// Stops accepting, ends event streams, lets requests in flight finish, then stops the
-    /// render loop.
+    /// Stops accepting, ends event streams, gives requests in flight, the watcher and the
+    /// render loop `--shutdown-ms` in all, and abandons (and names) whatever is still busy.
     pub async fn shutdown(self) {
+        let deadline = Instant::now() + self.state.limits.shutdown();
+        let left = || deadline.saturating_duration_since(Instant::now());
         self.state.shutdown.send_replace(true);
-        if let Some(w) = self.watch {
-            let _ = w.await;
+        let mut abandoned = Vec::new();
+        match tokio::time::timeout(left(), self.http).await {
+            Ok(Ok(0)) => {}
+            Ok(Ok(open)) => abandoned.push(format!("{open} open connection(s)")),
+            Ok(Err(e)) => tracing::warn!(error = %e, "the HTTP task failed"),
+            Err(_) => abandoned.push("the HTTP listener".into()),
         }
-        match tokio::time::timeout(Duration::from_secs(10), self.http).await {
-            Ok(Ok(Err(e))) => tracing::warn!(error = %e, "HTTP server ended with an error"),
-            Err(_) => tracing::warn!("requests still open after 10 s; stopping anyway"),
-            _ => {}
+        if let Some(w) = self.watch {
+            let abort = w.abort_handle();
+            if tokio::time::timeout(left(), w).await.is_err() {
+                abort.abort();
+                abandoned.push("the watcher (a read or parse in progress)".into());
+            }
         }
         let state = self.state;
-        let _ = tokio::task::spawn_blocking(move || state.engine.stop()).await;
-        tracing::info!("stopped");
+        let budget = left().max(Duration::from_millis(50));
+        let stopped = tokio::task::spawn_blocking(move || state.engine.stop(budget))
+            .await
+            .unwrap_or(false);
+        if !stopped {
+            abandoned.push("the render thread (a frame in progress)".into());
+        }
+        if abandoned.is_empty() {
+            tracing::info!("stopped");
+        } else {
+            tracing::warn!(abandoned = %abandoned.join(", "), "stopped, abandoning what was still busy");
+        }
     }
 }
 
@@ -225,14 +203,17 @@ pub fn run(args: ServeArgs) -> Result<(), KilnError> {
         .enable_all()
         .build()
         .map_err(|e| KilnError::Gpu(format!("could not start the runtime: {e}")))?;
-    runtime.block_on(async move {
+    let result = runtime.block_on(async move {
         let server = start(args).await?;
         println!("kiln serve: http://{}/", server.addr);
         wait_for_signal().await;
         tracing::info!("shutting down");
         server.shutdown().await;
         Ok(())
-    })
+    });
+    // A blocking read or parse that is still running must not hold the process open.
+    runtime.shutdown_timeout(Duration::from_millis(100));
+    result
 }
 
 async fn wait_for_signal() {

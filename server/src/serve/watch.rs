@@ -5,6 +5,11 @@
 //! events are debounced; a file that does not parse yet (still being written) is retried until
 //! it parses or `--watch-timeout-ms` passes, and only then reported as an error. A deleted file
 //! keeps the last good LUT. A path whose folder does not exist yet is waited for.
+//!
+//! Only regular files are read, through symlinks too: the file is opened without blocking and
+//! checked by `fstat` on the open descriptor, so a FIFO, a device (`/dev/zero`) or a folder is
+//! refused without a read, and so is a file over `--max-watch-bytes`. Errors give the line,
+//! never the file's content (the path may be a symlink to a file that is not a LUT).
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -16,10 +21,10 @@ use notify::{RecursiveMode, Watcher};
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
 
-use super::events::Event;
-use super::ingest::{self, LutMeta, Source};
-use super::render_loop::PendingLut;
-use super::state::AppState;
+use super::engine::{LutMeta, PendingLut, Source};
+use super::live::events::Event;
+use super::live::ingest::{self, IngestError};
+use super::live::Core;
 
 const RETRY: Duration = Duration::from_millis(40);
 const REATTACH: Duration = Duration::from_millis(250);
@@ -89,7 +94,7 @@ struct Due {
 
 /// Starts watching. When the folder exists it is watched before this returns, so no change
 /// made after start-up is missed.
-pub fn spawn(state: AppState, config: WatchConfig) -> JoinHandle<()> {
+pub fn spawn(state: Arc<Core>, config: WatchConfig) -> JoinHandle<()> {
     let target = Target::of(&config.path);
     let (tx, rx) = mpsc::unbounded_channel::<PathBuf>();
     let watcher = target
@@ -101,7 +106,7 @@ pub fn spawn(state: AppState, config: WatchConfig) -> JoinHandle<()> {
 }
 
 async fn run(
-    state: AppState,
+    state: Arc<Core>,
     config: WatchConfig,
     target: Target,
     (tx, mut rx): (
@@ -168,14 +173,15 @@ async fn run(
                     let failing_since = due.get(&path).and_then(|d| d.failing_since);
                     match load(&state, &path, &mut last).await {
                         Loaded::Done => { due.remove(&path); }
+                        Loaded::Refused(message) => {
+                            due.remove(&path);
+                            report(&state, &path, message);
+                        }
                         Loaded::NotYet(message) => {
                             let since = failing_since.unwrap_or(now);
                             if now.duration_since(since) >= config.timeout {
                                 due.remove(&path);
-                                let path_text = path.display().to_string();
-                                tracing::warn!(path = %path_text, error = %message, "watched file does not parse; keeping the last good LUT");
-                                state.live.stats.watch_error(Some(message.clone()));
-                                state.live.events.send(Event::Error { source: "watch", message, path: Some(path_text) });
+                                report(&state, &path, message);
                             } else {
                                 due.insert(path, Due { at: now + RETRY, failing_since: Some(since) });
                             }
@@ -186,6 +192,19 @@ async fn run(
             _ = shutdown.changed() => return,
         }
     }
+}
+
+/// A watched file that will not load: logged, counted, and sent as an event; the last good
+/// LUT stays.
+fn report(state: &Core, path: &Path, message: String) {
+    let path_text = path.display().to_string();
+    tracing::warn!(path = %path_text, error = %message, "watched file not loaded; keeping the last good LUT");
+    state.live.stats.watch_error(Some(message.clone()));
+    state.live.events.send(Event::Error {
+        source: "watch",
+        message,
+        path: Some(path_text),
+    });
 }
 
 fn attach(
@@ -208,19 +227,27 @@ fn attach(
 
 enum Loaded {
     Done,
+    /// It did not parse; it may still be being written.
     NotYet(String),
+    /// It can never be read as it is (not a regular file, too large): reported at once.
+    Refused(String),
 }
 
 /// Reads, parses and submits one changed file.
 async fn load(
-    state: &AppState,
+    state: &Core,
     path: &Path,
     last: &mut HashMap<PathBuf, (String, Option<SystemTime>)>,
 ) -> Loaded {
     let shown = path.display().to_string();
-    let meta = match std::fs::metadata(path) {
-        Ok(m) => m,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+    let owned = path.to_path_buf();
+    let most = state.limits.max_watch_bytes;
+    // Read before taking the parse slot: the read is bounded and never blocks, and a slow
+    // disk must not hold up uploads.
+    let read = tokio::task::spawn_blocking(move || read_regular_file(&owned, most)).await;
+    let (bytes, mtime) = match read {
+        Ok(Ok(Some(v))) => v,
+        Ok(Ok(None)) => {
             tracing::info!(path = %shown, "watched file removed; keeping the last good LUT");
             state.live.events.send(Event::Watch {
                 path: shown,
@@ -229,20 +256,21 @@ async fn load(
             last.remove(path);
             return Loaded::Done;
         }
+        Ok(Err(refusal)) => return Loaded::Refused(format!("{shown}: {refusal}")),
         Err(e) => return Loaded::NotYet(format!("{shown}: {e}")),
     };
-    let mtime = meta.modified().ok();
     let owned = path.to_path_buf();
-    let parsed = ingest::off_loop(move || {
-        let bytes = std::fs::read(&owned)
-            .map_err(|e| super::errors::ApiError::internal(format!("{}: {e}", owned.display())))?;
-        let hint = Format::from_path(&owned).ok();
-        ingest::parse(&bytes, hint, &owned.display().to_string())
-    })
-    .await;
+    let limits = state.limits.clone();
+    let parsed = state
+        .ingest
+        .run(move |_| {
+            let hint = Format::from_path(&owned).ok();
+            ingest::parse(&bytes, hint, &owned.display().to_string(), &limits)
+        })
+        .await;
     let (lut, format) = match parsed {
         Ok(v) => v,
-        Err(e) => return Loaded::NotYet(e.detail),
+        Err(e) => return Loaded::NotYet(without_content(&e)),
     };
     let mut meta = LutMeta::of(&lut, format.name(), Source::Watch);
     meta.path = Some(shown.clone());
@@ -269,12 +297,108 @@ async fn load(
     Loaded::Done
 }
 
+/// Why a watched path was not read.
+#[derive(Debug, thiserror::Error)]
+enum Refusal {
+    #[error("not a regular file ({0}); only regular files are read")]
+    NotRegular(&'static str),
+    #[error("{size} bytes is over the {most}-byte limit (--max-watch-bytes)")]
+    TooLarge { size: u64, most: u64 },
+    #[error("{0}")]
+    Io(std::io::Error),
+}
+
+/// A file's bytes and its modification time.
+type FileRead = (Vec<u8>, Option<SystemTime>);
+
+/// The file's bytes and modification time; `None` where it does not exist. Opened with
+/// `O_NONBLOCK` so that a FIFO with no writer cannot block the open, then checked on the
+/// descriptor itself, so a swap between the check and the read cannot fool it.
+fn read_regular_file(path: &Path, most: u64) -> Result<Option<FileRead>, Refusal> {
+    use std::io::Read;
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(rustix::fs::OFlags::NONBLOCK.bits() as i32);
+    }
+    let file = match options.open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(Refusal::Io(e)),
+    };
+    let meta = file.metadata().map_err(Refusal::Io)?;
+    if !meta.is_file() {
+        return Err(Refusal::NotRegular(kind_of(&meta.file_type())));
+    }
+    if meta.len() > most {
+        return Err(Refusal::TooLarge {
+            size: meta.len(),
+            most,
+        });
+    }
+    // The file may grow after the fstat: read at most one byte past the limit to see that.
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(most + 1)
+        .read_to_end(&mut bytes)
+        .map_err(Refusal::Io)?;
+    if bytes.len() as u64 > most {
+        return Err(Refusal::TooLarge {
+            size: bytes.len() as u64,
+            most,
+        });
+    }
+    Ok(Some((bytes, meta.modified().ok())))
+}
+
+fn kind_of(t: &std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "a FIFO";
+        }
+        if t.is_char_device() || t.is_block_device() {
+            return "a device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if t.is_dir() {
+        "a folder"
+    } else {
+        "not a file"
+    }
+}
+
+/// The error without any text quoted from the file (lut-tools quotes offending tokens in
+/// backticks): the path, the line and what is wrong are enough, and the path may be a
+/// symlink to a file that was never meant to be shown.
+fn without_content(e: &IngestError) -> String {
+    let text = e.to_string();
+    let mut out = String::with_capacity(text.len());
+    let mut quoted = false;
+    for c in text.chars() {
+        if c == '`' {
+            if !quoted {
+                out.push_str("`…`");
+            }
+            quoted = !quoted;
+        } else if !quoted {
+            out.push(c);
+        }
+    }
+    out
+}
+
 /// A watched file that exists now is due for loading (the file present at start, or one
 /// created while nothing watched).
 fn mark_present(target: &Target, due: &mut HashMap<PathBuf, Due>) {
     if let Target::File { dir, name } = target {
         let file = dir.join(name);
-        if file.is_file() {
+        if file.exists() {
             due.insert(
                 file,
                 Due {

@@ -42,7 +42,19 @@ impl TestServer {
         args
     }
 
-    pub fn state(&self) -> &serve::state::AppState {
+    /// Shuts down now; returns how long that took.
+    pub fn stop(mut self) -> Duration {
+        let server = self.server.take().expect("running");
+        let start = Instant::now();
+        self.runtime.block_on(async {
+            tokio::time::timeout(Duration::from_secs(20), server.shutdown())
+                .await
+                .expect("shutdown within 20 s");
+        });
+        start.elapsed()
+    }
+
+    pub fn state(&self) -> &serve::AppState {
         &self.server.as_ref().expect("running").state
     }
 
@@ -141,7 +153,7 @@ pub fn try_request(
     parse_reply(&raw)
 }
 
-fn parse_reply(raw: &[u8]) -> std::io::Result<Reply> {
+pub fn parse_reply(raw: &[u8]) -> std::io::Result<Reply> {
     let bad = |m: &str| std::io::Error::new(std::io::ErrorKind::InvalidData, m.to_string());
     let split = raw
         .windows(4)

@@ -1,9 +1,12 @@
 //! The one JSON error shape every failed request gets — `{"error", "detail", "line"}` — and the
-//! mapping from lut-tools' errors to HTTP statuses.
+//! mapping from the lower layers' errors (lut-tools, ingest, the engine) to HTTP statuses.
 
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
+
+use crate::serve::engine::EngineError;
+use crate::serve::live::ingest::IngestError;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct ApiError {
@@ -33,6 +36,24 @@ impl ApiError {
 
     pub fn bad_query(detail: impl Into<String>) -> Self {
         Self::new(StatusCode::BAD_REQUEST, "bad_query", detail)
+    }
+
+    pub fn misdirected(host: &str) -> Self {
+        Self::new(
+            StatusCode::MISDIRECTED_REQUEST,
+            "unknown_host",
+            format!(
+                "this server does not answer to the host `{host}` (pass --allow-host to add it)"
+            ),
+        )
+    }
+
+    pub fn forbidden(detail: impl Into<String>) -> Self {
+        Self::new(StatusCode::FORBIDDEN, "forbidden", detail)
+    }
+
+    pub fn timed_out(detail: impl Into<String>) -> Self {
+        Self::new(StatusCode::REQUEST_TIMEOUT, "timeout", detail)
     }
 
     pub fn too_large(limit: usize) -> Self {
@@ -91,6 +112,30 @@ impl ApiError {
                 Self::invalid(e.to_string())
             }
             Error::Io { .. } => Self::internal(e.to_string()),
+            Error::Cancelled => Self::unavailable(e.to_string()),
+        }
+    }
+}
+
+impl From<IngestError> for ApiError {
+    fn from(e: IngestError) -> Self {
+        match e {
+            IngestError::Lut(e) => Self::from_lut(&e),
+            IngestError::Empty => Self::malformed(e.to_string()),
+            IngestError::UnknownFormat(m) => Self::unknown_format(m),
+            IngestError::OverLimit(m) => Self::invalid(m),
+            IngestError::Cancelled => Self::unavailable(e.to_string()),
+            IngestError::Internal(m) => Self::internal(m),
+        }
+    }
+}
+
+impl From<EngineError> for ApiError {
+    fn from(e: EngineError) -> Self {
+        match e {
+            EngineError::Scene(m) => Self::invalid(m),
+            EngineError::Frame(m) => Self::unavailable(m),
+            other => Self::unavailable(other.to_string()),
         }
     }
 }

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use super::ingest::Source;
+use crate::serve::engine::Source;
 
 const WINDOW: usize = 4096;
 

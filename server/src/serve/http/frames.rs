@@ -11,7 +11,7 @@ use lut_tools::image_io::{encode_exr, RgbImage};
 use tokio::sync::OnceCell;
 
 use super::errors::ApiError;
-use super::render_loop::{Engine, Pixels, Snapshot, Stage};
+use crate::serve::engine::{Engine, Pixels, Snapshot, Stage};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Encoding {
@@ -97,7 +97,7 @@ impl FrameCache {
     ) -> Result<Encoded, ApiError> {
         let cell = self.cell((engine.latest().frame, stage, encoding));
         cell.get_or_try_init(|| async {
-            let snapshot = engine.read(stage).await.map_err(ApiError::unavailable)?;
+            let snapshot = engine.read(stage).await?;
             encode_soon(snapshot, encoding).await
         })
         .await
@@ -179,9 +179,8 @@ fn encode_pool() -> Option<&'static rayon::ThreadPool> {
 
 /// Linux's `SCHED_IDLE` where it can be had: the thread runs only on a core nothing else
 /// wants, and a waking render or rasteriser thread takes the core back at once, where nice 19
-/// still takes a share of a busy core (the load test lost 6–15% of its frame rate against
-/// 18–20% at nice 19 in one stretch, and the same in a slower one). Elsewhere, or if that
-/// fails, nice 19.
+/// still takes a share of a busy core (the load bench loses less frame rate this way).
+/// Elsewhere, or if that fails, nice 19.
 fn lower_this_threads_priority() {
     #[cfg(target_os = "linux")]
     {

@@ -13,10 +13,27 @@ use renderer::scene::Camera;
 use renderer::{FeatureSet, Gpu, Grading, LutMode, RenderOptions, Renderer, Scene};
 use tokio::sync::{oneshot, watch};
 
-use super::events::Event;
-use super::ingest::LutMeta;
-use super::state::{Current, Live};
-use crate::KilnError;
+mod error;
+mod lut_meta;
+
+pub use error::EngineError;
+pub use lut_meta::{lut_id, Current, Domain, LutMeta, Source};
+
+/// What the render loop tells the layer above as frames finish. The engine knows nothing of
+/// who listens; the live state implements this.
+pub trait Observer: Send + Sync + 'static {
+    /// A frame was the first to show `current.lut`, `latency_ms` after the LUT's origin.
+    fn lut_applied(&self, current: Current, latency_ms: f64);
+    /// A frame finished: a scene frame, or one that re-ran only the LUT pass.
+    fn frame_finished(&self, info: &FrameInfo, lut_only: bool, end: Instant);
+    /// A frame failed to render.
+    fn frame_failed(&self, message: &str);
+    /// A LUT was replaced by a newer one before any frame showed it.
+    fn lut_superseded(&self);
+    /// A frame used a new camera or interpolation.
+    fn camera_used(&self, camera: Camera);
+    fn interpolation_used(&self, mode: LutMode);
+}
 
 /// A LUT waiting for the next frame.
 pub struct PendingLut {
@@ -64,7 +81,7 @@ struct ReadRequest {
     stage: Stage,
     /// Served with the first frame numbered above this; with the latest frame if `None`.
     after: Option<u64>,
-    reply: oneshot::Sender<Result<Snapshot, String>>,
+    reply: oneshot::Sender<Result<Snapshot, EngineError>>,
 }
 
 impl ReadRequest {
@@ -100,7 +117,7 @@ pub struct Engine {
     inbox: Shared,
     frames: watch::Receiver<FrameInfo>,
     thread: Mutex<Option<JoinHandle<()>>>,
-    live: Arc<Live>,
+    observer: Arc<dyn Observer>,
     pub size: (u32, u32),
     /// Frames are graded on the CPU (see `renderer::Grading`).
     pub grades_on_cpu: bool,
@@ -108,6 +125,8 @@ pub struct Engine {
 
 pub struct EngineConfig {
     pub scene: Scene,
+    /// The LUT the first frame shows.
+    pub initial: Current,
     pub size: (u32, u32),
     pub fps: u32,
     /// Render the scene at `fps` all the time; otherwise only when the camera moves.
@@ -117,18 +136,21 @@ pub struct EngineConfig {
 
 impl Engine {
     /// Starts the render thread and waits until its GPU, renderer and first LUT are ready.
-    pub fn start(config: EngineConfig, live: Arc<Live>) -> Result<(Engine, Camera), KilnError> {
+    pub fn start(
+        config: EngineConfig,
+        observer: Arc<dyn Observer>,
+    ) -> Result<(Engine, Camera), EngineError> {
         let inbox: Shared = Arc::default();
         let (frames_tx, frames) = watch::channel(FrameInfo::default());
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let size = config.size;
         let thread_inbox = inbox.clone();
-        let thread_live = live.clone();
+        let thread_observer = observer.clone();
         let thread = std::thread::Builder::new()
             .name("kiln-render".into())
             .spawn(move || {
-                let live = thread_live;
-                let mut renderer = match make_renderer(&config, &live) {
+                let observer = thread_observer;
+                let mut renderer = match make_renderer(&config) {
                     Ok(r) => r,
                     Err(e) => {
                         let _ = ready_tx.send(Err(e));
@@ -139,22 +161,23 @@ impl Engine {
                 run(
                     &mut renderer,
                     &thread_inbox,
-                    &live,
+                    &*observer,
                     &frames_tx,
+                    config.initial.meta.id.clone(),
                     config.fps,
                     config.continuous,
                 );
             })
-            .map_err(|e| KilnError::Gpu(format!("could not start the render thread: {e}")))?;
+            .map_err(|e| EngineError::Start(format!("could not start the render thread: {e}")))?;
         let (camera, grades_on_cpu) = ready_rx
             .recv()
-            .map_err(|_| KilnError::Gpu("the render thread died while starting".into()))??;
+            .map_err(|_| EngineError::Start("the render thread died while starting".into()))??;
         Ok((
             Engine {
                 inbox,
                 frames,
                 thread: Mutex::new(Some(thread)),
-                live,
+                observer,
                 size,
                 grades_on_cpu,
             },
@@ -163,14 +186,14 @@ impl Engine {
     }
 
     /// Queues `pending` for the next frame. A LUT still waiting is superseded by it.
-    pub fn submit_lut(&self, pending: PendingLut) -> Result<(), KilnError> {
+    pub fn submit_lut(&self, pending: PendingLut) -> Result<(), EngineError> {
         let mut inbox = lock(&self.inbox);
         if inbox.shutdown {
-            return Err(KilnError::Gpu("the server is shutting down".into()));
+            return Err(EngineError::ShuttingDown);
         }
         let by = pending.meta.id.clone();
         if let Some(old) = inbox.lut.replace(pending) {
-            self.live.stats.superseded();
+            self.observer.lut_superseded();
             if let Some(reply) = old.reply {
                 let _ = reply.send(Outcome::Superseded { by });
             }
@@ -200,31 +223,31 @@ impl Engine {
     }
 
     /// Reads back the latest finished frame.
-    pub async fn read(&self, stage: Stage) -> Result<Snapshot, String> {
+    pub async fn read(&self, stage: Stage) -> Result<Snapshot, EngineError> {
         self.queue_read(stage, None)
             .await
-            .map_err(|_| "the render loop stopped".to_string())?
+            .map_err(|_| EngineError::Stopped)?
     }
 
     /// Reads back the first frame numbered above `after`, as soon as the render loop finishes
     /// it (before it starts another), or the latest if that is newer already. The caller may
     /// drop the future to give up waiting.
-    pub async fn read_after(&self, stage: Stage, after: u64) -> Result<Snapshot, String> {
+    pub async fn read_after(&self, stage: Stage, after: u64) -> Result<Snapshot, EngineError> {
         self.queue_read(stage, Some(after))
             .await
-            .map_err(|_| "the render loop stopped".to_string())?
+            .map_err(|_| EngineError::Stopped)?
     }
 
     fn queue_read(
         &self,
         stage: Stage,
         after: Option<u64>,
-    ) -> oneshot::Receiver<Result<Snapshot, String>> {
+    ) -> oneshot::Receiver<Result<Snapshot, EngineError>> {
         let (reply, rx) = oneshot::channel();
         {
             let mut inbox = lock(&self.inbox);
             if inbox.shutdown {
-                let _ = reply.send(Err("the server is shutting down".into()));
+                let _ = reply.send(Err(EngineError::ShuttingDown));
                 return rx;
             }
             // Waiters that gave up (a long poll that timed out) leave their requests here.
@@ -243,24 +266,36 @@ impl Engine {
         self.frames.borrow().clone()
     }
 
-    /// Stops the render thread after its current frame and waits for it.
-    pub fn stop(&self) {
+    /// Stops the render thread after its current frame and waits for it, at most `within`.
+    /// Returns false where the thread was still busy then (a stuck GPU call): it is left to
+    /// end with the process.
+    pub fn stop(&self, within: Duration) -> bool {
         lock(&self.inbox).shutdown = true;
         self.inbox.1.notify_all();
-        let thread = self.thread.lock().unwrap_or_else(|e| e.into_inner()).take();
-        if let Some(t) = thread {
-            let _ = t.join();
+        let mut slot = self.thread.lock().unwrap_or_else(|e| e.into_inner());
+        let Some(thread) = slot.take() else {
+            return true;
+        };
+        let deadline = Instant::now() + within;
+        while !thread.is_finished() {
+            if Instant::now() >= deadline {
+                // Detached: it ends with the process, and a later stop does not wait again.
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(5));
         }
+        let _ = thread.join();
+        true
     }
 }
 
 impl Drop for Engine {
     fn drop(&mut self) {
-        self.stop();
+        self.stop(Duration::from_secs(2));
     }
 }
 
-fn make_renderer(config: &EngineConfig, live: &Live) -> Result<Renderer, KilnError> {
+fn make_renderer(config: &EngineConfig) -> Result<Renderer, EngineError> {
     let gpu = Gpu::new()?;
     tracing::info!(adapter = %gpu.info.name, backend = ?gpu.info.backend, "GPU ready");
     let options = RenderOptions {
@@ -271,8 +306,7 @@ fn make_renderer(config: &EngineConfig, live: &Live) -> Result<Renderer, KilnErr
         grading: config.grading,
     };
     let mut renderer = Renderer::new(gpu, &config.scene, options)?;
-    let lut = live.current().lut;
-    renderer.set_lut(&lut)?;
+    renderer.set_lut(&config.initial.lut)?;
     Ok(renderer)
 }
 
@@ -284,8 +318,9 @@ struct ReadCache {
 fn run(
     renderer: &mut Renderer,
     inbox: &Shared,
-    live: &Live,
+    observer: &dyn Observer,
     frames_tx: &watch::Sender<FrameInfo>,
+    initial_lut_id: String,
     fps: u32,
     continuous: bool,
 ) {
@@ -296,7 +331,7 @@ fn run(
     };
     let mut published = Published {
         frame: 0,
-        lut_id: live.current().meta.id,
+        lut_id: initial_lut_id,
     };
     let mut next = Instant::now();
     let mut cache = ReadCache {
@@ -310,7 +345,7 @@ fn run(
             loop {
                 if guard.shutdown {
                     for r in guard.reads.drain(..) {
-                        let _ = r.reply.send(Err("the server is shutting down".into()));
+                        let _ = r.reply.send(Err(EngineError::ShuttingDown));
                     }
                     return;
                 }
@@ -393,7 +428,7 @@ fn run(
                         let end = Instant::now();
                         let ms = end.duration_since(lut_start).as_secs_f64() * 1e3;
                         publish(
-                            live,
+                            observer,
                             frames_tx,
                             &mut published,
                             Some(pending),
@@ -417,12 +452,7 @@ fn run(
         }
         if let Err(e) = result {
             tracing::error!(error = %e, "frame failed");
-            live.stats.failed_frame();
-            live.events.send(Event::Error {
-                source: "render",
-                message: e.to_string(),
-                path: None,
-            });
+            observer.frame_failed(&e.to_string());
             if let Some(mut p) = applied {
                 if let Some(reply) = p.reply.take() {
                     let _ = reply.send(Outcome::Failed(format!("the frame failed: {e}")));
@@ -432,12 +462,20 @@ fn run(
             continue;
         }
         if let Some((c, _)) = &camera {
-            live.set_camera(*c);
+            observer.camera_used(*c);
         }
         if let Some((mode, _)) = &interpolation {
-            live.set_interpolation(*mode);
+            observer.interpolation_used(*mode);
         }
-        let frame = publish(live, frames_tx, &mut published, applied, ms, end, lut_only);
+        let frame = publish(
+            observer,
+            frames_tx,
+            &mut published,
+            applied,
+            ms,
+            end,
+            lut_only,
+        );
         if let Some((_, reply)) = camera {
             let _ = reply.send(frame);
         }
@@ -457,7 +495,7 @@ struct Published {
 /// only then the LUT's reply, so that a reply's frame is already the latest frame and its LUT
 /// the LUT in use. Returns the frame's number.
 fn publish(
-    live: &Live,
+    observer: &dyn Observer,
     frames_tx: &watch::Sender<FrameInfo>,
     published: &mut Published,
     applied: Option<PendingLut>,
@@ -472,38 +510,24 @@ fn publish(
         let latency_ms = end.saturating_duration_since(pending.origin).as_secs_f64() * 1e3;
         published.lut_id = pending.meta.id.clone();
         let source = pending.meta.source;
-        let path = pending.meta.path.clone();
         lut_reply = pending.reply.take().map(|r| (r, latency_ms));
-        live.set_current(Current {
-            lut: pending.lut,
-            meta: pending.meta,
-            frame,
-        });
-        live.stats.reload(source, latency_ms);
-        live.events.send(Event::Lut {
-            id: published.lut_id.clone(),
-            source,
-            frame,
+        observer.lut_applied(
+            Current {
+                lut: pending.lut,
+                meta: pending.meta,
+                frame,
+            },
             latency_ms,
-            path,
-        });
+        );
         tracing::info!(id = %published.lut_id, source = source.name(), frame, latency_ms, "LUT applied");
     }
-    if lut_only {
-        live.stats.lut_only_frame(ms);
-    } else {
-        live.stats.frame(ms, end);
-    }
-    frames_tx.send_replace(FrameInfo {
+    let info = FrameInfo {
         frame,
         ms,
         lut_id: published.lut_id.clone(),
-    });
-    live.events.send(Event::Frame {
-        frame,
-        ms,
-        lut: published.lut_id.clone(),
-    });
+    };
+    observer.frame_finished(&info, lut_only, end);
+    frames_tx.send_replace(info);
     if let Some((reply, latency_ms)) = lut_reply {
         let _ = reply.send(Outcome::Applied { frame, latency_ms });
     }
@@ -570,7 +594,7 @@ fn serve_reads(
         let answer = slot
             .clone()
             .filter(|s| s.frame == frame)
-            .ok_or_else(|| "the frame read-back failed".to_string());
+            .ok_or_else(|| EngineError::Frame("the frame read-back failed".into()));
         let _ = r.reply.send(answer);
     }
 }

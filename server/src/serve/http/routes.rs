@@ -9,21 +9,19 @@ use axum::extract::{RawQuery, State};
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use futures_util::StreamExt;
 use lut_tools::formats::{Format, WriteOptions};
-use lut_tools::{bake, Lut, Recipe};
+use lut_tools::Lut;
 use renderer::scene::Camera;
 use renderer::LutMode;
 use serde::{Deserialize, Serialize};
 
+use super::body;
 use super::errors::ApiError;
 use super::frames::Encoding;
-use super::ingest::{self, LutMeta, Source};
-use super::render_loop::{Outcome, PendingLut, Stage};
-use super::state::AppState;
+use super::AppState;
+use crate::serve::engine::{LutMeta, Outcome, PendingLut, Source, Stage};
+use crate::serve::live::ingest;
 
-/// Largest request body: a 65³ text `.cube` with long numbers fits with room to spare.
-pub const MAX_BODY: usize = 16 << 20;
 /// How long a request waits for the frame that shows its LUT.
 const APPLY_TIMEOUT: Duration = Duration::from_secs(15);
 
@@ -34,28 +32,6 @@ pub fn query_param<'a>(raw: &'a Option<String>, key: &str) -> Option<&'a str> {
         .filter_map(|kv| kv.split_once('=').or(Some((kv, ""))))
         .find(|(k, _)| *k == key)
         .map(|(_, v)| v)
-}
-
-/// The body, refusing more than [`MAX_BODY`] bytes (by Content-Length, then as it streams).
-pub async fn read_body(headers: &HeaderMap, body: Body) -> Result<Vec<u8>, ApiError> {
-    let declared = headers
-        .get(header::CONTENT_LENGTH)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.parse::<u64>().ok());
-    if declared.is_some_and(|n| n > MAX_BODY as u64) {
-        return Err(ApiError::too_large(MAX_BODY));
-    }
-    let mut out = Vec::with_capacity(declared.unwrap_or(0) as usize);
-    let mut stream = body.into_data_stream();
-    while let Some(chunk) = stream.next().await {
-        let chunk =
-            chunk.map_err(|e| ApiError::malformed(format!("reading the body failed: {e}")))?;
-        if out.len() + chunk.len() > MAX_BODY {
-            return Err(ApiError::too_large(MAX_BODY));
-        }
-        out.extend_from_slice(&chunk);
-    }
-    Ok(out)
 }
 
 pub async fn healthz() -> &'static str {
@@ -97,7 +73,7 @@ pub async fn apply(
             origin,
             reply: Some(reply),
         })
-        .map_err(|e| ApiError::unavailable(e.to_string()))?;
+        .map_err(ApiError::from)?;
     let outcome = tokio::time::timeout(APPLY_TIMEOUT, rx)
         .await
         .map_err(|_| {
@@ -133,12 +109,16 @@ pub async fn put_lut(
     body: Body,
 ) -> Result<Json<ApplyResponse>, ApiError> {
     let origin = Instant::now();
-    let bytes = read_body(&headers, body).await?;
     let content_type = headers
         .get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok());
     let hint = ingest::format_hint(query_param(&query, "format"), content_type)?;
-    let (lut, format) = ingest::off_loop(move || ingest::parse(&bytes, hint, "<body>")).await?;
+    let body = body::read(&state, &headers, body).await?;
+    let limits = state.limits.clone();
+    let (lut, format) = state
+        .ingest
+        .run(move |_| ingest::parse(&body.bytes, hint, "<body>", &limits))
+        .await?;
     let meta = LutMeta::of(&lut, format.name(), Source::Http);
     Ok(Json(apply(&state, lut, meta, origin).await?))
 }
@@ -152,22 +132,18 @@ pub async fn put_recipe(
 ) -> Result<Json<ApplyResponse>, ApiError> {
     let origin = Instant::now();
     let size = bake_size(&query)?;
-    let bytes = read_body(&headers, body).await?;
-    let text = String::from_utf8(bytes)
+    let text = String::from_utf8(body::read(&state, &headers, body).await?.into_vec())
         .map_err(|e| ApiError::malformed(format!("the recipe is not UTF-8: {e}")))?;
-    let (lut, warnings, bake_ms, text) = ingest::off_loop(move || {
-        let recipe = Recipe::from_json(&text, "<body>").map_err(|e| ApiError::from_lut(&e))?;
-        let start = Instant::now();
-        let baked = bake(&recipe, size).map_err(|e| ApiError::from_lut(&e))?;
-        let bake_ms = start.elapsed().as_secs_f64() * 1e3;
-        Ok((baked.lut, baked.warnings, bake_ms, text))
-    })
-    .await?;
-    let mut meta = LutMeta::of(&lut, "recipe", Source::Http);
+    let limits = state.limits.clone();
+    let (baked, text) = state
+        .ingest
+        .run(move |cancel| Ok((ingest::bake_recipe(&text, size, &limits, cancel)?, text)))
+        .await?;
+    let mut meta = LutMeta::of(&baked.lut, "recipe", Source::Http);
     meta.recipe = Some(Arc::new(text));
-    let mut response = apply(&state, lut, meta, origin).await?;
-    response.bake_ms = Some((bake_ms * 1000.0).round() / 1000.0);
-    response.warnings = Some(warnings);
+    let mut response = apply(&state, baked.lut, meta, origin).await?;
+    response.bake_ms = Some((baked.bake_ms * 1000.0).round() / 1000.0);
+    response.warnings = Some(baked.warnings);
     Ok(Json(response))
 }
 
@@ -290,12 +266,13 @@ pub async fn get_camera(State(state): State<AppState>) -> Result<Json<CameraResp
 /// A JSON request body as `T`: 400 where it is not JSON, 422 where it is JSON of the wrong shape
 /// or values, with the line; `what` names it in the message.
 async fn json_body<T: serde::de::DeserializeOwned>(
+    state: &AppState,
     what: &str,
     headers: &HeaderMap,
     body: Body,
 ) -> Result<T, ApiError> {
-    let bytes = read_body(headers, body).await?;
-    serde_json::from_slice(&bytes).map_err(|e| {
+    let bytes = body::read(state, headers, body).await?;
+    serde_json::from_slice(&bytes.bytes).map_err(|e| {
         let error = if e.is_data() {
             ApiError::invalid(format!("{what}: {e}"))
         } else {
@@ -328,7 +305,7 @@ pub async fn put_camera(
     headers: HeaderMap,
     body: Body,
 ) -> Result<Json<CameraResponse>, ApiError> {
-    let patch: CameraBody = json_body("camera", &headers, body).await?;
+    let patch: CameraBody = json_body(&state, "camera", &headers, body).await?;
     let mut camera = state
         .live
         .camera()
@@ -359,6 +336,15 @@ pub async fn put_camera(
     Ok(Json(CameraResponse { camera, frame }))
 }
 
+/// The furthest a camera may be from the origin, in metres.
+pub const MAX_CAMERA_DISTANCE: f32 = 1e6;
+/// The closest its target may be, in metres.
+pub const MIN_TARGET_DISTANCE: f32 = 1e-4;
+/// Its vertical field of view, in degrees.
+pub const FOV_DEGREES: std::ops::RangeInclusive<f32> = 1.0..=170.0;
+
+/// Refuses a camera that would render nothing useful: finite values alone still allow a
+/// camera at 1e38 or a 1e-30° view, which give a one-colour frame.
 fn check_camera(c: &Camera) -> Result<(), ApiError> {
     let finite = c
         .position
@@ -369,11 +355,29 @@ fn check_camera(c: &Camera) -> Result<(), ApiError> {
     if !finite {
         return Err(ApiError::invalid("camera values must be finite"));
     }
-    if c.position == c.target {
-        return Err(ApiError::invalid("camera position and target must differ"));
+    let length = |v: [f32; 3]| {
+        let v = v.map(f64::from);
+        (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+    };
+    for (field, p) in [("position", c.position), ("target", c.target)] {
+        if length(p) > f64::from(MAX_CAMERA_DISTANCE) {
+            return Err(ApiError::invalid(format!(
+                "camera {field} is more than {MAX_CAMERA_DISTANCE:e} m from the origin"
+            )));
+        }
     }
-    if !(c.fov_degrees > 0.0 && c.fov_degrees < 180.0) {
-        return Err(ApiError::invalid("fov must be in (0, 180) degrees"));
+    let to_target = [0, 1, 2].map(|i| c.target[i] - c.position[i]);
+    if length(to_target) < f64::from(MIN_TARGET_DISTANCE) {
+        return Err(ApiError::invalid(format!(
+            "camera target must be at least {MIN_TARGET_DISTANCE:e} m from its position"
+        )));
+    }
+    if !FOV_DEGREES.contains(&c.fov_degrees) {
+        return Err(ApiError::invalid(format!(
+            "fov must be in [{}, {}] degrees",
+            FOV_DEGREES.start(),
+            FOV_DEGREES.end()
+        )));
     }
     if !(c.near > 0.0 && c.far > c.near) {
         return Err(ApiError::invalid("camera needs 0 < near < far"));
@@ -387,31 +391,48 @@ fn check_camera(c: &Camera) -> Result<(), ApiError> {
 #[derive(Debug, Serialize)]
 pub struct StatsResponse {
     #[serde(flatten)]
-    pub stats: super::stats::Snapshot,
+    pub stats: crate::serve::live::stats::Snapshot,
     pub size: [u32; 2],
     pub lut: LutMeta,
     pub lut_frame: u64,
     pub watch: Option<String>,
     /// Where LUT-only frames are graded: `cpu` or `gpu`.
     pub grading: &'static str,
+    /// Bakes stopped early because their request was dropped (its client gone, or its time up).
+    pub bakes_cancelled: u64,
 }
 
-pub async fn get_stats(State(state): State<AppState>) -> Json<StatsResponse> {
+/// `GET /api/stats`. Where a token is set and not sent, paths and file content are left out:
+/// the watched path, the LUT's path, and the last watch error's text.
+pub async fn get_stats(State(state): State<AppState>, headers: HeaderMap) -> Json<StatsResponse> {
     let current = state.live.current();
+    let mut stats = state.live.stats.snapshot();
+    let mut lut = current.meta;
+    let mut watch = state.config.watch.as_ref().map(|p| p.display().to_string());
+    if !state.authorised(&headers) {
+        lut.path = None;
+        watch = watch.map(|_| REDACTED.into());
+        stats.last_watch_error = stats.last_watch_error.map(|_| REDACTED.into());
+    }
     Json(StatsResponse {
-        stats: state.live.stats.snapshot(),
+        stats,
         size: [state.engine.size.0, state.engine.size.1],
-        lut: current.meta,
+        lut,
         lut_frame: current.frame,
-        watch: state.config.watch.as_ref().map(|p| p.display().to_string()),
+        watch,
         grading: if state.engine.grades_on_cpu {
             "cpu"
         } else {
             "gpu"
         },
+        bakes_cancelled: state.ingest.cancelled(),
     })
 }
 
+/// What a redacted field says.
+const REDACTED: &str = "(send the token to see this)";
+
+/// `GET /metrics`: counters and timings only, no paths or file content.
 pub async fn metrics(State(state): State<AppState>) -> Response {
     let id = state.live.current().meta.id;
     (
@@ -472,7 +493,7 @@ pub async fn put_settings(
     headers: HeaderMap,
     body: Body,
 ) -> Result<Json<Settings>, ApiError> {
-    let wanted: Settings = json_body("settings", &headers, body).await?;
+    let wanted: Settings = json_body(&state, "settings", &headers, body).await?;
     let mode = match wanted.interpolation.as_str() {
         "tetrahedral" => LutMode::Tetrahedral,
         "trilinear" => LutMode::Trilinear,

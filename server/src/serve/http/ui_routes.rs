@@ -12,10 +12,9 @@ use lut_tools::formats::{Format, WriteOptions};
 
 use super::errors::ApiError;
 use super::frames::{self, Encoding};
-use super::render_loop::{Pixels, Snapshot, Stage};
-use super::routes::lut_download;
-use super::routes::{bake_size, query_param};
-use super::state::AppState;
+use super::routes::{bake_size, lut_download, query_param};
+use super::AppState;
+use crate::serve::engine::{Pixels, Snapshot, Stage};
 
 /// `GET /api/frame/before?format=jpeg|png|rgba`: the latest frame without the LUT, i.e. the HDR
 /// frame through an identity LUT: sRGB-encoded and clamped to [0, 1], as 8-bit display values.
@@ -31,11 +30,7 @@ pub async fn get_frame_before(
                 "format `{name}`: png, jpeg or rgba (the linear frame is /api/frame?stage=hdr)"
             ))
         })?;
-    let hdr = state
-        .engine
-        .read(Stage::Hdr)
-        .await
-        .map_err(ApiError::unavailable)?;
+    let hdr = state.engine.read(Stage::Hdr).await?;
     // Normal priority, unlike the pullers' encodes: the page waits on it.
     let encoded = tokio::task::spawn_blocking(move || {
         let Pixels::Hdr(pixels) = &*hdr.pixels else {
@@ -133,7 +128,7 @@ pub async fn get_frame_next(
     };
     let snapshot =
         match tokio::time::timeout(wait, state.engine.read_after(Stage::Final, after)).await {
-            Ok(read) => read.map_err(ApiError::unavailable)?,
+            Ok(read) => read?,
             Err(_) => {
                 let mut response = StatusCode::NO_CONTENT.into_response();
                 let latest = state.engine.latest().frame;
