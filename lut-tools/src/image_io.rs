@@ -196,7 +196,7 @@ pub fn write_image(path: &Path, image: &RgbImage) -> Result<()> {
         "jpg" | "jpeg" => encode_jpeg(image)?,
         _ => return Err(unknown_extension(path)),
     };
-    std::fs::write(path, bytes).map_err(|e| Error::io(path, e))
+    crate::atomic::write(path, &bytes)
 }
 
 /// Float RGB(A) EXR, ZIP-compressed.

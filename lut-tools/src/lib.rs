@@ -8,8 +8,10 @@
 //! - [`apply`]: sampling a LUT on the CPU.
 //! - [`formats`]: one module per file format and one extension registry.
 //! - [`check`], [`report`], [`bench`]: accuracy and speed.
+//! - [`atomic`]: every file the crate writes is replaced whole, never left half-written.
 
 pub mod apply;
+pub mod atomic;
 pub mod bake;
 pub mod bench;
 pub mod check;

@@ -241,7 +241,7 @@ pub fn write(report: &Report, dir: &Path) -> Result<()> {
     ];
     for (name, text) in files {
         let path = dir.join(name);
-        std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
+        crate::atomic::write(&path, text.as_bytes())?;
     }
     Ok(())
 }

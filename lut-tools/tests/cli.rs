@@ -609,3 +609,82 @@ fn check_takes_a_cdl_file_as_the_unbaked_transform() {
     assert_eq!(check("warm", "1e-2").status.code(), Some(1));
     assert_eq!(check("cool", "1e-9").status.code(), Some(1));
 }
+
+/// `lut bake -o` onto an existing LUT, killed with SIGKILL while it writes: the path must hold
+/// the old file or the whole new one, never a truncated one. Each attempt waits until the write
+/// has begun (a temporary file beside the target, or the target itself changing) and then
+/// kills after one of a spread of delays, so that the kills land at different points of it.
+#[cfg(unix)]
+#[test]
+fn a_bake_killed_while_writing_leaves_the_old_file_or_a_whole_new_one() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    use std::time::{Duration, Instant};
+
+    let dir = tempfile::tempdir().expect("tempdir");
+    let target = dir.path().join("grade.cube");
+    let target_text = target.display().to_string();
+    let old_lut =
+        lut_tools::Lut::new(lut_tools::Cube::identity(5, [0.0; 3], [2.0; 3]).expect("identity"));
+    let old = lut_tools::formats::cube::write(&old_lut)
+        .expect("cube")
+        .into_bytes();
+    let others = || {
+        std::fs::read_dir(dir.path())
+            .expect("read_dir")
+            .map(|e| e.expect("entry").path())
+            .filter(|p| *p != target)
+            .collect::<Vec<_>>()
+    };
+    // The write of a 129³ `.cube` (about 60 MB) is the longest the CLI does.
+    let delays_us = [0, 200, 1_000, 3_000, 10_000, 30_000, 100_000];
+    let mut landed = 0;
+    for attempt in 0..3 * delays_us.len() {
+        std::fs::write(&target, &old).expect("old file");
+        for leftover in others() {
+            std::fs::remove_file(leftover).expect("remove a killed write's temporary file");
+        }
+        let mut child = Command::new(env!("CARGO_BIN_EXE_lut"))
+            .args(["bake", "--preset", "uncharted2-blog", "--size", "129"])
+            .args(["-o", &target_text])
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("spawn lut");
+        let deadline = Instant::now() + Duration::from_secs(120);
+        let began = loop {
+            let changed = std::fs::metadata(&target).map_or(true, |m| m.len() != old.len() as u64);
+            if changed || !others().is_empty() {
+                break true;
+            }
+            if child.try_wait().expect("try_wait").is_some() || Instant::now() > deadline {
+                break false;
+            }
+            std::thread::sleep(Duration::from_micros(100));
+        };
+        std::thread::sleep(Duration::from_micros(delays_us[attempt % delays_us.len()]));
+        child.kill().expect("kill");
+        let status = child.wait().expect("wait");
+        // Killed, not exited: the kill landed after the write began and before it ended.
+        if began && status.signal() == Some(9) {
+            landed += 1;
+        }
+        let now = std::fs::read(&target).expect("the target must still exist");
+        if now != old {
+            let lut = lut_tools::formats::read_file(&target).unwrap_or_else(|e| {
+                panic!(
+                    "attempt {attempt}: neither the old file nor a whole new one ({} bytes): {e}",
+                    now.len()
+                )
+            });
+            assert_eq!(lut.cube.size(), 129, "attempt {attempt}");
+        }
+        // Every delay once; more rounds only while no kill has landed mid-write.
+        if landed >= 1 && attempt + 1 >= delays_us.len() {
+            break;
+        }
+    }
+    assert!(
+        landed >= 1,
+        "no kill landed while the file was being written"
+    );
+}

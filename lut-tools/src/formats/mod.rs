@@ -363,5 +363,5 @@ pub fn read_file(path: &Path) -> Result<Lut> {
 
 pub fn write_file(lut: &Lut, path: &Path, options: WriteOptions) -> Result<()> {
     let bytes = Format::from_path(path)?.write(lut, options)?;
-    std::fs::write(path, bytes).map_err(|e| Error::io(path, e))
+    crate::atomic::write(path, &bytes)
 }

@@ -130,7 +130,7 @@ fn run(command: Command) -> Result<Exit> {
                 eprintln!("lut: warning: {warning}");
             }
             let bytes = format.write(&baked.lut, write_options(half, threedl_bits)?)?;
-            std::fs::write(&output, bytes).map_err(|e| Error::io(&output, e))?;
+            lut_tools::atomic::write(&output, &bytes)?;
         }
         Command::Apply {
             lut,
@@ -196,7 +196,7 @@ fn run(command: Command) -> Result<Exit> {
             let format = Format::from_path(&output)?;
             let lut = format.grading_identity(size, input_max as f32)?;
             let bytes = format.write(&lut, write_options(half, None)?)?;
-            std::fs::write(&output, bytes).map_err(|e| Error::io(&output, e))?;
+            lut_tools::atomic::write(&output, &bytes)?;
         }
         Command::Check {
             lut,
@@ -238,7 +238,7 @@ fn run(command: Command) -> Result<Exit> {
             if let Some(path) = dump_samples {
                 let text = serde_json::to_string(&serde_json::json!({ "samples": kept }))
                     .unwrap_or_default();
-                std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
+                lut_tools::atomic::write(&path, text.as_bytes())?;
             }
             let over_de = max_delta_e.is_some_and(|t| result.delta_e_2000.max > t);
             let over_abs = max_abs.is_some_and(|t| result.abs.max > t);
