@@ -86,18 +86,26 @@ fn array_values(
             ),
         ));
     }
+    // Errors name the line a bad number is on, counted from where the array's text starts.
+    let first_line = array
+        .first_child()
+        .filter(|c| c.is_text())
+        .map_or(aline, |t| line_of(doc, t));
     let mut values = Vec::with_capacity(entries * channels);
-    for token in text.split_ascii_whitespace() {
-        let v: f32 = token
-            .parse()
-            .map_err(|_| ParseError::at(aline, format!("`{token}` in <Array> is not a number")))?;
-        if !v.is_finite() {
-            return Err(ParseError::invalid_at(
-                aline,
-                format!("`{token}` in <Array> is not finite"),
-            ));
+    for (i, row) in text.lines().enumerate() {
+        let line = first_line + i;
+        for token in row.split_ascii_whitespace() {
+            let v: f32 = token.parse().map_err(|_| {
+                ParseError::at(line, format!("`{token}` in <Array> is not a number"))
+            })?;
+            if !v.is_finite() {
+                return Err(ParseError::invalid_at(
+                    line,
+                    format!("`{token}` in <Array> is not finite"),
+                ));
+            }
+            values.push(v);
         }
-        values.push(v);
     }
     if values.len() != entries * channels {
         return Err(ParseError::invalid_at(
