@@ -8,7 +8,7 @@ use serde::Serialize;
 use crate::apply::{ApplyOptions, Sampler};
 use crate::bake::bake;
 use crate::error::Result;
-use crate::formats::cube;
+use crate::formats::{cube, ReadLimits};
 use crate::lut::Rgb;
 use crate::recipe::Recipe;
 
@@ -101,7 +101,7 @@ pub fn run(
     let lut = baked.ok_or_else(|| crate::Error::Usage("no runs".into()))?;
     let text = cube::write(&lut)?;
     let parse_ms = median_ms(runs, || {
-        cube::read(&text).map_err(|e| e.in_source("<bench>"))?;
+        cube::read(&text, &ReadLimits::default()).map_err(|e| e.in_source("<bench>"))?;
         Ok(())
     })?;
     // Linear input spans what the encode maps onto the domain.

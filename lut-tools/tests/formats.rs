@@ -769,3 +769,188 @@ fn tiff_headers_that_declare_more_than_the_file_holds_are_refused() {
         assert!(e.contains("lying.tif") && e.contains(why), "{e}");
     }
 }
+
+// Read limits: a lattice size over `ReadLimits::max_cube_size` is refused from the header.
+
+fn limited(max_cube_size: usize) -> lut_tools::formats::ReadLimits {
+    lut_tools::formats::ReadLimits { max_cube_size }
+}
+
+/// The refusal a lattice of `size` over `max` must get: invalid (422 from the server), naming
+/// the size and the limit and no CLI flag, since the message reaches HTTP bodies.
+fn assert_over_the_limit(result: lut_tools::Result<Lut>, size: usize, max: usize) -> Option<usize> {
+    let e = result.expect_err("over the limit");
+    let line = e.line();
+    let lut_tools::Error::Parse { kind, message, .. } = e else {
+        panic!("expected a parse error, got {e}");
+    };
+    assert_eq!(kind, lut_tools::ParseKind::Invalid, "{message}");
+    assert_eq!(
+        message,
+        format!("lattice size {size} is over the limit of {max}")
+    );
+    line
+}
+
+/// A level-16 Hald CLUT (4096×4096, a 256³ lattice) of one grey, as small as such files get:
+/// 8-bit, streamed a row at a time so that the test itself holds no image.
+fn level_16_hald_png() -> Vec<u8> {
+    use std::io::Write;
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, 4096, 4096);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Best);
+    let mut writer = encoder.write_header().expect("header");
+    let mut stream = writer.stream_writer().expect("stream");
+    let row = vec![128u8; 4096 * 3];
+    for _ in 0..4096 {
+        stream.write_all(&row).expect("row");
+    }
+    stream.finish().expect("finish");
+    drop(writer);
+    out
+}
+
+#[test]
+fn a_hald_png_over_the_limit_is_refused_from_its_header() {
+    let bytes = level_16_hald_png();
+    assert!(bytes.len() < 100_000, "{} bytes", bytes.len());
+    assert_eq!(Format::sniff(&bytes), Some(Format::Hald));
+    // Under any `.png` name too: a square PNG is read as a Hald CLUT.
+    for format in [Format::Hald, Format::Png] {
+        let line = assert_over_the_limit(
+            format.read_limited(&bytes, "h.png", &limited(129)),
+            256,
+            129,
+        );
+        assert_eq!(line, None);
+    }
+    // The pixel data is never decoded: with it damaged the refusal is the same.
+    let mut damaged = bytes.clone();
+    let middle = damaged.len() / 2;
+    damaged[middle..middle + 64].fill(0xA5);
+    assert_over_the_limit(
+        Format::Hald.read_limited(&damaged, "h.png", &limited(129)),
+        256,
+        129,
+    );
+}
+
+#[test]
+fn a_hald_png_within_the_limit_reads() {
+    let lut = Lut::new(Cube::identity(36, [0.0; 3], [1.0; 3]).expect("identity"));
+    let bytes = Format::Hald
+        .write(&lut, WriteOptions::default())
+        .expect("level 6");
+    for max in [129, 36] {
+        let back = Format::Hald
+            .read_limited(&bytes, "h.png", &limited(max))
+            .expect("within the limit");
+        assert_eq!(back.cube.size(), 36);
+    }
+    assert_over_the_limit(
+        Format::Hald.read_limited(&bytes, "h.png", &limited(35)),
+        36,
+        35,
+    );
+}
+
+#[test]
+fn a_cube_header_over_the_limit_is_refused_at_its_line() {
+    // Nothing follows the size: the limit must come before the check that entries fit.
+    let text = "TITLE \"big\"\nLUT_3D_SIZE 200\n0 0 0\n";
+    let line = assert_over_the_limit(
+        Format::Cube.read_limited(text.as_bytes(), "big.cube", &limited(129)),
+        200,
+        129,
+    );
+    assert_eq!(line, Some(2));
+    let unlimited = Format::Cube
+        .read(text.as_bytes(), "big.cube")
+        .expect_err("too few entries")
+        .to_string();
+    assert!(
+        unlimited.contains("declares 8000000 entries"),
+        "{unlimited}"
+    );
+
+    let lut = Lut::new(Cube::identity(33, [0.0; 3], [1.0; 3]).expect("identity"));
+    let cube = Format::Cube
+        .write(&lut, WriteOptions::default())
+        .expect("write");
+    let back = Format::Cube
+        .read_limited(&cube, "a.cube", &limited(129))
+        .expect("33³ is within 129");
+    assert_eq!(back, Format::Cube.read(&cube, "a.cube").expect("read"));
+}
+
+#[test]
+fn image_strips_over_the_limit_are_refused_before_their_pixels_are_read() {
+    let lut = Lut::new(Cube::identity(33, [0.0; 3], [1.0; 3]).expect("identity"));
+    for format in [Format::Exr, Format::Png, Format::Tiff] {
+        let bytes = format.write(&lut, WriteOptions::default()).expect("write");
+        let line = assert_over_the_limit(format.read_limited(&bytes, "s", &limited(17)), 33, 17);
+        assert_eq!(line, None, "{format:?}");
+        let back = format
+            .read_limited(&bytes, "s", &limited(33))
+            .expect("at the limit");
+        assert_eq!(back.cube.size(), 33, "{format:?}");
+    }
+    // An EXR cut after its header and offset table, and a PNG cut inside its pixel data, get
+    // the same refusal: nothing past the header was looked at.
+    let exr = Format::Exr
+        .write(&lut, WriteOptions::default())
+        .expect("exr");
+    let png = Format::Png
+        .write(&lut, WriteOptions::default())
+        .expect("png");
+    let idat = png.windows(4).position(|w| w == b"IDAT").expect("IDAT");
+    for (format, cut) in [
+        (Format::Exr, &exr[..exr.len() / 4]),
+        (Format::Png, &png[..idat + 64]),
+    ] {
+        assert!(format.read(cut, "cut").is_err(), "{format:?} is cut short");
+        assert_over_the_limit(format.read_limited(cut, "cut", &limited(17)), 33, 17);
+    }
+}
+
+/// Every reader of a 3D format checks the limit from its header, and a text format names the
+/// line the size is on (a check after parsing would name none).
+#[test]
+fn every_format_refuses_a_lattice_over_the_limit() {
+    let lut = Lut::new(Cube::identity(33, [0.0; 3], [1.0; 3]).expect("identity"));
+    let hald = Lut::new(Cube::identity(36, [0.0; 3], [1.0; 3]).expect("identity"));
+    let images = [Format::Exr, Format::Png, Format::Tiff, Format::Hald];
+    let mut tried = 0;
+    for format in Format::ALL {
+        if matches!(format, Format::Spi1d | Format::Discreet) {
+            continue; // 1D only: their lattice is the exact 2³ identity.
+        }
+        let source = if format == Format::Hald { &hald } else { &lut };
+        let n = source.cube.size();
+        let bytes = format
+            .write(source, WriteOptions::default())
+            .expect("write");
+        let line = assert_over_the_limit(format.read_limited(&bytes, "f", &limited(17)), n, 17);
+        assert_eq!(
+            line.is_some(),
+            !images.contains(&format),
+            "{format:?}: line {line:?}"
+        );
+        format
+            .read_limited(&bytes, "f", &limited(n))
+            .unwrap_or_else(|e| panic!("{format:?} at the limit: {e}"));
+        tried += 1;
+    }
+    assert_eq!(tried, Format::ALL.len() - 2);
+    // A 1D LUT stays readable under any limit a lattice can meet.
+    let one_d = Lut::one_dimensional(
+        Shaper::new([0.0; 3], [1.0; 3], vec![[0.0; 3], [1.0; 3]]).expect("1D"),
+    )
+    .expect("1D LUT");
+    let spi1d = Format::Spi1d
+        .write(&one_d, WriteOptions::default())
+        .expect("spi1d");
+    assert!(Format::Spi1d.read_limited(&spi1d, "c", &limited(2)).is_ok());
+}

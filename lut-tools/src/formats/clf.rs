@@ -5,6 +5,7 @@
 use roxmltree::{Document, Node};
 
 use super::text::{line_of, push_f32};
+use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
 
@@ -38,11 +39,14 @@ fn child_f64(node: Node, name: &str, doc: &Document) -> Result<Option<f64>, Pars
     }
 }
 
-/// The numbers of an `<Array dim="...">`, checked against the declared dimensions.
+/// The numbers of an `<Array dim="...">`, checked against the declared dimensions. For a
+/// `LUT3D` (`lattice` given) the dimensions are checked as a lattice size, and against the
+/// limits, before any number is read.
 fn array_values(
     node: Node,
     doc: &Document,
     expect_dims: usize,
+    lattice: Option<&ReadLimits>,
 ) -> Result<(Vec<usize>, Vec<f32>), ParseError> {
     let line = line_of(doc, node);
     let array = node
@@ -70,6 +74,19 @@ fn array_values(
             aline,
             format!("dim `{dim_text}` should have {expect_dims} values ending in {ending}"),
         ));
+    }
+    if let Some(limits) = lattice {
+        let n = dims[0];
+        if dims[1] != n || dims[2] != n || !(2..=MAX_CUBE_SIZE).contains(&n) {
+            return Err(ParseError::at(
+                line,
+                format!(
+                    "LUT3D dims {:?} must be equal and in 2..={MAX_CUBE_SIZE}",
+                    &dims[..3]
+                ),
+            ));
+        }
+        limits.check_cube_size(n, Some(aline))?;
     }
     let entries = dims[..dims.len() - 1]
         .iter()
@@ -223,7 +240,7 @@ pub(crate) fn check_depth(text: &str) -> Result<(), ParseError> {
     Ok(())
 }
 
-pub fn read(text: &str) -> Result<Lut, ParseError> {
+pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     check_depth(text)?;
     let doc = Document::parse(text)
         .map_err(|e| ParseError::at(e.pos().row as usize, format!("not well-formed XML: {e}")))?;
@@ -266,7 +283,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
                 }
                 let out_scale =
                     bit_depth_scale(node.attribute("outBitDepth").unwrap_or("32f"), line)?;
-                let (dims, values) = array_values(node, &doc, 2)?;
+                let (dims, values) = array_values(node, &doc, 2, None)?;
                 if !(2..=MAX_SHAPER_SIZE).contains(&dims[0]) {
                     return Err(ParseError::invalid_at(
                         line,
@@ -288,17 +305,8 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             "LUT3D" => {
                 let out_scale =
                     bit_depth_scale(node.attribute("outBitDepth").unwrap_or("32f"), line)?;
-                let (dims, values) = array_values(node, &doc, 4)?;
+                let (dims, values) = array_values(node, &doc, 4, Some(limits))?;
                 let n = dims[0];
-                if dims[1] != n || dims[2] != n || !(2..=MAX_CUBE_SIZE).contains(&n) {
-                    return Err(ParseError::at(
-                        line,
-                        format!(
-                            "LUT3D dims {:?} must be equal and in 2..={MAX_CUBE_SIZE}",
-                            &dims[..3]
-                        ),
-                    ));
-                }
                 let blue_fastest: Vec<Rgb> = values
                     .chunks_exact(3)
                     .map(|v| [v[0], v[1], v[2]].map(|c| (f64::from(c) / out_scale) as f32))
@@ -417,6 +425,11 @@ pub fn write(lut: &Lut) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The reader with no limit beyond the format's own.
+    fn read(text: &str) -> Result<Lut, ParseError> {
+        super::read(text, &ReadLimits::default())
+    }
 
     #[test]
     fn deep_nesting_is_refused_before_parsing_and_quotes_cannot_hide_it() {

@@ -15,6 +15,7 @@ use super::text::{
     bytes_after, content_lines, guard_entries, parse_cube_size, parse_f32, parse_usize, push_f32,
     push_triple, read_triples,
 };
+use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_SHAPER_SIZE};
 
@@ -129,7 +130,7 @@ impl PreLut {
     }
 }
 
-pub fn read(text: &str) -> Result<Lut, ParseError> {
+pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     let mut lines = content_lines(text).peekable();
     let mut last = 0;
     let mut next = |what: &str| -> Result<(usize, &str), ParseError> {
@@ -205,7 +206,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         });
     }
     let (l, size_line) = next("the size line")?;
-    let n = parse_cube_size(size_line, l)?;
+    let n = parse_cube_size(size_line, l, limits)?;
     guard_entries(
         n * n * n,
         6,
@@ -336,6 +337,11 @@ pub fn write(lut: &Lut) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The reader with no limit beyond the format's own.
+    fn read(text: &str) -> Result<Lut, ParseError> {
+        super::read(text, &ReadLimits::default())
+    }
 
     fn spline(xs: &[f64], f: impl Fn(f64) -> f64) -> Spline {
         let x: Vec<f32> = xs.iter().map(|&v| v as f32).collect();

@@ -7,6 +7,7 @@ use super::text::{
     bytes_after, content_lines, guard_entries, parse_floats, parse_triple_lines, parse_usize,
     push_f32, push_triple,
 };
+use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
 
@@ -24,7 +25,7 @@ struct Header {
     range_1d: Option<[f32; 2]>,
 }
 
-pub fn read(text: &str) -> Result<Lut, ParseError> {
+pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     let mut header = Header::default();
     let mut lines = content_lines(text).peekable();
     let mut last_line = 0;
@@ -47,6 +48,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
                         format!("LUT_3D_SIZE {n} is outside 2..={MAX_CUBE_SIZE}"),
                     ));
                 }
+                limits.check_cube_size(n, Some(line))?;
                 header.size_3d = Some(n);
             }
             "LUT_1D_SIZE" => {

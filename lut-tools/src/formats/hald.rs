@@ -4,6 +4,7 @@
 //! entry i. The input domain is 0–1 by definition; Kiln writes 16-bit and reads 8- or 16-bit.
 
 use super::strip::{decode_png, encode_png16, push_codes16};
+use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
 
@@ -37,11 +38,11 @@ fn cube_size(width: usize, height: usize) -> Result<usize, ParseError> {
         })
 }
 
-pub fn read(bytes: &[u8]) -> Result<Lut, ParseError> {
+pub fn read(bytes: &[u8], limits: &ReadLimits) -> Result<Lut, ParseError> {
     let mut size = 0;
     let png = decode_png(bytes, |width, height| {
         size = cube_size(width, height)?;
-        Ok(())
+        limits.check_cube_size(size, None)
     })?;
     let cube = Cube::new(size, [0.0; 3], [1.0; 3], png.pixels)
         .map_err(|e| ParseError::invalid_whole(e.to_string()))?;
@@ -106,7 +107,13 @@ mod tests {
         );
         // The last pixel of the first row is entry 7: red 3, green 1, blue 0.
         assert_eq!(png.pixels[7], [1.0, (21845.0 / 65535.0), 0.0]);
-        assert_eq!(read(&bytes).expect("read").cube.size(), 4);
+        assert_eq!(
+            read(&bytes, &ReadLimits::default())
+                .expect("read")
+                .cube
+                .size(),
+            4
+        );
     }
 
     #[test]

@@ -33,10 +33,11 @@ use super::text::{
     bytes_after, content_lines, guard_entries, parse_f32, parse_floats, parse_usize, push_f32,
     push_triple,
 };
+use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
 
-pub fn read(text: &str) -> Result<Lut, ParseError> {
+pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     let mut lines = content_lines(text).peekable();
     let (mut version, mut kind, mut from, mut length) = (None, None, None, None);
     let mut last = 0;
@@ -151,6 +152,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             format!("3D size {n} is outside 2..={MAX_CUBE_SIZE}"),
         ));
     }
+    limits.check_cube_size(n, Some(length_line))?;
     if with_pre && !(2..=MAX_SHAPER_SIZE).contains(&pre_len) {
         return Err(ParseError::invalid_at(
             length_line,

@@ -19,11 +19,12 @@
 use roxmltree::Document;
 
 use super::text::line_of;
+use super::ReadLimits;
 
 use crate::error::{ParseError, Result};
 use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
 
-pub fn read(text: &str) -> Result<Lut, ParseError> {
+pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     let doc = Document::parse(text)
         .map_err(|e| ParseError::at(e.pos().row as usize, format!("not well-formed XML: {e}")))?;
     let look = doc.root_element();
@@ -72,6 +73,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             format!("size {n} is outside 2..={MAX_CUBE_SIZE}"),
         ));
     }
+    limits.check_cube_size(n, Some(size_line))?;
     let data = child("data")?;
     let data_line = line_of(&doc, data);
     let hex: Vec<u8> = data
@@ -149,6 +151,11 @@ pub fn write(lut: &Lut) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The reader with no limit beyond the format's own.
+    fn read(text: &str) -> Result<Lut, ParseError> {
+        super::read(text, &ReadLimits::default())
+    }
 
     #[test]
     fn hex_floats_are_little_endian_and_red_runs_fastest() {

@@ -21,8 +21,8 @@ use std::path::Path;
 
 pub use threedl::ThreeDlDepth;
 
-use crate::error::{Error, Result};
-use crate::lut::{Cube, Lut};
+use crate::error::{Error, ParseError, Result};
+use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Format {
@@ -50,6 +50,46 @@ pub struct WriteOptions {
     /// EXR strips as half floats instead of f32.
     pub exr_half: bool,
     pub threedl_depth: ThreeDlDepth,
+}
+
+/// Bounds a reader enforces from a file's header, before it decodes pixels or allocates the
+/// lattice. They matter most for image strips and Hald CLUTs, whose files are far smaller than
+/// their lattices (a 98 KB Hald PNG declares a 256³ LUT, over 200 MB decoded).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReadLimits {
+    /// The largest lattice size N (an N³ cube) to accept. The default, [`MAX_CUBE_SIZE`], adds
+    /// nothing to what every reader refuses anyway.
+    pub max_cube_size: usize,
+}
+
+impl Default for ReadLimits {
+    fn default() -> Self {
+        Self {
+            max_cube_size: MAX_CUBE_SIZE,
+        }
+    }
+}
+
+impl ReadLimits {
+    /// Refuses a declared lattice size over the limit, at `line` for a text format. The message
+    /// names the field, not a CLI flag or a server setting: it reaches HTTP bodies.
+    pub(crate) fn check_cube_size(
+        &self,
+        size: usize,
+        line: Option<usize>,
+    ) -> Result<(), ParseError> {
+        if size <= self.max_cube_size {
+            return Ok(());
+        }
+        let message = format!(
+            "lattice size {size} is over the limit of {}",
+            self.max_cube_size
+        );
+        Err(match line {
+            Some(line) => ParseError::invalid_at(line, message),
+            None => ParseError::invalid_whole(message),
+        })
+    }
 }
 
 impl Format {
@@ -266,6 +306,13 @@ impl Format {
 
     /// Parses `bytes`; errors name `source` and, for text formats, the line.
     pub fn read(self, bytes: &[u8], source: &str) -> Result<Lut> {
+        self.read_limited(bytes, source, &ReadLimits::default())
+    }
+
+    /// [`Format::read`] within `limits`: a lattice size over `limits.max_cube_size` is refused
+    /// as [`ParseKind::Invalid`](crate::ParseKind::Invalid) from the header (its line, for
+    /// text formats), before pixels are decoded or the lattice is allocated.
+    pub fn read_limited(self, bytes: &[u8], source: &str, limits: &ReadLimits) -> Result<Lut> {
         // Text formats: UTF-8, with the byte-order mark some Windows tools write removed.
         let text = || {
             let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
@@ -277,8 +324,8 @@ impl Format {
             })
         };
         let result = match self {
-            Format::Cube | Format::Itx => cube::read(text()?),
-            Format::Spi3d => spi3d::read(text()?),
+            Format::Cube | Format::Itx => cube::read(text()?, limits),
+            Format::Spi3d => spi3d::read(text()?, limits),
             Format::Spi1d => spi1d::read(text()?),
             // `.lut` is Houdini's extension and Discreet's: the content tells them apart.
             Format::Houdini | Format::Discreet => {
@@ -286,22 +333,26 @@ impl Format {
                 if discreet::looks_like(text) {
                     discreet::read(text, source)
                 } else {
-                    houdini::read(text)
+                    houdini::read(text, limits)
                 }
             }
-            Format::Truelight => truelight::read(text()?),
-            Format::NukeVf => vf::read(text()?),
-            Format::Pandora => pandora::read(text()?),
-            Format::Look => look::read(text()?),
-            Format::ThreeDl => threedl::read(text()?),
-            Format::Csp => csp::read(text()?),
-            Format::Clf => clf::read(text()?),
-            Format::Exr => strip::read_exr(bytes),
-            Format::Png => strip::read_png(bytes),
-            Format::Tiff => strip::read_tiff(bytes),
-            Format::Hald => hald::read(bytes),
+            Format::Truelight => truelight::read(text()?, limits),
+            Format::NukeVf => vf::read(text()?, limits),
+            Format::Pandora => pandora::read(text()?, limits),
+            Format::Look => look::read(text()?, limits),
+            Format::ThreeDl => threedl::read(text()?, limits),
+            Format::Csp => csp::read(text()?, limits),
+            Format::Clf => clf::read(text()?, limits),
+            Format::Exr => strip::read_exr(bytes, limits),
+            Format::Png => strip::read_png(bytes, limits),
+            Format::Tiff => strip::read_tiff(bytes, limits),
+            Format::Hald => hald::read(bytes, limits),
         };
-        result.map_err(|e| e.in_source(source))
+        // The readers refuse a size from the header; this also covers the 2³ cube a 1D-only
+        // file becomes, for a limit below 2.
+        result
+            .and_then(|lut| limits.check_cube_size(lut.cube.size(), None).map(|()| lut))
+            .map_err(|e| e.in_source(source))
     }
 
     pub fn write(self, lut: &Lut, options: WriteOptions) -> Result<Vec<u8>> {
@@ -357,8 +408,13 @@ pub fn format_of(path: &Path, bytes: &[u8]) -> Result<Format> {
 }
 
 pub fn read_file(path: &Path) -> Result<Lut> {
+    read_file_limited(path, &ReadLimits::default())
+}
+
+/// [`read_file`] within `limits` (see [`Format::read_limited`]).
+pub fn read_file_limited(path: &Path, limits: &ReadLimits) -> Result<Lut> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    format_of(path, &bytes)?.read(&bytes, &path.display().to_string())
+    format_of(path, &bytes)?.read_limited(&bytes, &path.display().to_string(), limits)
 }
 
 pub fn write_file(lut: &Lut, path: &Path, options: WriteOptions) -> Result<()> {

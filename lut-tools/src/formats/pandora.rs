@@ -14,13 +14,14 @@
 //! comes back within half a code (7.6e-6) of what was written, and refuses values outside 0–1.
 
 use super::text::{bytes_after, content_lines, guard_entries, parse_usize};
+use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
 
 /// Output codes Kiln writes: 16 bits.
 const WRITE_CODES: u32 = 65536;
 
-pub fn read(text: &str) -> Result<Lut, ParseError> {
+pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     let mut lines = content_lines(text);
     let (mut entries, mut codes) = (None, None);
     let (values_line, values_text) = loop {
@@ -88,6 +89,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             format!("`in {count}` is not the cube of a lattice size in 2..={MAX_CUBE_SIZE}"),
         ));
     }
+    limits.check_cube_size(n, Some(in_line))?;
     if codes < 2 {
         return Err(ParseError::invalid_at(
             out_line,
@@ -176,6 +178,11 @@ pub fn write(lut: &Lut) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The reader with no limit beyond the format's own.
+    fn read(text: &str) -> Result<Lut, ParseError> {
+        super::read(text, &ReadLimits::default())
+    }
 
     #[test]
     fn reads_back_what_it_writes_within_half_a_code() {

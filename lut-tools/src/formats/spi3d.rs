@@ -5,10 +5,11 @@
 use super::text::{
     bytes_after, content_lines, guard_entries, parse_cube_size, parse_floats, push_triple,
 };
+use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut};
 
-pub fn read(text: &str) -> Result<Lut, ParseError> {
+pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     let mut lines = content_lines(text);
     let mut next = |what: &str, after: usize| {
         lines
@@ -30,7 +31,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         ));
     }
     let (l3, size_line) = next("the size line", l2)?;
-    let n = parse_cube_size(size_line, l3)?;
+    let n = parse_cube_size(size_line, l3, limits)?;
     let count = n * n * n;
     // Shortest entry line: `0 0 0 0 0 0\n`.
     guard_entries(count, 12, bytes_after(text, size_line), l3, "the size line")?;

@@ -12,6 +12,7 @@ use std::io::Cursor;
 
 use exr::prelude::*;
 
+use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, Rgb, MAX_CUBE_SIZE};
 use crate::recipe::DEFAULT_INPUT_MAX;
@@ -22,12 +23,14 @@ const PNG_DOMAIN_KEY: &str = "kiln:domain";
 /// The most bytes that one byte of deflate data can decode to.
 const DEFLATE_MAX_EXPANSION: usize = 1032;
 
-fn strip_size(width: usize, height: usize) -> Result<usize, ParseError> {
+/// The lattice size of a `width`×`height` strip, checked against `limits` from the header.
+fn strip_size(width: usize, height: usize, limits: &ReadLimits) -> Result<usize, ParseError> {
     if !(2..=MAX_CUBE_SIZE).contains(&height) || width != height * height {
         return Err(ParseError::whole(format!(
             "a LUT strip is N·N × N pixels with N in 2..={MAX_CUBE_SIZE}; this image is {width}×{height}"
         )));
     }
+    limits.check_cube_size(height, None)?;
     Ok(height)
 }
 
@@ -104,7 +107,7 @@ fn check_exr_chunks(
     Ok(())
 }
 
-pub fn read_exr(bytes: &[u8]) -> Result<Lut, ParseError> {
+pub fn read_exr(bytes: &[u8], limits: &ReadLimits) -> Result<Lut, ParseError> {
     let bad = |e: exr::error::Error| ParseError::whole(format!("not a readable EXR: {e}"));
     // Check the size in the header before any pixel is allocated.
     let mut head = Cursor::new(bytes);
@@ -120,7 +123,11 @@ pub fn read_exr(bytes: &[u8]) -> Result<Lut, ParseError> {
             meta.headers.len()
         )));
     }
-    let n = strip_size(header.layer_size.width(), header.layer_size.height())?;
+    let n = strip_size(
+        header.layer_size.width(),
+        header.layer_size.height(),
+        limits,
+    )?;
     check_exr_chunks(bytes, header, head.position() as usize)?;
     let image = read()
         .no_deep_data()
@@ -274,13 +281,13 @@ pub(super) fn decode_png(
 }
 
 /// Reads a PNG strip, or a Hald CLUT when the image is square (a strip never is).
-pub fn read_png(bytes: &[u8]) -> Result<Lut, ParseError> {
+pub fn read_png(bytes: &[u8], limits: &ReadLimits) -> Result<Lut, ParseError> {
     if super::hald::is_square_png(bytes) {
-        return super::hald::read(bytes);
+        return super::hald::read(bytes, limits);
     }
     let mut size = 0;
     let PngPixels { pixels, domain } = decode_png(bytes, |width, height| {
-        size = strip_size(width, height)?;
+        size = strip_size(width, height, limits)?;
         Ok(())
     })?;
     let (lo, hi) = parse_domain(domain.as_deref(), "text")?;
@@ -309,13 +316,13 @@ fn parse_domain(text: Option<&str>, place: &str) -> Result<(f32, f32), ParseErro
 /// Reads an RGB or RGBA TIFF strip of 8- or 16-bit codes (0–1) or 32-bit floats (as they are).
 /// The header's size is checked, and the decoder limited to what that size needs, before any
 /// pixel is read.
-pub fn read_tiff(bytes: &[u8]) -> Result<Lut, ParseError> {
+pub fn read_tiff(bytes: &[u8], limits: &ReadLimits) -> Result<Lut, ParseError> {
     use tiff::decoder::{Decoder, DecodingResult, Limits};
     let bad = |e: tiff::TiffError| ParseError::whole(format!("not a readable TIFF: {e}"));
     let mut decoder = Decoder::new(Cursor::new(bytes)).map_err(bad)?;
     let (width, height) = decoder.dimensions().map_err(bad)?;
     let (width, height) = (width as usize, height as usize);
-    let n = strip_size(width, height)?;
+    let n = strip_size(width, height, limits)?;
     let (channels, bits) = match decoder.colortype().map_err(bad)? {
         tiff::ColorType::RGB(bits) => (3, bits),
         tiff::ColorType::RGBA(bits) => (4, bits),

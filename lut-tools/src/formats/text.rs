@@ -1,6 +1,7 @@
 //! Line-aware helpers shared by the text formats: numbered lines, strict numbers, and the
 //! allocation guard that refuses a header whose size the rest of the file cannot hold.
 
+use super::ReadLimits;
 use crate::error::ParseError;
 use crate::lut::Rgb;
 
@@ -48,8 +49,13 @@ pub fn parse_usize(token: &str, line: usize, what: &str) -> Result<usize, ParseE
     })
 }
 
-/// A size line of three equal lattice sizes (`.spi3d`, `.csp`), checked against the limit.
-pub fn parse_cube_size(line_text: &str, line: usize) -> Result<usize, ParseError> {
+/// A size line of three equal lattice sizes (`.spi3d`, `.csp`), checked against the format's
+/// range and `limits`.
+pub fn parse_cube_size(
+    line_text: &str,
+    line: usize,
+    limits: &ReadLimits,
+) -> Result<usize, ParseError> {
     let sizes: Vec<usize> = line_text
         .split_ascii_whitespace()
         .map(|t| parse_usize(t, line, "size"))
@@ -69,6 +75,7 @@ pub fn parse_cube_size(line_text: &str, line: usize) -> Result<usize, ParseError
             format!("size {n} is outside 2..={}", crate::lut::MAX_CUBE_SIZE),
         ));
     }
+    limits.check_cube_size(n, Some(line))?;
     Ok(n)
 }
 

@@ -8,6 +8,7 @@
 //! OpenColorIO does not read them.
 
 use super::text::{content_lines, parse_f32};
+use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
 
@@ -36,7 +37,7 @@ fn inferred_bits(max_code: f32) -> u32 {
     }
 }
 
-pub fn read(text: &str) -> Result<Lut, ParseError> {
+pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     let mut rows: Vec<(usize, &str)> = Vec::new();
     for (line, l) in content_lines(text) {
         if l.starts_with("3DMESH")
@@ -66,6 +67,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             format!("size {n} is outside 2..={MAX_CUBE_SIZE}"),
         ));
     }
+    limits.check_cube_size(n, Some(first_line))?;
     if has_mesh {
         let mesh = first.split_ascii_whitespace().count();
         if mesh != n {

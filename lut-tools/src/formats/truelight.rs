@@ -23,10 +23,11 @@
 use super::text::{
     bytes_after, guard_entries, parse_cube_size, parse_floats, parse_usize, push_triple,
 };
+use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_SHAPER_SIZE};
 
-pub fn read(text: &str) -> Result<Lut, ParseError> {
+pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     let mut lines = text
         .lines()
         .enumerate()
@@ -80,7 +81,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
                 ));
             }
             "width" => {
-                let n = parse_cube_size(&args.join(" "), line)?;
+                let n = parse_cube_size(&args.join(" "), line, limits)?;
                 guard_entries(n * n * n, 6, bytes_after(text, content), line, "width")?;
                 (width, dims_line) = (Some(n), line);
             }

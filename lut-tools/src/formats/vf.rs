@@ -21,10 +21,11 @@ use super::text::{
     bytes_after, content_lines, guard_entries, parse_cube_size, parse_f32, push_f32, push_triple,
     read_triples,
 };
+use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut};
 
-pub fn read(text: &str) -> Result<Lut, ParseError> {
+pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     let first = text
         .lines()
         .enumerate()
@@ -55,7 +56,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
         let key = tokens.next().unwrap_or_default().to_ascii_lowercase();
         let rest = content[key.len()..].trim();
         match key.as_str() {
-            "grid_size" => size = Some((line, parse_cube_size(rest, line)?)),
+            "grid_size" => size = Some((line, parse_cube_size(rest, line, limits)?)),
             "global_transform" => scale = Some((line, parse_transform(rest, line)?)),
             "data" => break (line, content),
             _ => {}
@@ -165,6 +166,11 @@ pub fn write(lut: &Lut) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The reader with no limit beyond the format's own.
+    fn read(text: &str) -> Result<Lut, ParseError> {
+        super::read(text, &ReadLimits::default())
+    }
 
     fn graded(n: usize, max: f32) -> Lut {
         let data = Cube::identity(n, [0.0; 3], [max; 3])
