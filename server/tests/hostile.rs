@@ -438,6 +438,39 @@ fn compressed_luts_count_by_the_lattice_they_declare() {
     put_lut_ok(&server, 0.9);
 }
 
+/// A 4096×4096 PNG of one colour: a level-16 Hald CLUT (256³) in about 60 KB, encoded a row
+/// at a time so that the test holds no image.
+fn tiny_file_huge_hald() -> Vec<u8> {
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, 4096, 4096);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_compression(png::Compression::Best);
+    let mut writer = encoder.write_header().expect("header");
+    let mut rows = writer.stream_writer().expect("stream");
+    let row = [90u8; 4096 * 3];
+    (0..4096).for_each(|_| rows.write_all(&row).expect("row"));
+    rows.finish().expect("finish");
+    drop(writer);
+    out
+}
+
+#[test]
+fn a_small_hald_png_declaring_256_cubed_is_refused_before_it_is_decoded() {
+    let server = TestServer::start(TestServer::small());
+    let hald = tiny_file_huge_hald();
+    assert!(hald.len() < 100_000, "{} bytes", hald.len());
+    let before = rss_mib();
+    let reply = raw(
+        server.addr,
+        "PUT /api/lut HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: image/png",
+        &hald,
+    );
+    assert_eq!(reply.status, 422, "{}", reply.text());
+    assert!(reply.text().contains("256"), "{}", reply.text());
+    let grew = rss_mib() - before;
+    assert!(grew < 64.0, "RSS grew {grew:.0} MiB");
+}
+
 /// A browser sends a cross-site POST with a form's content type without asking first, and
 /// DNS rebinding makes a hostile name resolve to loopback.
 #[test]

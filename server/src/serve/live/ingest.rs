@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
-use lut_tools::formats::Format;
+use lut_tools::formats::{Format, ReadLimits};
 use lut_tools::{bake, Lut, Recipe};
 
 use crate::serve::limits::Limits;
@@ -85,11 +85,15 @@ pub fn parse(
             ))
         })?,
     };
-    let lut = format.read(bytes, source_name)?;
-    check_size(lut.cube.size(), limits)?;
+    // Checked from the header, before a compressed format decodes its pixels.
+    let read_limits = ReadLimits {
+        max_cube_size: limits.max_lut_size,
+    };
+    let lut = format.read_limited(bytes, source_name, &read_limits)?;
     Ok((lut, format))
 }
 
+/// A bake's size against the same limit as an upload's.
 fn check_size(size: usize, limits: &Limits) -> Result<(), IngestError> {
     if size > limits.max_lut_size {
         return Err(IngestError::OverLimit(format!(
