@@ -4,6 +4,7 @@
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
 
+use crate::scene::mesh::Vertex;
 use crate::scene::{GlassKind, LightingModel, Mesh, Scene, SceneError, MAX_PUDDLES};
 use crate::{sky, Gpu};
 
@@ -47,18 +48,17 @@ struct MaterialData {
 
 /// One draw's material, as the G-buffer pass reads it: a uniform at a dynamic offset, so that a
 /// software rasteriser loads it once per draw instead of gathering it per fragment from a
-/// storage buffer by the object index (on lavapipe on a Zen 3 that alone took the pass from
-/// 60–68 to 46–51 ms at 960×540, and `occlusion` below to 18–23 ms). Must match `DrawMaterial`
-/// in `shaders/passes/gbuffer.wgsl`.
+/// storage buffer by the object index, which costs lavapipe about a quarter of the pass. Must
+/// match `DrawMaterial` in `shaders/passes/gbuffer.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct DrawMaterial {
     material: MaterialData,
     /// x: the material index.
     index: [u32; 4],
-    /// x: the material's ambient occlusion, also `material.base[3]`. Read from here: on
-    /// lavapipe (Mesa 22.3, Zen 3) reading `base.w` in the G-buffer shader made the pass take
-    /// twice as long (50 against 22 ms at 960×540), while any other field cost nothing.
+    /// x: the material's ambient occlusion, also `material.base[3]`. Read from here: reading
+    /// `base.w` in the G-buffer shader doubles the pass on lavapipe (Mesa 22.3), while any
+    /// other field costs nothing.
     occlusion: [f32; 4],
 }
 
@@ -117,9 +117,16 @@ fn pad(v: [f32; 3], w: f32) -> [f32; 4] {
     [v[0], v[1], v[2], w]
 }
 
-impl GpuScene {
-    pub fn new(gpu: &Gpu, scene: &Scene) -> Result<Self, SceneError> {
-        let device = &gpu.device;
+/// The scene's meshes, objects and draws, gathered on the CPU before upload.
+struct Gathered {
+    vertices: Vec<Vertex>,
+    indices: Vec<u32>,
+    objects: Vec<ObjectData>,
+    draws: Vec<Draw>,
+}
+
+impl Gathered {
+    fn of(scene: &Scene) -> Result<Self, SceneError> {
         let mut vertices = Vec::new();
         let mut indices = Vec::new();
         let mut objects = Vec::new();
@@ -174,22 +181,113 @@ impl GpuScene {
             let size = |d: &Draw| (d.bounds.1 - d.bounds.0).length();
             size(a).total_cmp(&size(b))
         });
-        let materials: Vec<MaterialData> = scene.materials.values().map(material_data).collect();
-        let mut draw_materials = vec![0u8; objects.len().max(1) * DRAW_MATERIAL_STRIDE as usize];
-        for (slot, object) in draw_materials
-            .chunks_exact_mut(DRAW_MATERIAL_STRIDE as usize)
-            .zip(&objects)
-        {
-            let index = object.info[0];
-            let material = materials[index as usize];
-            let entry = DrawMaterial {
-                material,
-                index: [index, 0, 0, 0],
-                occlusion: [material.base[3], 0.0, 0.0, 0.0],
-            };
-            slot[..DRAW_MATERIAL_SIZE as usize].copy_from_slice(bytemuck::bytes_of(&entry));
-        }
+        Ok(Self {
+            vertices,
+            indices,
+            objects,
+            draws,
+        })
+    }
+}
 
+/// Each object's [`DrawMaterial`], at the dynamic-offset stride.
+fn draw_material_bytes(objects: &[ObjectData], materials: &[MaterialData]) -> Vec<u8> {
+    let mut draw_materials = vec![0u8; objects.len().max(1) * DRAW_MATERIAL_STRIDE as usize];
+    for (slot, object) in draw_materials
+        .chunks_exact_mut(DRAW_MATERIAL_STRIDE as usize)
+        .zip(objects)
+    {
+        let index = object.info[0];
+        let material = materials[index as usize];
+        let entry = DrawMaterial {
+            material,
+            index: [index, 0, 0, 0],
+            occlusion: [material.base[3], 0.0, 0.0, 0.0],
+        };
+        slot[..DRAW_MATERIAL_SIZE as usize].copy_from_slice(bytemuck::bytes_of(&entry));
+    }
+
+    draw_materials
+}
+
+/// The sky: its octahedral radiance with mips, sampler and irradiance.
+struct SkyTextures {
+    view: wgpu::TextureView,
+    sampler: wgpu::Sampler,
+    mip_count: u32,
+    sh: [[f32; 4]; 9],
+}
+
+fn upload_sky(gpu: &Gpu, scene: &Scene) -> SkyTextures {
+    let device = &gpu.device;
+    let sun = &scene.sun;
+    let model = sky::SkyModel::new(
+        &scene.sky,
+        Vec3::from(sun.direction),
+        Vec3::from(sun.color) * sun.intensity.min(4.0),
+    );
+    let mips = sky::sky_mips(&model);
+    let sky_texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("sky"),
+        size: wgpu::Extent3d {
+            width: sky::WIDTH,
+            height: sky::HEIGHT,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: mips.len() as u32,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba16Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    for (level, (w, h, texels)) in mips.iter().enumerate() {
+        gpu.queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &sky_texture,
+                mip_level: level as u32,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            bytemuck::cast_slice(texels),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(w * 8),
+                rows_per_image: Some(*h),
+            },
+            wgpu::Extent3d {
+                width: *w,
+                height: *h,
+                depth_or_array_layers: 1,
+            },
+        );
+    }
+    let sky_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("sky"),
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        mipmap_filter: wgpu::MipmapFilterMode::Linear,
+        ..Default::default()
+    });
+    SkyTextures {
+        view: sky_texture.create_view(&Default::default()),
+        sampler: sky_sampler,
+        mip_count: mips.len() as u32,
+        sh: model.irradiance_sh(),
+    }
+}
+
+impl GpuScene {
+    pub fn new(gpu: &Gpu, scene: &Scene) -> Result<Self, SceneError> {
+        let device = &gpu.device;
+        let Gathered {
+            vertices,
+            indices,
+            objects,
+            draws,
+        } = Gathered::of(scene)?;
+        let materials: Vec<MaterialData> = scene.materials.values().map(material_data).collect();
+        let draw_materials = draw_material_bytes(&objects, &materials);
         let buffer = |label, contents: &[u8], usage| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(label),
@@ -222,55 +320,7 @@ impl GpuScene {
             mapped_at_creation: false,
         });
 
-        let sun = &scene.sun;
-        let model = sky::SkyModel::new(
-            &scene.sky,
-            Vec3::from(sun.direction),
-            Vec3::from(sun.color) * sun.intensity.min(4.0),
-        );
-        let mips = sky::sky_mips(&model);
-        let sky_texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("sky"),
-            size: wgpu::Extent3d {
-                width: sky::WIDTH,
-                height: sky::HEIGHT,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: mips.len() as u32,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba16Float,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-            view_formats: &[],
-        });
-        for (level, (w, h, texels)) in mips.iter().enumerate() {
-            gpu.queue.write_texture(
-                wgpu::TexelCopyTextureInfo {
-                    texture: &sky_texture,
-                    mip_level: level as u32,
-                    origin: wgpu::Origin3d::ZERO,
-                    aspect: wgpu::TextureAspect::All,
-                },
-                bytemuck::cast_slice(texels),
-                wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(w * 8),
-                    rows_per_image: Some(*h),
-                },
-                wgpu::Extent3d {
-                    width: *w,
-                    height: *h,
-                    depth_or_array_layers: 1,
-                },
-            );
-        }
-        let sky_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("sky"),
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            ..Default::default()
-        });
+        let sky = upload_sky(gpu, scene);
         Ok(Self {
             vertices,
             indices,
@@ -278,10 +328,10 @@ impl GpuScene {
             materials,
             draw_materials,
             frame,
-            sky_view: sky_texture.create_view(&Default::default()),
-            sky_sampler,
-            sky_mip_count: mips.len() as u32,
-            sky_sh: model.irradiance_sh(),
+            sky_view: sky.view,
+            sky_sampler: sky.sampler,
+            sky_mip_count: sky.mip_count,
+            sky_sh: sky.sh,
             draws,
         })
     }

@@ -342,10 +342,6 @@ impl Renderer {
         self.camera = camera;
     }
 
-    pub fn lut_mode(&self) -> LutMode {
-        self.lut_mode
-    }
-
     pub fn set_lut_mode(&mut self, mode: LutMode) {
         self.lut_mode = mode;
         if let Some(cpu) = &mut self.cpu_lut {

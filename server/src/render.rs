@@ -212,8 +212,7 @@ pub fn run(args: &RenderArgs) -> Result<(), KilnError> {
         };
         let text =
             serde_json::to_string_pretty(&report).map_err(|e| KilnError::Input(e.to_string()))?;
-        std::fs::write(path, text + "\n")
-            .map_err(|e| KilnError::Input(format!("{}: {e}", path.display())))?;
+        lut_tools::atomic::write(path, (text + "\n").as_bytes())?;
     }
     Ok(())
 }
@@ -223,11 +222,11 @@ fn write_png(path: &Path, renderer: &Renderer) -> Result<(), KilnError> {
     let pixels = renderer.read_final()?;
     let bytes = encode_png(w, h, &pixels, png::Compression::Default)
         .map_err(|e| KilnError::Input(format!("{}: {e}", path.display())))?;
-    std::fs::write(path, bytes).map_err(|e| KilnError::Input(format!("{}: {e}", path.display())))
+    Ok(lut_tools::atomic::write(path, &bytes)?)
 }
 
-/// An RGB8 PNG of display-sRGB pixels (alpha dropped). For a 960×540 frame here, `Default`
-/// compression takes about 110 ms and `Fast` about 5 ms for a file 40% larger.
+/// An RGB8 PNG of display-sRGB pixels (alpha dropped). `Fast` compression is about twenty times
+/// quicker than `Default` for a file 40% larger: the choice for live frames.
 pub fn encode_png(
     width: u32,
     height: u32,

@@ -12,8 +12,8 @@ fn puddle_wetness(puddle: vec4<f32>, used: bool, world_position: vec3<f32>, heig
 
 // The wetness of `world_position`: the material's base wetness, raised inside puddles, and
 // pooling first where the height map is low. The four puddle slots are spelled out: a loop
-// over them indexes the array dynamically, which a software rasteriser spills to memory
-// (12 ms of the G-buffer pass at 960x540 on lavapipe).
+// over them indexes the array dynamically, which a software rasteriser spills to memory, at a
+// large share of the G-buffer pass on lavapipe.
 fn wetness_mask(world_position: vec3<f32>, m: MaterialData, height: f32) -> f32 {
     let count = u32(m.wetness.y);
     let p = world_position;

@@ -321,11 +321,6 @@ impl LutPass {
         replace
     }
 
-    /// The size of the LUT in use, if any.
-    pub fn lut_size(&self) -> Option<u32> {
-        self.lut.as_ref().map(|t| t.size)
-    }
-
     /// Sets the HDR frames that [`LutPass::encode_bound`] reads, by index.
     pub fn set_inputs(&mut self, gpu: &Gpu, hdr: &[&wgpu::TextureView]) {
         self.inputs = hdr.iter().map(|v| (*v).clone()).collect();

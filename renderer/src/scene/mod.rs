@@ -434,8 +434,17 @@ impl Scene {
         Ok(scene)
     }
 
+    /// The first field out of its domain, with why.
     fn validate(&self) -> Result<(), (String, String)> {
         let mut v = Validator::default();
+        self.validate_view(&mut v);
+        self.validate_materials(&mut v);
+        self.validate_objects(&mut v);
+        v.first_error.map_or(Ok(()), Err)
+    }
+
+    /// The camera, the sun and its shadow, the sky and the fog.
+    fn validate_view(&self, v: &mut Validator) {
         let c = &self.camera;
         v.finite3("camera.position", c.position);
         v.finite3("camera.target", c.target);
@@ -468,6 +477,9 @@ impl Scene {
             v.range("fog.base_height", fog.base_height, -1e6, 1e6);
             v.range("fog.start", fog.start, 0.0, 1e7);
         }
+    }
+
+    fn validate_materials(&self, v: &mut Validator) {
         if self.materials.len() > 255 {
             v.fail("materials", "at most 255 materials");
         }
@@ -524,6 +536,9 @@ impl Scene {
                 }
             }
         }
+    }
+
+    fn validate_objects(&self, v: &mut Validator) {
         if self.objects.is_empty() {
             v.fail("objects", "a scene needs at least one object");
         }
@@ -567,7 +582,6 @@ impl Scene {
                 MeshSource::Obj { .. } => {}
             }
         }
-        v.first_error.map_or(Ok(()), Err)
     }
 
     pub fn material_index(&self, name: &str) -> Option<usize> {

@@ -150,10 +150,6 @@ pub async fn start(args: ServeArgs) -> Result<Server, KilnError> {
 }
 
 impl Server {
-    pub fn url(&self) -> String {
-        format!("http://{}", self.addr)
-    }
-
     /// Stops accepting, ends event streams, gives requests in flight, the watcher and the
     /// render loop `--shutdown-ms` in all, and abandons (and names) whatever is still busy.
     pub async fn shutdown(self) {

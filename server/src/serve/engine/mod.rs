@@ -315,6 +315,22 @@ struct ReadCache {
     hdr: Option<Snapshot>,
 }
 
+type Waiting<T> = Option<(T, oneshot::Sender<u64>)>;
+
+/// What the render loop keeps between frames.
+struct RenderLoop<'a> {
+    renderer: &'a mut Renderer,
+    inbox: &'a Shared,
+    observer: &'a dyn Observer,
+    frames_tx: &'a watch::Sender<FrameInfo>,
+    published: Published,
+    cache: ReadCache,
+    interval: Duration,
+    continuous: bool,
+    /// When the next scheduled scene frame is due.
+    next: Instant,
+}
+
 fn run(
     renderer: &mut Renderer,
     inbox: &Shared,
@@ -329,148 +345,126 @@ fn run(
     } else {
         Duration::from_secs_f64(1.0 / f64::from(fps))
     };
-    let mut published = Published {
-        frame: 0,
-        lut_id: initial_lut_id,
+    let mut state = RenderLoop {
+        renderer,
+        inbox,
+        observer,
+        frames_tx,
+        published: Published {
+            frame: 0,
+            lut_id: initial_lut_id,
+        },
+        cache: ReadCache {
+            final_: None,
+            hdr: None,
+        },
+        interval,
+        continuous,
+        next: Instant::now(),
     };
-    let mut next = Instant::now();
-    let mut cache = ReadCache {
-        final_: None,
-        hdr: None,
-    };
-    loop {
-        // Wait for the next frame's slot, a new LUT or camera, or a read-back.
-        let (camera, interpolation) = {
-            let mut guard = lock(inbox);
-            loop {
-                if guard.shutdown {
-                    for r in guard.reads.drain(..) {
-                        let _ = r.reply.send(Err(EngineError::ShuttingDown));
-                    }
-                    return;
-                }
-                if guard.reads.iter().any(|r| r.ready(published.frame)) {
-                    let (reads, waiting) = std::mem::take(&mut guard.reads)
-                        .into_iter()
-                        .partition(|r| r.ready(published.frame));
-                    guard.reads = waiting;
-                    drop(guard);
-                    serve_reads(
-                        renderer,
-                        reads,
-                        published.frame,
-                        &published.lut_id,
-                        &mut cache,
-                    );
-                    guard = lock(inbox);
-                    continue;
-                }
-                let now = Instant::now();
-                let scheduled = continuous || published.frame == 0;
-                if (scheduled && now >= next)
-                    || guard.lut.is_some()
-                    || guard.camera.is_some()
-                    || guard.interpolation.is_some()
-                {
-                    break;
-                }
-                let wait = if scheduled {
-                    next - now
-                } else {
-                    Duration::from_secs(1)
-                };
-                guard = inbox
-                    .1
-                    .wait_timeout(guard, wait)
-                    .map(|(g, _)| g)
-                    .unwrap_or_else(|e| e.into_inner().0);
-            }
-            (guard.camera.take(), guard.interpolation.take())
-        };
+    while let Some((camera, interpolation)) = state.wait_for_work() {
+        state.frame(camera, interpolation);
+    }
+}
 
+impl RenderLoop<'_> {
+    /// Waits for the next frame's slot, a new LUT, camera or interpolation, serving read-backs
+    /// meanwhile. `None` once the engine is stopping.
+    fn wait_for_work(&mut self) -> Option<(Waiting<Camera>, Waiting<LutMode>)> {
+        let mut guard = lock(self.inbox);
+        loop {
+            if guard.shutdown {
+                for r in guard.reads.drain(..) {
+                    let _ = r.reply.send(Err(EngineError::ShuttingDown));
+                }
+                return None;
+            }
+            let frame = self.published.frame;
+            if guard.reads.iter().any(|r| r.ready(frame)) {
+                let (reads, waiting) = std::mem::take(&mut guard.reads)
+                    .into_iter()
+                    .partition(|r| r.ready(frame));
+                guard.reads = waiting;
+                drop(guard);
+                serve_reads(
+                    self.renderer,
+                    reads,
+                    frame,
+                    &self.published.lut_id,
+                    &mut self.cache,
+                );
+                guard = lock(self.inbox);
+                continue;
+            }
+            let now = Instant::now();
+            let scheduled = self.continuous || frame == 0;
+            if (scheduled && now >= self.next)
+                || guard.lut.is_some()
+                || guard.camera.is_some()
+                || guard.interpolation.is_some()
+            {
+                return Some((guard.camera.take(), guard.interpolation.take()));
+            }
+            let wait = if scheduled {
+                self.next - now
+            } else {
+                Duration::from_secs(1)
+            };
+            guard = self
+                .inbox
+                .1
+                .wait_timeout(guard, wait)
+                .map(|(g, _)| g)
+                .unwrap_or_else(|e| e.into_inner().0);
+        }
+    }
+
+    /// Renders one frame (a scene frame, or only the LUT pass) and publishes it.
+    fn frame(&mut self, camera: Waiting<Camera>, interpolation: Waiting<LutMode>) {
         let start = Instant::now();
         // A new LUT with the camera where it was: the HDR frame is still valid, so only the LUT
         // pass runs again (a tenth of a frame on lavapipe), ahead of a scene frame that is due,
         // and every LUT gets a frame of its own.
         let lut_only = camera.is_none()
-            && published.frame > 0
-            && (interpolation.is_some() || lock(inbox).lut.is_some());
+            && self.published.frame > 0
+            && (interpolation.is_some() || lock(self.inbox).lut.is_some());
         if let Some((mode, _)) = &interpolation {
-            renderer.set_lut_mode(*mode);
+            self.renderer.set_lut_mode(*mode);
         }
         if let Some((c, _)) = &camera {
-            renderer.set_camera(*c);
+            self.renderer.set_camera(*c);
         }
         let mut applied: Option<PendingLut> = None;
         let result = if lut_only {
-            take_lut(renderer, inbox, &mut applied);
-            renderer.render_lut_only()
+            take_lut(self.renderer, self.inbox, &mut applied);
+            self.renderer.render_lut_only()
         } else {
-            // Between the scene passes, a LUT that has arrived re-grades the last complete
-            // frame at once instead of waiting for this one. After the last scene pass this
-            // frame's own LUT pass shows it as soon, for one LUT pass less.
-            renderer.render_interleaved(|r, scene_passes_left| {
-                if published.frame == 0 {
-                    return;
-                }
-                if scene_passes_left == 0 {
-                    take_lut(r, inbox, &mut applied);
-                    return;
-                }
-                let mut mid = None;
-                take_lut(r, inbox, &mut mid);
-                let Some(mut pending) = mid else {
-                    return;
-                };
-                let lut_start = Instant::now();
-                match r.render_lut_only() {
-                    Ok(()) => {
-                        let end = Instant::now();
-                        let ms = end.duration_since(lut_start).as_secs_f64() * 1e3;
-                        publish(
-                            observer,
-                            frames_tx,
-                            &mut published,
-                            Some(pending),
-                            ms,
-                            end,
-                            true,
-                        );
-                    }
-                    Err(e) => {
-                        if let Some(reply) = pending.reply.take() {
-                            let _ = reply.send(Outcome::Failed(format!("the frame failed: {e}")));
-                        }
-                    }
-                }
-            })
+            self.scene_frame(&mut applied)
         };
         let end = Instant::now();
         let ms = end.duration_since(start).as_secs_f64() * 1e3;
         if !lut_only {
-            next = start + interval;
+            self.next = start + self.interval;
         }
         if let Err(e) = result {
             tracing::error!(error = %e, "frame failed");
-            observer.frame_failed(&e.to_string());
+            self.observer.frame_failed(&e.to_string());
             if let Some(mut p) = applied {
-                if let Some(reply) = p.reply.take() {
-                    let _ = reply.send(Outcome::Failed(format!("the frame failed: {e}")));
-                }
+                fail(&mut p, &e);
             }
             std::thread::sleep(Duration::from_millis(100));
-            continue;
+            return;
         }
         if let Some((c, _)) = &camera {
-            observer.camera_used(*c);
+            self.observer.camera_used(*c);
         }
         if let Some((mode, _)) = &interpolation {
-            observer.interpolation_used(*mode);
+            self.observer.interpolation_used(*mode);
         }
         let frame = publish(
-            observer,
-            frames_tx,
-            &mut published,
+            self.observer,
+            self.frames_tx,
+            &mut self.published,
             applied,
             ms,
             end,
@@ -482,6 +476,47 @@ fn run(
         if let Some((_, reply)) = interpolation {
             let _ = reply.send(frame);
         }
+    }
+
+    /// A scene frame. Between its passes, a LUT that has arrived re-grades the last complete
+    /// frame at once instead of waiting for this one. After the last scene pass this frame's
+    /// own LUT pass shows it as soon, for one LUT pass less: `applied` gets that one.
+    fn scene_frame(
+        &mut self,
+        applied: &mut Option<PendingLut>,
+    ) -> Result<(), renderer::RenderError> {
+        let (inbox, observer, frames_tx) = (self.inbox, self.observer, self.frames_tx);
+        let published = &mut self.published;
+        self.renderer.render_interleaved(|r, scene_passes_left| {
+            if published.frame == 0 {
+                return;
+            }
+            if scene_passes_left == 0 {
+                take_lut(r, inbox, applied);
+                return;
+            }
+            let mut mid = None;
+            take_lut(r, inbox, &mut mid);
+            let Some(mut pending) = mid else {
+                return;
+            };
+            let lut_start = Instant::now();
+            match r.render_lut_only() {
+                Ok(()) => {
+                    let end = Instant::now();
+                    let ms = end.duration_since(lut_start).as_secs_f64() * 1e3;
+                    publish(observer, frames_tx, published, Some(pending), ms, end, true);
+                }
+                Err(e) => fail(&mut pending, &e),
+            }
+        })
+    }
+}
+
+/// Tells a LUT's requester that the frame meant to show it failed.
+fn fail(pending: &mut PendingLut, e: &renderer::RenderError) {
+    if let Some(reply) = pending.reply.take() {
+        let _ = reply.send(Outcome::Failed(format!("the frame failed: {e}")));
     }
 }
 

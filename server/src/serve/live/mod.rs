@@ -130,8 +130,4 @@ impl Core {
             shutdown: watch::channel(false).0,
         }
     }
-
-    pub fn shutting_down(&self) -> bool {
-        *self.shutdown.borrow()
-    }
 }
