@@ -14,7 +14,7 @@ use super::errors::ApiError;
 use super::frames::{self, Encoding};
 use super::routes::{bake_size, lut_download, query_param};
 use super::AppState;
-use crate::serve::engine::{Pixels, Snapshot, Stage};
+use crate::serve::engine::{EngineError, Pixels, Snapshot, Stage};
 
 /// `GET /api/frame/before?format=jpeg|png|rgba`: the latest frame without the LUT, i.e. the HDR
 /// frame through an identity LUT: sRGB-encoded and clamped to [0, 1], as 8-bit display values.
@@ -126,18 +126,23 @@ pub async fn get_frame_next(
             .map(|ms| Duration::from_millis(ms).min(NEXT_TIMEOUT))
             .ok_or_else(|| ApiError::bad_query(format!("wait_ms `{s}` is not a count of ms")))?,
     };
-    let snapshot =
-        match tokio::time::timeout(wait, state.engine.read_after(Stage::Final, after)).await {
-            Ok(read) => read?,
-            Err(_) => {
-                let mut response = StatusCode::NO_CONTENT.into_response();
-                let latest = state.engine.latest().frame;
-                response
-                    .headers_mut()
-                    .insert("x-kiln-frame", HeaderValue::from(latest));
-                return Ok(response);
-            }
-        };
+    let mut shutdown = state.shutdown.subscribe();
+    let waited = tokio::select! {
+        read = tokio::time::timeout(wait, state.engine.read_after(Stage::Final, after)) => read,
+        // A long poll must not hold up a shutdown.
+        _ = shutdown.wait_for(|stop| *stop) => return Err(EngineError::ShuttingDown.into()),
+    };
+    let snapshot = match waited {
+        Ok(read) => read?,
+        Err(_) => {
+            let mut response = StatusCode::NO_CONTENT.into_response();
+            let latest = state.engine.latest().frame;
+            response
+                .headers_mut()
+                .insert("x-kiln-frame", HeaderValue::from(latest));
+            return Ok(response);
+        }
+    };
     let encoded = state
         .frames
         .encode(snapshot, Stage::Final, encoding)
