@@ -28,3 +28,8 @@ pub use bake::{bake, Baked};
 pub use error::{Error, ParseKind, Result};
 pub use lut::{Cube, Lut, Shaper};
 pub use recipe::Recipe;
+
+/// The repository README's Rust example, compiled and run by `cargo test --doc`.
+#[cfg(doctest)]
+#[doc = include_str!("../../README.md")]
+pub struct ReadmeDoctests;
