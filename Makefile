@@ -7,7 +7,7 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 # Mesa's device-select layer prints a harmless warning without this.
 export NODEVICE_SELECT := 1
 
-.PHONY: all build run test lint rust-test reference bench report clean gpu-driver web-ui-test chromium node imagemagick
+.PHONY: all build run test docs-test lint rust-test reference bench report clean gpu-driver web-ui-test chromium node imagemagick
 
 all: build
 
@@ -20,9 +20,14 @@ build:
 run: gpu-driver build
 	target/release/kiln serve --render on-change
 
-# Every test: formatting, lints, the Rust tests (release build, shared with the reference
-# checks; the renderer's on lavapipe), then the reference checks against OpenColorIO and colour-science in a pinned venv.
-test: lint rust-test reference web-ui-test
+# Every test: the documentation's links, formatting, lints, the Rust tests (release build, shared
+# with the reference checks; the renderer's on lavapipe; the README's example as a doctest), then
+# the reference checks against OpenColorIO and colour-science in a pinned venv.
+test: docs-test lint rust-test reference web-ui-test
+
+# Every relative link and #anchor in README.md, docs/, fuzz/README.md and tests/reference/README.md.
+docs-test:
+	python3 tests/docs/check_links.py
 
 lint:
 	$(CARGO) fmt --all -- --check
