@@ -389,6 +389,6 @@ for (const [w, h] of [[1280, 720], [1920, 1080]]) {
   });
 }
 
-test("no console errors over the whole session", () => {
+test("no console errors over the whole run", () => {
   assert.deepEqual(errors.filter((e) => !/422|Unprocessable/.test(e)), []);
 });
