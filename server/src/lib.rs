@@ -18,12 +18,9 @@ impl From<lut_tools::Error> for KilnError {
     }
 }
 
+/// Through the engine's error, which already tells bad input from a GPU failure.
 impl From<renderer::RenderError> for KilnError {
     fn from(e: renderer::RenderError) -> Self {
-        match e {
-            renderer::RenderError::Scene(e) => KilnError::Input(e.to_string()),
-            renderer::RenderError::Unsupported(m) => KilnError::Input(m),
-            other => KilnError::Gpu(other.to_string()),
-        }
+        serve::engine::EngineError::from(e).into()
     }
 }
