@@ -91,13 +91,15 @@ impl Targets {
         let size = (width, height);
         let attachment = U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::COPY_SRC;
         let gbuffer = texture("gbuffer", GBUFFER_FORMAT, attachment, size);
+        // COPY_DST: a capture is written straight into an HDR target.
+        let hdr_usage = attachment | U::COPY_DST;
         let depth = texture(
             "depth",
             DEPTH_FORMAT,
             U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
             size,
         );
-        let hdr = [0, 1].map(|_| texture("hdr", HDR_FORMAT, attachment, size));
+        let hdr = [0, 1].map(|_| texture("hdr", HDR_FORMAT, hdr_usage, size));
         let copy_size = if refraction { size } else { (1, 1) };
         let scene_copy = texture(
             "scene copy",
@@ -380,6 +382,51 @@ impl Renderer {
 
     pub fn timestamps(&self) -> bool {
         self.timer.is_some()
+    }
+
+    /// Shows `pixels` as the HDR frame in place of a rendered one: a capture from the user's
+    /// own engine, linear scene-referred RGB, `width × height`, top row first. The LUT pass
+    /// then grades it ([`Renderer::render_lut_only`]), as it grades a scene frame. Values are
+    /// held as half floats, as the HDR target holds a scene frame; a value that is not finite
+    /// becomes 0, and one past half's range its largest finite value.
+    pub fn show_capture(&mut self, pixels: &[[f32; 3]]) -> Result<(), RenderError> {
+        let (w, h) = (self.width, self.height);
+        if pixels.len() != w as usize * h as usize {
+            return Err(RenderError::Unsupported(format!(
+                "a capture of {} pixels for a {w}×{h} frame",
+                pixels.len()
+            )));
+        }
+        let half = |v: f32| {
+            let v = if v.is_nan() { 0.0 } else { v };
+            half::f16::from_f32(v.clamp(-65504.0, 65504.0))
+        };
+        let texels: Vec<[half::f16; 4]> = pixels
+            .iter()
+            .map(|p| [half(p[0]), half(p[1]), half(p[2]), half::f16::ONE])
+            .collect();
+        let back = 1 - self.front;
+        self.gpu.queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &self.targets.hdr[back],
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            bytemuck::cast_slice(&texels),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(w * 8),
+                rows_per_image: Some(h),
+            },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+        );
+        self.flip(back);
+        Ok(())
     }
 
     fn write_uniforms(&self) {

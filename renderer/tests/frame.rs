@@ -564,3 +564,57 @@ fn assert_within_a_code([gpu, cpu]: &[Arc<Vec<[u8; 4]>>; 2], label: &str) {
         gpu.len() * 4
     );
 }
+
+/// A capture from another engine: linear RGB from black past display white, with channels
+/// that differ so that the grade's saturation shows.
+fn capture_ramp() -> Vec<[f32; 3]> {
+    (0..HEIGHT)
+        .flat_map(|y| {
+            (0..WIDTH).map(move |x| {
+                let t = x as f32 / (WIDTH - 1) as f32;
+                let v = 4.0 * t * t;
+                [v, v * (0.3 + 0.7 * y as f32 / HEIGHT as f32), 0.5 * v]
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn a_capture_is_graded_as_lut_tools_applies_it_within_a_code() {
+    let lut = gdc_lut(33);
+    let capture = capture_ramp();
+    for grading in [Grading::Gpu, Grading::Cpu] {
+        let mut r = scene_renderer("minimal", grading);
+        r.set_lut(&lut).expect("lut");
+        r.show_capture(&capture).expect("capture");
+        r.render_lut_only().expect("graded");
+        let final_ = r.read_final().expect("final");
+        // The HDR target holds halves: the CPU reference applies the same rounded values.
+        let hdr: Vec<[f32; 4]> = capture
+            .iter()
+            .map(|p| [p[0], p[1], p[2], 1.0].map(|v| half::f16::from_f32(v).to_f32()))
+            .collect();
+        let worst = final_vs_cpu(&final_, &hdr, &lut);
+        assert!(
+            worst <= 1.0 / 255.0 + 1e-6,
+            "{grading:?}: {worst} from lut-tools' apply"
+        );
+        // Another capture replaces it; the HDR frame read back is the capture.
+        let dimmer: Vec<[f32; 3]> = capture.iter().map(|p| p.map(|v| v * 0.25)).collect();
+        r.show_capture(&dimmer).expect("capture");
+        r.render_lut_only().expect("graded");
+        let read = r.read_hdr().expect("hdr");
+        let i = (HEIGHT / 2 * WIDTH + WIDTH - 1) as usize;
+        assert!(
+            (read[i][0] - dimmer[i][0]).abs() <= dimmer[i][0] * 1e-3,
+            "{:?}",
+            read[i]
+        );
+        assert_ne!(*r.read_final().expect("final"), *final_);
+    }
+    let mut r = minimal_renderer();
+    assert!(
+        r.show_capture(&capture[1..]).is_err(),
+        "a wrong pixel count is refused"
+    );
+}
