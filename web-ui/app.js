@@ -648,6 +648,14 @@ async function download(e) {
 function showError(message) { $("st-error").textContent = message; $("st-error").title = message; }
 function clearError() { $("st-error").textContent = ""; $("st-error").title = ""; }
 
+/** The status bar says whether the frame is the scene or a capture; a capture has no camera to orbit. */
+function showMode(stats) {
+  const capture = stats?.mode === "capture";
+  $("st-mode").textContent = capture ? `capture${stats.capture ? ` ${stats.capture}` : ""}` : "scene";
+  $("stage").classList.toggle("no-camera", capture);
+  if (capture) $("stage").setAttribute("aria-label", "The live frame: a capture from your engine, graded by the LUT (it has no camera).");
+}
+
 function showLut(id, source) {
   $("st-lut").textContent = id;
   const names = { http: "HTTP", watch: "file watch", startup: "start-up" };
@@ -709,6 +717,7 @@ async function start() {
   const settings = await fetch("/api/settings").then((r) => (r.ok ? r.json() : null)).catch(() => null);
   if (settings?.interpolation) $("interp").value = settings.interpolation;
   const stats = await fetch("/api/stats").then((r) => (r.ok ? r.json() : null)).catch(() => null);
+  showMode(stats);
   if (stats?.lut) { showLut(stats.lut.id, stats.lut.source); if (stats.lut.size) { state.size = stats.lut.size; if ([...$("cube-size").options].some((o) => +o.value === stats.lut.size)) $("cube-size").value = stats.lut.size; } }
   buildGrade();
   buildTonemapParams();

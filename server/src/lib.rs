@@ -1,6 +1,7 @@
 //! Kiln's `kiln` binary as a library: `kiln render` (one frame to files) and `kiln serve` (the
 //! live service), so that the tests and benchmarks can drive the service in-process.
 
+pub mod capture;
 pub mod render;
 pub mod serve;
 

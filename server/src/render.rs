@@ -16,6 +16,11 @@ pub struct RenderArgs {
     /// `default`, `minimal`, or a scene JSON file.
     #[arg(long, default_value = "default")]
     scene: String,
+    /// Grade a capture from your own engine instead of the scene: a linear, scene-referred
+    /// `.exr`. The output is its size, and equals `lut apply --encode-input srgb` of its pixels
+    /// (held as half floats, as a rendered HDR frame is) within one code.
+    #[arg(long, conflicts_with_all = ["scene", "size", "disable", "report", "frames"])]
+    image: Option<PathBuf>,
     /// A LUT file in any format lut-tools reads.
     #[arg(long, conflicts_with = "recipe")]
     lut: Option<PathBuf>,
@@ -125,8 +130,11 @@ pub fn load_lut(lut: Option<&Path>, recipe: Option<&Path>) -> Result<Lut, KilnEr
 }
 
 pub fn run(args: &RenderArgs) -> Result<(), KilnError> {
-    let scene = Scene::load(&args.scene).map_err(|e| KilnError::Input(e.to_string()))?;
     let lut = load_lut(args.lut.as_deref(), args.recipe.as_deref())?;
+    if let Some(image) = &args.image {
+        return render_capture(args, image, &lut);
+    }
+    let scene = Scene::load(&args.scene).map_err(|e| KilnError::Input(e.to_string()))?;
     let gpu = Gpu::new()?;
     let adapter = Adapter {
         name: gpu.info.name.clone(),
@@ -139,10 +147,7 @@ pub fn run(args: &RenderArgs) -> Result<(), KilnError> {
     let options = RenderOptions {
         width: args.size.0,
         height: args.size.1,
-        lut_mode: match args.interp {
-            Interp::Tetrahedral => LutMode::Tetrahedral,
-            Interp::Trilinear => LutMode::Trilinear,
-        },
+        lut_mode: lut_mode(args.interp),
         disabled,
         grading: args.grading,
     };
@@ -167,15 +172,7 @@ pub fn run(args: &RenderArgs) -> Result<(), KilnError> {
     renderer.render()?;
     write_png(&args.output, &renderer)?;
     if let Some(path) = &args.hdr {
-        let (w, h) = renderer.size();
-        let hdr = renderer.read_hdr()?;
-        let image = RgbImage {
-            width: w as usize,
-            height: h as usize,
-            pixels: hdr.iter().map(|p| [p[0], p[1], p[2]]).collect(),
-            alpha: None,
-        };
-        write_image(path, &image)?;
+        write_hdr(path, &renderer)?;
     }
     if let Some(path) = &args.report {
         let report = Report {
@@ -215,6 +212,49 @@ pub fn run(args: &RenderArgs) -> Result<(), KilnError> {
         lut_tools::atomic::write(path, (text + "\n").as_bytes())?;
     }
     Ok(())
+}
+
+/// `kiln render --image`: the LUT pass over a capture, written as the final PNG (and the HDR
+/// frame, if asked for, as the renderer holds it).
+fn render_capture(args: &RenderArgs, image: &Path, lut: &Lut) -> Result<(), KilnError> {
+    let frame = crate::capture::load(image)?;
+    let scene = Scene::load("minimal").map_err(|e| KilnError::Input(e.to_string()))?;
+    let options = RenderOptions {
+        width: frame.width,
+        height: frame.height,
+        lut_mode: lut_mode(args.interp),
+        disabled: FeatureSet::default(),
+        grading: args.grading,
+    };
+    let mut renderer = Renderer::new(Gpu::new()?, &scene, options)?;
+    renderer.set_lut(lut)?;
+    renderer.show_capture(&frame.pixels)?;
+    renderer.render_lut_only()?;
+    write_png(&args.output, &renderer)?;
+    if let Some(path) = &args.hdr {
+        write_hdr(path, &renderer)?;
+    }
+    Ok(())
+}
+
+fn lut_mode(interp: Interp) -> LutMode {
+    match interp {
+        Interp::Tetrahedral => LutMode::Tetrahedral,
+        Interp::Trilinear => LutMode::Trilinear,
+    }
+}
+
+/// The HDR frame before the LUT, as float EXR.
+fn write_hdr(path: &Path, renderer: &Renderer) -> Result<(), KilnError> {
+    let (w, h) = renderer.size();
+    let hdr = renderer.read_hdr()?;
+    let image = RgbImage {
+        width: w as usize,
+        height: h as usize,
+        pixels: hdr.iter().map(|p| [p[0], p[1], p[2]]).collect(),
+        alpha: None,
+    };
+    Ok(write_image(path, &image)?)
 }
 
 fn write_png(path: &Path, renderer: &Renderer) -> Result<(), KilnError> {

@@ -176,3 +176,84 @@ fn bad_input_is_refused_with_exit_2() {
         "{e}"
     );
 }
+
+/// `kiln render --image`: a capture from another engine graded as `lut apply --encode-input
+/// srgb` grades the same pixels (rounded to halves, as the HDR target holds them), within a
+/// code; a capture that is not finite, or not an EXR, is refused with exit 2.
+#[test]
+fn render_grades_a_capture_as_lut_apply_does() {
+    use lut_tools::apply::{apply_pixels, ApplyOptions, Interpolation};
+    use lut_tools::image_io::{read_image, write_image, RgbImage};
+    let dir = tempfile::tempdir().expect("tmp");
+    let (w, h) = (96usize, 40usize);
+    let pixels: Vec<[f32; 3]> = (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as f32 / w as f32, (i / w) as f32 / h as f32);
+            [6.0 * x * x, 2.0 * x * y, 0.05 + y]
+        })
+        .collect();
+    let capture = dir.path().join("capture.exr");
+    let image = |pixels: Vec<[f32; 3]>| RgbImage {
+        width: w,
+        height: h,
+        pixels,
+        alpha: None,
+    };
+    write_image(&capture, &image(pixels.clone())).expect("capture");
+    let lut_path = dir.path().join("grade.cube");
+    let lut = lut_tools::bake(&lut_tools::Recipe::from_preset("uncharted4-talk"), 33)
+        .expect("bake")
+        .lut;
+    lut_tools::formats::write_file(&lut, &lut_path, Default::default()).expect("cube");
+    for grading in ["cpu", "gpu"] {
+        let out = dir.path().join(format!("graded-{grading}.png"));
+        run_ok(
+            kiln()
+                .args(["render", "--grading", grading, "--image"])
+                .arg(&capture)
+                .arg("--lut")
+                .arg(&lut_path)
+                .arg("-o")
+                .arg(&out),
+        );
+        let graded = read_image(&out).expect("png");
+        assert_eq!((graded.width, graded.height), (w, h));
+        let mut want: Vec<[f32; 3]> = pixels
+            .iter()
+            .map(|p| p.map(|v| half::f16::from_f32(v).to_f32()))
+            .collect();
+        let options = ApplyOptions {
+            interpolation: Interpolation::Tetrahedral,
+            encode_input_srgb: true,
+            threads: 1,
+        };
+        apply_pixels(&lut, &mut want, w, options, &|_| {}).expect("apply");
+        let worst = graded
+            .pixels
+            .iter()
+            .zip(&want)
+            .flat_map(|(g, r)| (0..3).map(move |k| (g[k] - r[k]).abs()))
+            .fold(0.0f32, f32::max);
+        assert!(worst <= 1.0 / 255.0 + 1e-4, "{grading}: {worst}");
+    }
+
+    let mut bad = pixels;
+    bad[w + 3][2] = f32::NAN;
+    let nan = dir.path().join("nan.exr");
+    write_image(&nan, &image(bad)).expect("nan capture");
+    for (input, says) in [
+        (&nan, "pixel (3, 1) is not finite"),
+        (&lut_path, "scene-referred .exr"),
+    ] {
+        let out = kiln()
+            .args(["render", "--image"])
+            .arg(input)
+            .arg("-o")
+            .arg(dir.path().join("never.png"))
+            .output()
+            .expect("run kiln");
+        assert_eq!(out.status.code(), Some(2));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(says), "{stderr}");
+    }
+}

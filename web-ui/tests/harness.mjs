@@ -21,10 +21,12 @@ export const withTimeout = (promise, ms, what) => {
   return Promise.race([promise, new Promise((_, reject) => { timer = setTimeout(() => reject(new Error(`timed out after ${ms} ms: ${what}`)), ms); })]).finally(() => clearTimeout(timer));
 };
 
-/** Starts `kiln serve --addr 127.0.0.1:0` and reads the address it prints; waits for /healthz. */
+/** Starts `kiln serve --addr 127.0.0.1:0` and reads the address it prints; waits for /healthz.
+ * `size: null` leaves the size to the server (a capture has its own). */
 export async function startServer({ size = "480x270", args = [] } = {}) {
   const bin = path.join(ROOT, "target/release/kiln");
-  const child = spawn(bin, ["serve", "--addr", "127.0.0.1:0", "--size", size, "--web-ui", path.join(ROOT, "web-ui"), ...args], {
+  const sized = size ? ["--size", size] : [];
+  const child = spawn(bin, ["serve", "--addr", "127.0.0.1:0", ...sized, "--web-ui", path.join(ROOT, "web-ui"), ...args], {
     cwd: ROOT, env: { ...process.env, NODEVICE_SELECT: "1", RUST_LOG: process.env.RUST_LOG ?? "warn" }, stdio: ["ignore", "pipe", "pipe"],
   });
   children.add(child);

@@ -29,6 +29,11 @@ pub struct ServeArgs {
     /// exist yet.
     #[arg(long)]
     pub watch: Option<PathBuf>,
+    /// Grade a capture from your own engine instead of the scene: a linear, scene-referred
+    /// `.exr`, or a folder of them played in name order at `--fps` (with `--render continuous`).
+    /// The frame size is the capture's; there is no camera.
+    #[arg(long, conflicts_with_all = ["scene", "size"])]
+    pub image: Option<PathBuf>,
     /// Frame size, WxH.
     #[arg(long, default_value = "960x540", value_parser = parse_size)]
     pub size: (u32, u32),
@@ -84,6 +89,7 @@ impl ServeArgs {
         Self {
             addr: SocketAddr::from(([127, 0, 0, 1], 0)),
             scene: "default".into(),
+            image: None,
             lut: None,
             recipe: None,
             watch: None,

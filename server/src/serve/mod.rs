@@ -29,6 +29,7 @@ use engine::{Current, Engine, EngineConfig, EngineError, LutMeta, Source};
 pub use http::{router, AppState};
 use live::{Core, Live};
 
+use crate::capture::Capture;
 use crate::KilnError;
 
 impl From<EngineError> for KilnError {
@@ -72,14 +73,21 @@ fn startup_lut(args: &ServeArgs) -> Result<Current, KilnError> {
 /// blocks until the GPU is ready). No socket is opened.
 pub fn build_state(args: &ServeArgs) -> Result<AppState, KilnError> {
     args.check()?;
-    let scene = Scene::load(&args.scene).map_err(|e| KilnError::Input(e.to_string()))?;
+    let capture = args.image.as_deref().map(Capture::open).transpose()?;
+    let (scene, size) = match &capture {
+        // The scene only sizes the renderer; the smallest one costs the least to build.
+        Some(c) => (Scene::load("minimal"), c.size()?),
+        None => (Scene::load(&args.scene), args.size),
+    };
+    let scene = scene.map_err(|e| KilnError::Input(e.to_string()))?;
     let current = startup_lut(args)?;
     let live = Arc::new(Live::new(current.clone()));
     let (engine, camera) = Engine::start(
         EngineConfig {
             scene,
+            capture,
             initial: current,
-            size: args.size,
+            size,
             fps: args.fps,
             continuous: args.render == args::RenderMode::Continuous,
             grading: args.grading,
@@ -96,6 +104,7 @@ pub fn build_state(args: &ServeArgs) -> Result<AppState, KilnError> {
             allow_hosts: args.allow_hosts.clone(),
             web_ui: args.web_ui_dir(),
             watch: args.watch.clone(),
+            capture: args.image.clone(),
         },
     ))
 }

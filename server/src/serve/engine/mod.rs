@@ -11,6 +11,8 @@ use std::time::{Duration, Instant};
 use lut_tools::Lut;
 use renderer::scene::Camera;
 use renderer::{FeatureSet, Gpu, Grading, LutMode, RenderOptions, Renderer, Scene};
+
+use crate::capture::{self, Capture};
 use tokio::sync::{oneshot, watch};
 
 mod error;
@@ -124,7 +126,10 @@ pub struct Engine {
 }
 
 pub struct EngineConfig {
+    /// The scene; with a capture, the frames come from it instead and the scene only sizes
+    /// the renderer.
     pub scene: Scene,
+    pub capture: Option<Capture>,
     /// The LUT the first frame shows.
     pub initial: Current,
     pub size: (u32, u32),
@@ -158,15 +163,7 @@ impl Engine {
                     }
                 };
                 let _ = ready_tx.send(Ok((renderer.camera(), renderer.grades_on_cpu())));
-                run(
-                    &mut renderer,
-                    &thread_inbox,
-                    &*observer,
-                    &frames_tx,
-                    config.initial.meta.id.clone(),
-                    config.fps,
-                    config.continuous,
-                );
+                run(&mut renderer, &thread_inbox, &*observer, &frames_tx, config);
             })
             .map_err(|e| EngineError::Start(format!("could not start the render thread: {e}")))?;
         let (camera, grades_on_cpu) = ready_rx
@@ -329,6 +326,8 @@ struct RenderLoop<'a> {
     continuous: bool,
     /// When the next scheduled scene frame is due.
     next: Instant,
+    /// Where the HDR frames come from instead of the scene, and the next one to show.
+    capture: Option<(Capture, usize)>,
 }
 
 fn run(
@@ -336,15 +335,15 @@ fn run(
     inbox: &Shared,
     observer: &dyn Observer,
     frames_tx: &watch::Sender<FrameInfo>,
-    initial_lut_id: String,
-    fps: u32,
-    continuous: bool,
+    config: EngineConfig,
 ) {
-    let interval = if fps == 0 {
+    let interval = if config.fps == 0 {
         Duration::ZERO
     } else {
-        Duration::from_secs_f64(1.0 / f64::from(fps))
+        Duration::from_secs_f64(1.0 / f64::from(config.fps))
     };
+    // A single capture frame never changes: after the first frame, only LUTs make frames.
+    let steps = config.capture.as_ref().is_none_or(|c| c.files.len() > 1);
     let mut state = RenderLoop {
         renderer,
         inbox,
@@ -352,15 +351,16 @@ fn run(
         frames_tx,
         published: Published {
             frame: 0,
-            lut_id: initial_lut_id,
+            lut_id: config.initial.meta.id,
         },
         cache: ReadCache {
             final_: None,
             hdr: None,
         },
         interval,
-        continuous,
+        continuous: config.continuous && steps,
         next: Instant::now(),
+        capture: config.capture.map(|c| (c, 0)),
     };
     while let Some((camera, interpolation)) = state.wait_for_work() {
         state.frame(camera, interpolation);
@@ -438,6 +438,8 @@ impl RenderLoop<'_> {
         let result = if lut_only {
             take_lut(self.renderer, self.inbox, &mut applied);
             self.renderer.render_lut_only()
+        } else if self.capture.is_some() {
+            self.capture_frame(&mut applied)
         } else {
             self.scene_frame(&mut applied)
         };
@@ -476,6 +478,25 @@ impl RenderLoop<'_> {
         if let Some((_, reply)) = interpolation {
             let _ = reply.send(frame);
         }
+    }
+
+    /// The capture's next frame in place of a scene frame, graded with the newest LUT.
+    fn capture_frame(
+        &mut self,
+        applied: &mut Option<PendingLut>,
+    ) -> Result<(), renderer::RenderError> {
+        let Some((capture, next)) = &mut self.capture else {
+            return Ok(());
+        };
+        let path = &capture.files[*next % capture.files.len()];
+        *next = (*next + 1) % capture.files.len();
+        let frame =
+            capture::load(path).map_err(|e| renderer::RenderError::Unsupported(e.to_string()))?;
+        self.renderer
+            .show_capture(&frame.pixels)
+            .map_err(|e| renderer::RenderError::Unsupported(format!("{}: {e}", path.display())))?;
+        take_lut(self.renderer, self.inbox, applied);
+        self.renderer.render_lut_only()
     }
 
     /// A scene frame. Between its passes, a LUT that has arrived re-grades the last complete

@@ -41,6 +41,8 @@ pub struct Config {
     pub allow_hosts: Vec<String>,
     pub web_ui: PathBuf,
     pub watch: Option<PathBuf>,
+    /// The capture graded instead of the scene, if any.
+    pub capture: Option<PathBuf>,
 }
 
 pub struct Inner {

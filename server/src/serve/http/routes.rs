@@ -253,6 +253,7 @@ pub struct CameraResponse {
 }
 
 pub async fn get_camera(State(state): State<AppState>) -> Result<Json<CameraResponse>, ApiError> {
+    no_camera(&state)?;
     let camera = state
         .live
         .camera()
@@ -305,6 +306,7 @@ pub async fn put_camera(
     headers: HeaderMap,
     body: Body,
 ) -> Result<Json<CameraResponse>, ApiError> {
+    no_camera(&state)?;
     let patch: CameraBody = json_body(&state, "camera", &headers, body).await?;
     let mut camera = state
         .live
@@ -400,6 +402,11 @@ pub struct StatsResponse {
     pub grading: &'static str,
     /// Bakes stopped early because their request was dropped (its client gone, or its time up).
     pub bakes_cancelled: u64,
+    /// `scene` (the renderer's scene and camera) or `capture` (HDR frames from a file).
+    pub mode: &'static str,
+    /// The capture's path, in capture mode.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub capture: Option<String>,
 }
 
 /// `GET /api/stats`. Where a token is set and not sent, paths and file content are left out:
@@ -409,9 +416,15 @@ pub async fn get_stats(State(state): State<AppState>, headers: HeaderMap) -> Jso
     let mut stats = state.live.stats.snapshot();
     let mut lut = current.meta;
     let mut watch = state.config.watch.as_ref().map(|p| p.display().to_string());
+    let mut capture = state
+        .config
+        .capture
+        .as_ref()
+        .map(|p| p.display().to_string());
     if !state.authorised(&headers) {
         lut.path = None;
         watch = watch.map(|_| REDACTED.into());
+        capture = capture.map(|_| REDACTED.into());
         stats.last_watch_error = stats.last_watch_error.map(|_| REDACTED.into());
     }
     Json(StatsResponse {
@@ -426,7 +439,25 @@ pub async fn get_stats(State(state): State<AppState>, headers: HeaderMap) -> Jso
             "gpu"
         },
         bakes_cancelled: state.ingest.cancelled(),
+        mode: if state.config.capture.is_some() {
+            "capture"
+        } else {
+            "scene"
+        },
+        capture,
     })
+}
+
+/// A capture has no camera.
+fn no_camera(state: &AppState) -> Result<(), ApiError> {
+    match state.config.capture {
+        Some(_) => Err(ApiError::new(
+            StatusCode::CONFLICT,
+            "no_camera",
+            "this server grades a capture (--image): there is no camera to read or move",
+        )),
+        None => Ok(()),
+    }
 }
 
 /// What a redacted field says.
