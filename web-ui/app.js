@@ -743,7 +743,8 @@ async function start() {
   compiled = compileRecipe(buildRecipe());
   showValidation(compiled);
   drawCurve();
-  await loadCamera().catch(() => {});
+  // A capture has no camera: nothing to orbit.
+  if (stats?.mode !== "capture") await loadCamera().catch(() => {});
   watchFrames();
   window.__kiln.ready = true;
 }
