@@ -8,7 +8,7 @@ use std::path::Path;
 use exr::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::formats::strip::code16;
+use crate::formats::png_io::code16;
 use crate::lut::Rgb;
 
 /// The most pixels an input image may declare (8K × 8K); checked before allocating.
@@ -296,7 +296,7 @@ pub fn encode_png(image: &RgbImage) -> Result<Vec<u8>> {
             data.extend_from_slice(&code16(*c).to_be_bytes());
         }
     }
-    crate::formats::strip::encode_png16(&data, image.width as u32, image.height as u32, None)
+    crate::formats::png_io::encode_png16(&data, image.width as u32, image.height as u32, None)
 }
 
 #[cfg(test)]

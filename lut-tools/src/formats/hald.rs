@@ -3,7 +3,7 @@
 //! red changing fastest, then green, then blue. That is the lattice's own order, so pixel i is
 //! entry i. The input domain is 0–1 by definition; Kiln writes 16-bit and reads 8- or 16-bit.
 
-use super::strip::{decode_png, encode_png16, push_codes16};
+use super::png_io::{decode_png, encode_png16, push_codes16};
 use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};

@@ -9,6 +9,7 @@ pub mod hald;
 pub mod houdini;
 pub mod look;
 pub mod pandora;
+pub(crate) mod png_io;
 pub mod spi1d;
 pub mod spi3d;
 pub mod strip;
@@ -344,6 +345,7 @@ impl Format {
             Format::Csp => csp::read(text()?, limits),
             Format::Clf => clf::read(text()?, limits),
             Format::Exr => strip::read_exr(bytes, limits),
+            Format::Png if hald::is_square_png(bytes) => hald::read(bytes, limits),
             Format::Png => strip::read_png(bytes, limits),
             Format::Tiff => strip::read_tiff(bytes, limits),
             Format::Hald => hald::read(bytes, limits),

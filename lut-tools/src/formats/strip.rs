@@ -12,16 +12,16 @@ use std::io::Cursor;
 
 use exr::prelude::*;
 
+use super::png_io::{
+    code16, decode_png, encode_png16, PngPixels, DEFLATE_MAX_EXPANSION, PNG_DOMAIN_KEY,
+};
 use super::ReadLimits;
+use crate::recipe::DEFAULT_INPUT_MAX;
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, Rgb, MAX_CUBE_SIZE};
-use crate::recipe::DEFAULT_INPUT_MAX;
 
 const DOMAIN_MIN_ATTR: &str = "kilnDomainMin";
 const DOMAIN_MAX_ATTR: &str = "kilnDomainMax";
-const PNG_DOMAIN_KEY: &str = "kiln:domain";
-/// The most bytes that one byte of deflate data can decode to.
-const DEFLATE_MAX_EXPANSION: usize = 1032;
 
 /// The lattice size of a `width`×`height` strip, checked against `limits` from the header.
 fn strip_size(width: usize, height: usize, limits: &ReadLimits) -> Result<usize, ParseError> {
@@ -217,74 +217,9 @@ fn encode_strip<T: exr::image::IntoSample>(
     Ok(out.into_inner())
 }
 
-/// A decoded RGB(A) PNG: its pixels as 0–1 values in scanline order, and the `kiln:domain`
-/// text, if any.
-pub(super) struct PngPixels {
-    pub(super) pixels: Vec<Rgb>,
-    pub(super) domain: Option<String>,
-}
-
-/// Decodes an 8- or 16-bit RGB or RGBA PNG (palettes and low bit depths expanded). `layout`
-/// checks the header's width and height before any pixel is allocated.
-pub(super) fn decode_png(
-    bytes: &[u8],
-    layout: impl FnOnce(usize, usize) -> Result<(), ParseError>,
-) -> Result<PngPixels, ParseError> {
-    let bad = |e: png::DecodingError| ParseError::whole(format!("not a readable PNG: {e}"));
-    let mut decoder = png::Decoder::new(Cursor::new(bytes));
-    decoder.set_transformations(png::Transformations::EXPAND);
-    let mut reader = decoder.read_info().map_err(bad)?;
-    let info = reader.info();
-    let (width, height) = (info.width as usize, info.height as usize);
-    layout(width, height)?;
-    // Deflate expands at most 1032-fold (zlib's technical notes), so a file this short cannot
-    // hold the rows its header declares: refuse before allocating them.
-    let rows = info.raw_row_length().saturating_mul(height);
-    if rows / DEFLATE_MAX_EXPANSION > bytes.len() {
-        return Err(ParseError::whole(format!(
-            "the header declares {width}×{height} pixels ({rows} bytes of rows), more than a \
-             {}-byte PNG can hold",
-            bytes.len()
-        )));
-    }
-    let domain = info
-        .uncompressed_latin1_text
-        .iter()
-        .find(|t| t.keyword == PNG_DOMAIN_KEY)
-        .map(|t| t.text.clone());
-    let mut buffer = vec![0u8; reader.output_buffer_size()];
-    let frame = reader.next_frame(&mut buffer).map_err(bad)?;
-    let channels = frame.color_type.samples();
-    if channels < 3 {
-        return Err(ParseError::whole(
-            "a LUT image must be RGB or RGBA, not greyscale",
-        ));
-    }
-    let sixteen = frame.bit_depth == png::BitDepth::Sixteen;
-    let sample = |i: usize| -> f32 {
-        if sixteen {
-            u16::from_be_bytes([buffer[2 * i], buffer[2 * i + 1]]) as f32 / 65535.0
-        } else {
-            buffer[i] as f32 / 255.0
-        }
-    };
-    let pixels = (0..width * height)
-        .map(|p| {
-            [
-                sample(p * channels),
-                sample(p * channels + 1),
-                sample(p * channels + 2),
-            ]
-        })
-        .collect();
-    Ok(PngPixels { pixels, domain })
-}
-
-/// Reads a PNG strip, or a Hald CLUT when the image is square (a strip never is).
+/// Reads a PNG strip. A square PNG is a Hald CLUT (a strip never is): the registry sends those
+/// to [`super::hald::read`].
 pub fn read_png(bytes: &[u8], limits: &ReadLimits) -> Result<Lut, ParseError> {
-    if super::hald::is_square_png(bytes) {
-        return super::hald::read(bytes, limits);
-    }
     let mut size = 0;
     let PngPixels { pixels, domain } = decode_png(bytes, |width, height| {
         size = strip_size(width, height, limits)?;
@@ -401,11 +336,6 @@ pub fn read_tiff(bytes: &[u8], limits: &ReadLimits) -> Result<Lut, ParseError> {
     Ok(Lut::new(cube))
 }
 
-/// A 0–1 value as a 16-bit code, clamped (NaN to 0).
-pub(crate) fn code16(c: f32) -> u16 {
-    (c.clamp(0.0, 1.0) * 65535.0).round() as u16
-}
-
 /// A 16-bit strip's one domain and its codes in scanline order (PNG and TIFF strips).
 fn strip_codes16(lut: &Lut, format: &str) -> Result<((f32, f32), Vec<u16>)> {
     no_shaper(lut, format)?;
@@ -450,34 +380,4 @@ pub fn write_png(lut: &Lut) -> Result<Vec<u8>> {
     let n = lut.cube.size();
     let data: Vec<u8> = codes.iter().flat_map(|c| c.to_be_bytes()).collect();
     encode_png16(&data, (n * n) as u32, n as u32, Some(format!("{lo} {hi}")))
-}
-
-/// The entry's channels as big-endian 16-bit codes, clamped to 0–1, as PNG stores them.
-pub(super) fn push_codes16(data: &mut Vec<u8>, entry: Rgb) {
-    for c in entry {
-        data.extend_from_slice(&code16(c).to_be_bytes());
-    }
-}
-
-pub fn encode_png16(
-    data: &[u8],
-    width: u32,
-    height: u32,
-    domain: Option<String>,
-) -> Result<Vec<u8>> {
-    let failed = |e: png::EncodingError| Error::Unsupported(format!("PNG encoding failed: {e}"));
-    let mut out = Vec::new();
-    {
-        let mut encoder = png::Encoder::new(&mut out, width, height);
-        encoder.set_color(png::ColorType::Rgb);
-        encoder.set_depth(png::BitDepth::Sixteen);
-        if let Some(domain) = domain {
-            encoder
-                .add_text_chunk(PNG_DOMAIN_KEY.to_string(), domain)
-                .map_err(failed)?;
-        }
-        let mut writer = encoder.write_header().map_err(failed)?;
-        writer.write_image_data(data).map_err(failed)?;
-    }
-    Ok(out)
 }
