@@ -16,12 +16,14 @@ pub mod bake;
 pub mod bench;
 pub mod check;
 pub mod color;
+pub mod domain;
 pub mod error;
 pub mod formats;
 pub mod image_io;
 pub mod lut;
 pub mod recipe;
 pub mod report;
+pub(crate) mod xml;
 
 pub use apply::{ApplyOptions, Interpolation, Sampler};
 pub use bake::{bake, Baked};

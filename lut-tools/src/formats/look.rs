@@ -18,11 +18,10 @@
 
 use roxmltree::Document;
 
-use super::text::line_of;
 use super::ReadLimits;
-
 use crate::error::{ParseError, Result};
 use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
+use crate::xml::line_of;
 
 pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     let doc = Document::parse(text)

@@ -16,7 +16,7 @@ use super::png_io::{
     code16, decode_png, encode_png16, PngPixels, DEFLATE_MAX_EXPANSION, PNG_DOMAIN_KEY,
 };
 use super::ReadLimits;
-use crate::recipe::DEFAULT_INPUT_MAX;
+use crate::domain::DEFAULT_INPUT_MAX;
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, Rgb, MAX_CUBE_SIZE};
 

@@ -5,11 +5,6 @@ use super::ReadLimits;
 use crate::error::ParseError;
 use crate::lut::Rgb;
 
-/// The 1-based line an XML element starts on (CLF, CDL and `.look` errors name it).
-pub fn line_of(doc: &roxmltree::Document, node: roxmltree::Node) -> usize {
-    doc.text_pos_at(node.range().start).row as usize
-}
-
 /// Whether `text` starts with `prefix`, ignoring ASCII case. Compares bytes, so that a
 /// multi-byte character across the prefix's end is no panic, just no match.
 pub fn starts_with_ignore_case(text: &str, prefix: &str) -> bool {

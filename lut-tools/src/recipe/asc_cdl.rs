@@ -10,8 +10,7 @@ use roxmltree::{Document, Node};
 
 use super::{Domain, Input, LatticeSpacing, Op, Output, Recipe};
 use crate::error::{ParseError, Result};
-use crate::formats::clf::check_depth;
-use crate::formats::text::line_of;
+use crate::xml::{check_depth, line_of};
 
 /// The element's three (or, for `Saturation`, one) numbers, each passing `ok` (the rule in
 /// words: `rule`).

@@ -12,6 +12,7 @@ pub mod tonemap;
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::domain::{DEFAULT_INPUT_MAX, INPUT_MAX_LIMIT};
 pub use ops::{CompiledOp, Interval, Op};
 pub use tonemap::{preset_names, CurveFamily, Tonemap, TonemapSpec};
 
@@ -40,8 +41,6 @@ pub struct Domain {
     #[serde(default = "default_log2_offset")]
     pub log2_offset: f64,
 }
-
-pub const DEFAULT_INPUT_MAX: f64 = 2.0;
 
 fn default_max() -> f64 {
     DEFAULT_INPUT_MAX
@@ -159,10 +158,10 @@ impl Recipe {
     /// Validates every op over every value it can receive from the domain and precomputes it.
     pub fn compile(&self) -> Result<Compiled> {
         let d = self.domain;
-        if !(d.max.is_finite() && d.max > 0.0 && d.max <= 16.0) {
+        if !(d.max.is_finite() && d.max > 0.0 && d.max <= INPUT_MAX_LIMIT) {
             return Err(Error::recipe(
                 "domain.max",
-                format!("must be in (0, 16], got {:?}", d.max),
+                format!("must be in (0, {INPUT_MAX_LIMIT}], got {:?}", d.max),
             ));
         }
         if !(d.log2_offset.is_finite() && d.log2_offset > 0.0) {
