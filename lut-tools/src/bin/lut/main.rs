@@ -12,14 +12,17 @@ use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use lut_tools::apply::{apply_pixels, resample, ApplyOptions};
 use lut_tools::bake::bake;
-use lut_tools::check::{check, sample_domain, Reference};
+use lut_tools::check::{check, sample_domain, CheckReport, Reference};
 use lut_tools::formats::{self, Format, WriteOptions};
 use lut_tools::image_io;
 use lut_tools::lut::Lut;
 use lut_tools::recipe::Recipe;
 use lut_tools::{bench, report, Error, Result, Sampler};
 
-use cli::{Cli, Command, Exit};
+use cli::{
+    ApplyArgs, BakeArgs, BenchArgs, CheckArgs, Cli, Command, ConvertArgs, Exit, IdentityArgs,
+    InfoArgs, ReportArgs,
+};
 
 /// `println!` for the program's output: a reader that has gone (`lut info x.cube | head -1`)
 /// ends the program quietly instead of panicking; any other write error is reported.
@@ -95,230 +98,214 @@ fn write_options(half: bool, threedl_bits: Option<u8>) -> Result<WriteOptions> {
 
 fn run(command: Command) -> Result<Exit> {
     match command {
-        Command::Bake {
-            preset,
-            recipe,
-            cdl,
-            cccid,
-            size,
-            input_max,
-            output,
-            half,
-            threedl_bits,
-        } => {
-            if cccid.is_some() && cdl.is_none() {
-                return Err(Error::Usage(
-                    "--cccid picks a correction of a --cdl file".into(),
-                ));
-            }
-            let mut recipe = match (preset, recipe, cdl) {
-                (Some(name), None, None) => Recipe::from_preset(&name),
-                (None, Some(path), None) => load_recipe(&path)?,
-                (None, None, Some(path)) => load_cdl(&path, cccid.as_deref())?,
-                _ => {
-                    return Err(Error::Usage(
-                        "give exactly one of --preset, --recipe or --cdl".into(),
-                    ))
-                }
-            };
-            if let Some(max) = input_max {
-                recipe.domain.max = max;
-            }
-            let format = Format::from_path(&output)?;
-            let baked = bake(&recipe, size)?;
-            for warning in &baked.warnings {
-                eprintln!("lut: warning: {warning}");
-            }
-            let bytes = format.write(&baked.lut, write_options(half, threedl_bits)?)?;
-            lut_tools::atomic::write(&output, &bytes)?;
+        Command::Bake(args) => bake_lut(args),
+        Command::Apply(args) => apply_lut(args),
+        Command::Convert(args) => convert(args),
+        Command::Info(args) => describe(args),
+        Command::Identity(args) => identity(args),
+        Command::Check(args) => check_lut(args),
+        Command::Report(args) => write_report(args),
+        Command::Bench(args) => time_bench(args),
+    }
+}
+
+fn bake_lut(args: BakeArgs) -> Result<Exit> {
+    if args.cccid.is_some() && args.cdl.is_none() {
+        return Err(Error::Usage(
+            "--cccid picks a correction of a --cdl file".into(),
+        ));
+    }
+    let mut recipe = match (args.preset, args.recipe, args.cdl) {
+        (Some(name), None, None) => Recipe::from_preset(&name),
+        (None, Some(path), None) => load_recipe(&path)?,
+        (None, None, Some(path)) => load_cdl(&path, args.cccid.as_deref())?,
+        _ => {
+            return Err(Error::Usage(
+                "give exactly one of --preset, --recipe or --cdl".into(),
+            ))
         }
-        Command::Apply {
-            lut,
-            input,
-            output,
-            interp,
-            encode_input,
-            threads,
-        } => {
-            let lut = formats::read_file(&lut)?;
-            let mut image = image_io::read_image(&input)?;
-            let bar = progress_bar(image.height as u64, "apply");
-            let options = ApplyOptions {
-                interpolation: interp,
-                encode_input_srgb: encode_input.is_some(),
-                threads,
-            };
-            apply_pixels(&lut, &mut image.pixels, image.width, options, &|rows| {
-                bar.inc(rows as u64)
-            })?;
-            bar.finish_and_clear();
-            image_io::write_image(&output, &image)?;
-        }
-        Command::Convert {
-            input,
-            output,
-            size,
-            interp,
-            half,
-            threedl_bits,
-        } => {
-            let mut lut = formats::read_file(&input)?;
-            if let Some(size) = size {
-                lut = resample(&lut, size, interp)?;
-            }
-            formats::write_file(&lut, &output, write_options(half, threedl_bits)?)?;
-        }
-        Command::Info { lut, json } => {
-            let bytes = std::fs::read(&lut).map_err(|e| Error::io(&lut, e))?;
-            let format = formats::format_of(&lut, &bytes)?;
-            let value = info(&format.read(&bytes, &lut.display().to_string())?, format);
-            if json {
-                outln!(
-                    "{}",
-                    serde_json::to_string_pretty(&value).unwrap_or_default()
-                );
-            } else {
-                print_info(&value)?;
-            }
-        }
-        Command::Identity {
-            size,
-            input_max,
-            output,
-            half,
-        } => {
-            if !(2..=lut_tools::lut::MAX_BAKE_SIZE).contains(&size) {
-                return Err(Error::Usage(format!(
-                    "--size {size} is outside 2..={}",
-                    lut_tools::lut::MAX_BAKE_SIZE
-                )));
-            }
-            let format = Format::from_path(&output)?;
-            let lut = format.grading_identity(size, input_max as f32)?;
-            let bytes = format.write(&lut, write_options(half, None)?)?;
-            lut_tools::atomic::write(&output, &bytes)?;
-        }
-        Command::Check {
-            lut,
-            against,
-            cccid,
-            samples,
-            max_delta_e,
-            max_abs,
-            json,
-            interp,
-            dump_samples,
-        } => {
-            let ours = formats::read_file(&lut)?;
-            let ext = against
-                .extension()
-                .and_then(|e| e.to_str())
-                .unwrap_or("")
-                .to_ascii_lowercase();
-            if cccid.is_some() && !CDL_EXTENSIONS.contains(&ext.as_str()) {
-                return Err(Error::Usage(
-                    "--cccid picks a correction of a .cc, .ccc or .cdl REF".into(),
-                ));
-            }
-            let reference_lut;
-            let compiled;
-            let reference = if ext == "json" {
-                compiled = load_recipe(&against)?.compile()?;
-                Reference::Recipe(&compiled)
-            } else if CDL_EXTENSIONS.contains(&ext.as_str()) {
-                compiled = load_cdl(&against, cccid.as_deref())?.compile()?;
-                Reference::Recipe(&compiled)
-            } else {
-                reference_lut = formats::read_file(&against)?;
-                Reference::Lut(Sampler::new(&reference_lut, interp))
-            };
-            let (lo, hi) = ours.input_domain();
-            let inputs = sample_domain(lo, hi, samples, 2016);
-            let (result, kept) = check(&ours, &reference, &inputs, interp, dump_samples.is_some());
-            if let Some(path) = dump_samples {
-                let text = serde_json::to_string(&serde_json::json!({ "samples": kept }))
-                    .unwrap_or_default();
-                lut_tools::atomic::write(&path, text.as_bytes())?;
-            }
-            let over_de = max_delta_e.is_some_and(|t| result.delta_e_2000.max > t);
-            let over_abs = max_abs.is_some_and(|t| result.abs.max > t);
-            let pass = !(over_de || over_abs);
-            if json {
-                let mut value = serde_json::to_value(&result).unwrap_or_default();
-                value["pass"] = pass.into();
-                outln!(
-                    "{}",
-                    serde_json::to_string_pretty(&value).unwrap_or_default()
-                );
-            } else {
-                outln!(
-                    "{} samples, {} interpolation",
-                    result.samples,
-                    result.interpolation
-                );
-                outln!(
-                    "abs code value  max {:.3e}  mean {:.3e}  p99 {:.3e}",
-                    result.abs.max,
-                    result.abs.mean,
-                    result.abs.p99
-                );
-                outln!(
-                    "ΔE2000          max {:.4}  mean {:.4}  p99 {:.4}",
-                    result.delta_e_2000.max,
-                    result.delta_e_2000.mean,
-                    result.delta_e_2000.p99
-                );
-                outln!(
-                    "ΔE ITP          max {:.4}  mean {:.4}  p99 {:.4}",
-                    result.delta_e_itp.max,
-                    result.delta_e_itp.mean,
-                    result.delta_e_itp.p99
-                );
-                outln!("worst input     {:?}", result.worst_input);
-                outln!("{}", if pass { "PASS" } else { "FAIL: over threshold" });
-            }
-            if !pass {
-                return Ok(Exit::OverThreshold);
-            }
-        }
-        Command::Report { sizes, out } => {
-            let recipe = report::example_recipe()?;
-            let total = (sizes.len() * 4) as u64;
-            let bar = progress_bar(total, "report");
-            let result = report::run(&recipe, &sizes, &|done, _| bar.set_position(done as u64))?;
-            bar.finish_and_clear();
-            report::write(&result, &out)?;
-            write_stdout(&report::markdown(&result))?;
-            eprintln!("wrote {}/report.json, report.md, report.svg", out.display());
-        }
-        Command::Bench {
-            recipe,
-            size,
-            interp,
-            encode_input,
-            threads,
-            json,
-            runs,
-        } => {
-            let recipe = match recipe {
-                Some(path) => load_recipe(&path)?,
-                None => Recipe::from_preset("uncharted2-blog"),
-            };
-            let options = ApplyOptions {
-                interpolation: interp,
-                encode_input_srgb: encode_input.is_some(),
-                threads,
-            };
-            let result = bench::run(&recipe, size, options, runs)?;
-            if json {
-                outln!("{}", serde_json::to_string(&result).unwrap_or_default());
-            } else {
-                outln!(
-                    "{}³ {}, {} threads: bake {:.2} ms, parse .cube {:.2} ms, apply {:.1} Mpix/s (1920×1080; one thread only reading and writing it: {:.1} Mpix/s)",
-                    result.size, result.interpolation, result.threads, result.bake_ms, result.parse_ms, result.apply_mpix_s, result.memory_floor_mpix_s
-                );
-            }
-        }
+    };
+    if let Some(max) = args.input_max {
+        recipe.domain.max = max;
+    }
+    let format = Format::from_path(&args.output)?;
+    let baked = bake(&recipe, args.size)?;
+    for warning in &baked.warnings {
+        eprintln!("lut: warning: {warning}");
+    }
+    let bytes = format.write(&baked.lut, write_options(args.half, args.threedl_bits)?)?;
+    lut_tools::atomic::write(&args.output, &bytes)?;
+    Ok(Exit::Ok)
+}
+
+fn apply_lut(args: ApplyArgs) -> Result<Exit> {
+    let lut = formats::read_file(&args.lut)?;
+    let mut image = image_io::read_image(&args.input)?;
+    let bar = progress_bar(image.height as u64, "apply");
+    let options = ApplyOptions {
+        interpolation: args.interp,
+        encode_input_srgb: args.encode_input.is_some(),
+        threads: args.threads,
+    };
+    apply_pixels(&lut, &mut image.pixels, image.width, options, &|rows| {
+        bar.inc(rows as u64)
+    })?;
+    bar.finish_and_clear();
+    image_io::write_image(&args.output, &image)?;
+    Ok(Exit::Ok)
+}
+
+fn convert(args: ConvertArgs) -> Result<Exit> {
+    let mut lut = formats::read_file(&args.input)?;
+    if let Some(size) = args.size {
+        lut = resample(&lut, size, args.interp)?;
+    }
+    let options = write_options(args.half, args.threedl_bits)?;
+    formats::write_file(&lut, &args.output, options)?;
+    Ok(Exit::Ok)
+}
+
+fn describe(args: InfoArgs) -> Result<Exit> {
+    let path = &args.lut;
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let format = formats::format_of(path, &bytes)?;
+    let value = info(&format.read(&bytes, &path.display().to_string())?, format);
+    if args.json {
+        outln!(
+            "{}",
+            serde_json::to_string_pretty(&value).unwrap_or_default()
+        );
+    } else {
+        print_info(&value)?;
+    }
+    Ok(Exit::Ok)
+}
+
+fn identity(args: IdentityArgs) -> Result<Exit> {
+    // `args.size` is already within 2..=MAX_BAKE_SIZE: its parser checks.
+    let format = Format::from_path(&args.output)?;
+    let lut = format.grading_identity(args.size, args.input_max as f32)?;
+    let bytes = format.write(&lut, write_options(args.half, None)?)?;
+    lut_tools::atomic::write(&args.output, &bytes)?;
+    Ok(Exit::Ok)
+}
+
+fn check_lut(args: CheckArgs) -> Result<Exit> {
+    let ours = formats::read_file(&args.lut)?;
+    let ext = args
+        .against
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    if args.cccid.is_some() && !CDL_EXTENSIONS.contains(&ext.as_str()) {
+        return Err(Error::Usage(
+            "--cccid picks a correction of a .cc, .ccc or .cdl REF".into(),
+        ));
+    }
+    let reference_lut;
+    let compiled;
+    let reference = if ext == "json" {
+        compiled = load_recipe(&args.against)?.compile()?;
+        Reference::Recipe(&compiled)
+    } else if CDL_EXTENSIONS.contains(&ext.as_str()) {
+        compiled = load_cdl(&args.against, args.cccid.as_deref())?.compile()?;
+        Reference::Recipe(&compiled)
+    } else {
+        reference_lut = formats::read_file(&args.against)?;
+        Reference::Lut(Sampler::new(&reference_lut, args.interp))
+    };
+    let (lo, hi) = ours.input_domain();
+    let inputs = sample_domain(lo, hi, args.samples, 2016);
+    let keep = args.dump_samples.is_some();
+    let (result, kept) = check(&ours, &reference, &inputs, args.interp, keep);
+    if let Some(path) = &args.dump_samples {
+        let text =
+            serde_json::to_string(&serde_json::json!({ "samples": kept })).unwrap_or_default();
+        lut_tools::atomic::write(path, text.as_bytes())?;
+    }
+    let over_de = args
+        .max_delta_e
+        .is_some_and(|t| result.delta_e_2000.max > t);
+    let over_abs = args.max_abs.is_some_and(|t| result.abs.max > t);
+    let pass = !(over_de || over_abs);
+    if args.json {
+        let mut value = serde_json::to_value(&result).unwrap_or_default();
+        value["pass"] = pass.into();
+        outln!(
+            "{}",
+            serde_json::to_string_pretty(&value).unwrap_or_default()
+        );
+    } else {
+        print_check(&result, pass)?;
+    }
+    Ok(if pass { Exit::Ok } else { Exit::OverThreshold })
+}
+
+fn print_check(result: &CheckReport, pass: bool) -> Result<()> {
+    outln!(
+        "{} samples, {} interpolation",
+        result.samples,
+        result.interpolation
+    );
+    outln!(
+        "abs code value  max {:.3e}  mean {:.3e}  p99 {:.3e}",
+        result.abs.max,
+        result.abs.mean,
+        result.abs.p99
+    );
+    outln!(
+        "ΔE2000          max {:.4}  mean {:.4}  p99 {:.4}",
+        result.delta_e_2000.max,
+        result.delta_e_2000.mean,
+        result.delta_e_2000.p99
+    );
+    outln!(
+        "ΔE ITP          max {:.4}  mean {:.4}  p99 {:.4}",
+        result.delta_e_itp.max,
+        result.delta_e_itp.mean,
+        result.delta_e_itp.p99
+    );
+    outln!("worst input     {:?}", result.worst_input);
+    outln!("{}", if pass { "PASS" } else { "FAIL: over threshold" });
+    Ok(())
+}
+
+fn write_report(args: ReportArgs) -> Result<Exit> {
+    let recipe = report::example_recipe()?;
+    let total = (args.sizes.len() * 4) as u64;
+    let bar = progress_bar(total, "report");
+    let result = report::run(&recipe, &args.sizes, &|done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    report::write(&result, &args.out)?;
+    write_stdout(&report::markdown(&result))?;
+    eprintln!(
+        "wrote {}/report.json, report.md, report.svg",
+        args.out.display()
+    );
+    Ok(Exit::Ok)
+}
+
+fn time_bench(args: BenchArgs) -> Result<Exit> {
+    let recipe = match &args.recipe {
+        Some(path) => load_recipe(path)?,
+        None => Recipe::from_preset("uncharted2-blog"),
+    };
+    let options = ApplyOptions {
+        interpolation: args.interp,
+        encode_input_srgb: args.encode_input.is_some(),
+        threads: args.threads,
+    };
+    let result = bench::run(&recipe, args.size, options, args.runs)?;
+    if args.json {
+        outln!("{}", serde_json::to_string(&result).unwrap_or_default());
+    } else {
+        outln!(
+            "{}³ {}, {} threads: bake {:.2} ms, parse .cube {:.2} ms, apply {:.1} Mpix/s (1920×1080; one thread only reading and writing it: {:.1} Mpix/s)",
+            result.size, result.interpolation, result.threads, result.bake_ms, result.parse_ms, result.apply_mpix_s, result.memory_floor_mpix_s
+        );
     }
     Ok(Exit::Ok)
 }
