@@ -130,24 +130,72 @@ impl PreLut {
     }
 }
 
-pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
-    let mut lines = content_lines(text).peekable();
-    let mut last = 0;
-    let mut next = |what: &str| -> Result<(usize, &str), ParseError> {
-        let item = lines
-            .next()
-            .ok_or_else(|| ParseError::at(last.max(1), format!("the file ends before {what}")))?;
-        last = item.0;
+/// Content lines that remember the last one read, where an early end of file is reported.
+struct Lines<I> {
+    lines: I,
+    last: usize,
+}
+
+impl<'a, I: Iterator<Item = (usize, &'a str)>> Lines<I> {
+    /// The next line; `what` names what was expected there.
+    fn next(&mut self, what: &str) -> Result<(usize, &'a str), ParseError> {
+        let item = self.lines.next().ok_or_else(|| {
+            ParseError::at(self.last.max(1), format!("the file ends before {what}"))
+        })?;
+        self.last = item.0;
         Ok(item)
+    }
+}
+
+pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
+    let mut lines = Lines {
+        lines: content_lines(text),
+        last: 0,
     };
-    let (l, magic) = next("the header")?;
+    let (title, prelut_start) = read_header(&mut lines)?;
+    let preluts = read_preluts(&mut lines, prelut_start)?;
+    let (l, size_line) = lines.next("the size line")?;
+    let n = parse_cube_size(size_line, l, limits)?;
+    guard_entries(
+        n * n * n,
+        6,
+        bytes_after(text, size_line),
+        l,
+        "the size line",
+    )?;
+    let (data, end) = read_triples(&mut lines.lines, n * n * n, "3D entry", l)?;
+    if let Some((line, _)) = lines.lines.next() {
+        return Err(ParseError::invalid_at(
+            line,
+            "more entries than the size line declares",
+        ));
+    }
+    let cube = |lo: Rgb, hi: Rgb| Cube::new(n, lo, hi, data).map_err(refused_at(end));
+    let (shaper, cube) = with_preluts(&preluts, cube)?;
+    Ok(Lut {
+        title,
+        shaper,
+        cube,
+    })
+}
+
+fn refused_at(line: usize) -> impl Fn(Error) -> ParseError {
+    move |e| ParseError::refused_at(line, e)
+}
+
+/// The magic and type lines and the metadata block: the title (the first metadata line, if
+/// any) and the first pre-LUT line.
+fn read_header<'a>(
+    lines: &mut Lines<impl Iterator<Item = (usize, &'a str)>>,
+) -> Result<(Option<String>, (usize, &'a str)), ParseError> {
+    let (l, magic) = lines.next("the header")?;
     if magic != "CSPLUTV100" {
         return Err(ParseError::at(
             l,
             format!("expected `CSPLUTV100`, found `{magic}`"),
         ));
     }
-    let (l, kind) = next("the LUT type")?;
+    let (l, kind) = lines.next("the LUT type")?;
     if kind != "3D" {
         return Err(ParseError::at(
             l,
@@ -155,23 +203,31 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
         ));
     }
     let mut title = None;
-    let mut prelut_start = next("the pre-LUT")?;
+    let mut prelut_start = lines.next("the pre-LUT")?;
     if prelut_start.1 == "BEGIN METADATA" {
         loop {
-            let (_, l) = next("END METADATA")?;
+            let (_, l) = lines.next("END METADATA")?;
             if l == "END METADATA" {
                 break;
             }
             title.get_or_insert_with(|| l.to_string());
         }
-        prelut_start = next("the pre-LUT")?;
+        prelut_start = lines.next("the pre-LUT")?;
     }
+    Ok((title, prelut_start))
+}
+
+/// The three channels' pre-LUTs, the first starting at `first`, its point count line.
+fn read_preluts<'a>(
+    lines: &mut Lines<impl Iterator<Item = (usize, &'a str)>>,
+    first: (usize, &'a str),
+) -> Result<Vec<PreLut>, ParseError> {
     let mut preluts = Vec::with_capacity(3);
     for channel in 0..3 {
         let (l, count_text) = if channel == 0 {
-            prelut_start
+            first
         } else {
-            next("the pre-LUT")?
+            lines.next("the pre-LUT")?
         };
         let count = parse_usize(count_text, l, "pre-LUT point count")?;
         if !(2..=MAX_SHAPER_SIZE).contains(&count) {
@@ -181,7 +237,7 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
             ));
         }
         let mut row = |what: &str| -> Result<Vec<f32>, ParseError> {
-            let (line, values) = next(what)?;
+            let (line, values) = lines.next(what)?;
             let v: Vec<f32> = values
                 .split_ascii_whitespace()
                 .map(|t| parse_f32(t, line, what))
@@ -205,32 +261,18 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
             line: l,
         });
     }
-    let (l, size_line) = next("the size line")?;
-    let n = parse_cube_size(size_line, l, limits)?;
-    guard_entries(
-        n * n * n,
-        6,
-        bytes_after(text, size_line),
-        l,
-        "the size line",
-    )?;
-    let (data, end) = read_triples(&mut lines, n * n * n, "3D entry", l)?;
-    if let Some((line, _)) = lines.next() {
-        return Err(ParseError::invalid_at(
-            line,
-            "more entries than the size line declares",
-        ));
-    }
-    let to_err = |line: usize| move |e: Error| ParseError::refused_at(line, e);
-    let plain_cube = move |lo: Rgb, hi: Rgb| Cube::new(n, lo, hi, data).map_err(to_err(end));
+    Ok(preluts)
+}
 
+/// The shaper and the cube (made by `cube` over a domain) that the pre-LUTs come to, as OCIO
+/// reads them: none, folded into the cube's domain, or a resampled spline.
+fn with_preluts(
+    preluts: &[PreLut],
+    cube: impl FnOnce(Rgb, Rgb) -> Result<Cube, ParseError>,
+) -> Result<(Option<Shaper>, Cube), ParseError> {
     if preluts.iter().all(PreLut::is_identity) {
         // OCIO drops the pre-LUT altogether.
-        return Ok(Lut {
-            title,
-            shaper: None,
-            cube: plain_cube([0.0; 3], [1.0; 3])?,
-        });
+        return Ok((None, cube([0.0; 3], [1.0; 3])?));
     }
     if preluts.iter().all(PreLut::folds_into_domain) {
         // Linear pre-LUTs: the cube's domain is where they reach 0 and 1.
@@ -240,14 +282,11 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
             let (y0, y1) = (f64::from(p.outputs[0]), f64::from(p.outputs[1]));
             (x0 + (t - y0) * (x1 - x0) / (y1 - y0)) as f32
         };
-        return Ok(Lut {
-            title,
-            shaper: None,
-            cube: plain_cube(
-                [0, 1, 2].map(|c| ends(c, 0.0)),
-                [0, 1, 2].map(|c| ends(c, 1.0)),
-            )?,
-        });
+        let cube = cube(
+            [0, 1, 2].map(|c| ends(c, 0.0)),
+            [0, 1, 2].map(|c| ends(c, 1.0)),
+        )?;
+        return Ok((None, cube));
     }
     // Every channel (identity ones too, as OCIO does) through the spline, sampled uniformly.
     let lo = [0, 1, 2].map(|c| preluts[c].inputs[0]);
@@ -266,12 +305,8 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
             }
         }
     }
-    let shaper = Shaper::new(lo, hi, table).map_err(to_err(preluts[0].line))?;
-    Ok(Lut {
-        title,
-        shaper: Some(shaper),
-        cube: plain_cube([0.0; 3], [1.0; 3])?,
-    })
+    let shaper = Shaper::new(lo, hi, table).map_err(refused_at(preluts[0].line))?;
+    Ok((Some(shaper), cube([0.0; 3], [1.0; 3])?))
 }
 
 pub fn write(lut: &Lut) -> Result<String> {

@@ -3,13 +3,15 @@
 //! `LUT_1D_INPUT_RANGE` shaper before `LUT_3D_SIZE` + `LUT_3D_INPUT_RANGE`; the 1D data comes
 //! first). A 1D-only file becomes a shaper in front of a size-2 identity cube, which is exact.
 
+use std::iter::Peekable;
+
 use super::text::{
     bytes_after, content_lines, guard_entries, parse_floats, parse_triple_lines, parse_usize,
     push_f32, push_triple,
 };
 use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
-use crate::lut::{Cube, Lut, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
+use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
 
 /// Shortest possible data line: `0 0 0\n`.
 const MIN_LINE: usize = 6;
@@ -23,19 +25,31 @@ struct Header {
     domain_max: Option<[f32; 3]>,
     range_3d: Option<[f32; 2]>,
     range_1d: Option<[f32; 2]>,
+    /// The last keyword line (0 when there is none).
+    last_line: usize,
 }
 
 pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
-    let mut header = Header::default();
     let mut lines = content_lines(text).peekable();
-    let mut last_line = 0;
+    let header = read_header(&mut lines, limits)?;
+    header.validate()?;
+    let (values, first_data_line) = read_entries(text, &mut lines, &header)?;
+    assemble(header, values, first_data_line)
+}
+
+/// The keyword lines, up to the first line that starts with a number.
+fn read_header<'a>(
+    lines: &mut Peekable<impl Iterator<Item = (usize, &'a str)>>,
+    limits: &ReadLimits,
+) -> Result<Header, ParseError> {
+    let mut header = Header::default();
     while let Some(&(line, l)) = lines.peek() {
         let first = l.as_bytes()[0];
         if first.is_ascii_digit() || matches!(first, b'-' | b'+' | b'.') {
             break;
         }
         lines.next();
-        last_line = line;
+        header.last_line = line;
         let (keyword, rest) = l.split_once(char::is_whitespace).unwrap_or((l, ""));
         let rest = rest.trim();
         match keyword {
@@ -78,28 +92,51 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
             other => return Err(ParseError::at(line, format!("unknown keyword `{other}`"))),
         }
     }
-    if header.size_3d.is_none() && header.size_1d.is_none() {
-        return Err(ParseError::at(
-            last_line.max(1),
-            "no LUT_3D_SIZE or LUT_1D_SIZE before the data",
-        ));
+    Ok(header)
+}
+
+impl Header {
+    /// The keywords that cannot go together, and at least one table size.
+    fn validate(&self) -> Result<(), ParseError> {
+        if self.size_3d.is_none() && self.size_1d.is_none() {
+            return Err(ParseError::at(
+                self.last_line.max(1),
+                "no LUT_3D_SIZE or LUT_1D_SIZE before the data",
+            ));
+        }
+        let iridas_domain = self.domain_min.is_some() || self.domain_max.is_some();
+        if iridas_domain && (self.range_1d.is_some() || self.range_3d.is_some()) {
+            return Err(ParseError::whole(
+                "DOMAIN_MIN/MAX (Iridas) and LUT_*_INPUT_RANGE (Resolve) cannot be mixed",
+            ));
+        }
+        if self.size_1d.is_some() && self.size_3d.is_some() && iridas_domain {
+            return Err(ParseError::whole(
+                "a file with both a 1D and a 3D table must use LUT_1D/3D_INPUT_RANGE",
+            ));
+        }
+        Ok(())
     }
-    let iridas_domain = header.domain_min.is_some() || header.domain_max.is_some();
-    if iridas_domain && (header.range_1d.is_some() || header.range_3d.is_some()) {
-        return Err(ParseError::whole(
-            "DOMAIN_MIN/MAX (Iridas) and LUT_*_INPUT_RANGE (Resolve) cannot be mixed",
-        ));
+
+    /// The number of entries the data holds: the 1D table's, then the 3D table's.
+    fn entries(&self) -> usize {
+        self.size_1d.unwrap_or(0) + self.size_3d.map_or(0, |n| n * n * n)
     }
-    if header.size_1d.is_some() && header.size_3d.is_some() && iridas_domain {
-        return Err(ParseError::whole(
-            "a file with both a 1D and a 3D table must use LUT_1D/3D_INPUT_RANGE",
-        ));
-    }
+}
+
+/// Every data line as three numbers, checked against the count the header declares, and the
+/// line the data starts on.
+fn read_entries<'a>(
+    text: &str,
+    lines: &mut Peekable<impl Iterator<Item = (usize, &'a str)>>,
+    header: &Header,
+) -> Result<(Vec<Rgb>, usize), ParseError> {
+    let last_line = header.last_line;
     let bytes_left = lines
         .peek()
         .map(|(_, l)| l.len() + bytes_after(text, l))
         .unwrap_or(0);
-    let entries = header.size_1d.unwrap_or(0) + header.size_3d.map_or(0, |n| n * n * n);
+    let entries = header.entries();
     guard_entries(
         entries,
         MIN_LINE,
@@ -108,23 +145,12 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
         "the header",
     )?;
 
-    let domain = |range: Option<[f32; 2]>| -> ([f32; 3], [f32; 3]) {
-        match range {
-            Some([lo, hi]) => ([lo; 3], [hi; 3]),
-            None => (
-                header.domain_min.unwrap_or([0.0; 3]),
-                header.domain_max.unwrap_or([1.0; 3]),
-            ),
-        }
-    };
-    let at_line = |line: usize| move |e: Error| ParseError::refused_at(line, e);
-
     // The data: parsed in parallel, then split into the 1D and 3D tables.
     let (start, first_data_line) = match lines.peek() {
         Some(&(line, l)) => (l.as_ptr() as usize - text.as_ptr() as usize, line),
         None => (text.len(), last_line + 1),
     };
-    let mut values = parse_triple_lines(text, start, first_data_line, "entry")?;
+    let values = parse_triple_lines(text, start, first_data_line, "entry")?;
     if values.len() != entries {
         let last_line_no = text.lines().count().max(1);
         let message = if values.len() < entries {
@@ -140,6 +166,26 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
         };
         return Err(ParseError::invalid_at(last_line_no, message));
     }
+    Ok((values, first_data_line))
+}
+
+/// The shaper (Resolve's 1D table) and the cube, over the header's domains.
+fn assemble(
+    header: Header,
+    mut values: Vec<Rgb>,
+    first_data_line: usize,
+) -> Result<Lut, ParseError> {
+    let domain = |range: Option<[f32; 2]>| -> ([f32; 3], [f32; 3]) {
+        match range {
+            Some([lo, hi]) => ([lo; 3], [hi; 3]),
+            None => (
+                header.domain_min.unwrap_or([0.0; 3]),
+                header.domain_max.unwrap_or([1.0; 3]),
+            ),
+        }
+    };
+    let at_line = |line: usize| move |e: Error| ParseError::refused_at(line, e);
+
     let cube_data = values.split_off(header.size_1d.unwrap_or(0));
     let shaper = match header.size_1d {
         Some(_) => {

@@ -17,6 +17,8 @@
 //! entries are indexed by the bits of a half-float input, which an evenly spaced 1D LUT cannot
 //! hold, so they are refused; Kiln does not write this format.
 
+use std::iter::Peekable;
+
 use super::text::{bytes_after, content_lines, guard_entries, starts_with_ignore_case};
 use crate::error::{Error, ParseError, Result};
 use crate::lut::{Lut, Shaper};
@@ -73,6 +75,48 @@ pub fn read(text: &str, source: &str) -> Result<Lut, ParseError> {
         .peekable();
     // Comments come only before the header.
     while lines.next_if(|(_, l)| l.starts_with('#')).is_some() {}
+    let header = read_header(&mut lines)?;
+    let scale = header.validate(source)?;
+    let Header {
+        tables,
+        length,
+        line: head_line,
+        head,
+        ..
+    } = header;
+    // Shortest line: `0\n` per entry. In the header-less form `head` is the first entry, which
+    // the guard's one byte of slack covers.
+    guard_entries(
+        tables.saturating_mul(length),
+        2,
+        bytes_after(text, head),
+        head_line,
+        "the header",
+    )?;
+    let columns = read_tables(&mut lines, &header, scale)?;
+    // One table serves all three channels; a fourth (alpha) is dropped.
+    let table = (0..length)
+        .map(|i| [0, 1, 2].map(|c| columns[c.min(tables - 1)][i]))
+        .collect();
+    let refuse = |e: Error| ParseError::refused_at(head_line, e);
+    Lut::one_dimensional(Shaper::new([0.0; 3], [1.0; 3], table).map_err(refuse)?).map_err(refuse)
+}
+
+/// What the `LUT:` line declares, or the old form's one table of 256 entries.
+struct Header<'a> {
+    tables: usize,
+    length: usize,
+    /// The output's code count and whether the codes are half floats, when the header says.
+    depth: Option<(usize, bool)>,
+    /// The first line that is not a comment, and its text.
+    line: usize,
+    head: &'a str,
+}
+
+/// Reads the `LUT:` line; leaves the first entry of a header-less file in `lines`.
+fn read_header<'a>(
+    lines: &mut Peekable<impl Iterator<Item = (usize, &'a str)>>,
+) -> Result<Header<'a>, ParseError> {
     let Some(&(head_line, head)) = lines.peek() else {
         return Err(ParseError::whole(
             "empty file: expected `LUT: tables entries`",
@@ -111,44 +155,59 @@ pub fn read(text: &str, source: &str) -> Result<Lut, ParseError> {
         };
         (tables, length, depth)
     };
-    if ![1, 3, 4].contains(&tables) {
-        return Err(ParseError::invalid_at(
-            head_line,
-            format!("{tables} tables: a Discreet LUT has 1, 3 or 4"),
-        ));
+    Ok(Header {
+        tables,
+        length,
+        depth,
+        line: head_line,
+        head,
+    })
+}
+
+impl Header<'_> {
+    /// Checks the counts and returns the output's code scale ([`output_scale`]); `source` may
+    /// name the output depth.
+    fn validate(&self, source: &str) -> Result<Option<f64>, ParseError> {
+        let (tables, length, head_line) = (self.tables, self.length, self.line);
+        if ![1, 3, 4].contains(&tables) {
+            return Err(ParseError::invalid_at(
+                head_line,
+                format!("{tables} tables: a Discreet LUT has 1, 3 or 4"),
+            ));
+        }
+        if length == 65536 {
+            return Err(ParseError::invalid_at(
+                head_line,
+                "65536-entry tables are indexed by half-float input bits, which Kiln's evenly spaced 1D LUTs cannot hold; resample it elsewhere (or use .spi1d / .cube)",
+            ));
+        }
+        if !(2..65536).contains(&length) {
+            return Err(ParseError::invalid_at(
+                head_line,
+                format!("{length} entries per table: expected 2..65536"),
+            ));
+        }
+        let named = self.depth.or_else(|| depth_from_name(source));
+        if named.is_none() && ![256, 1024, 4096].contains(&length) {
+            return Err(ParseError::invalid_at(
+                head_line,
+                format!("{length} entries a table and no output depth: name it as the header's third value (`LUT: {tables} {length} 4096`)"),
+            ));
+        }
+        let (codes, half) = named.unwrap_or((length, false));
+        output_scale(codes, half, head_line)
     }
-    if length == 65536 {
-        return Err(ParseError::invalid_at(
-            head_line,
-            "65536-entry tables are indexed by half-float input bits, which Kiln's evenly spaced 1D LUTs cannot hold; resample it elsewhere (or use .spi1d / .cube)",
-        ));
-    }
-    if !(2..65536).contains(&length) {
-        return Err(ParseError::invalid_at(
-            head_line,
-            format!("{length} entries per table: expected 2..65536"),
-        ));
-    }
-    let named = depth.or_else(|| depth_from_name(source));
-    if named.is_none() && ![256, 1024, 4096].contains(&length) {
-        return Err(ParseError::invalid_at(
-            head_line,
-            format!("{length} entries a table and no output depth: name it as the header's third value (`LUT: {tables} {length} 4096`)"),
-        ));
-    }
-    let (codes, half) = named.unwrap_or((length, false));
-    let scale = output_scale(codes, half, head_line)?;
-    // Shortest line: `0\n` per entry. In the header-less form `head` is the first entry, which
-    // the guard's one byte of slack covers.
-    guard_entries(
-        tables.saturating_mul(length),
-        2,
-        bytes_after(text, head),
-        head_line,
-        "the header",
-    )?;
+}
+
+/// The tables' codes as 0–1 values, one column per table, and nothing but comments after.
+fn read_tables<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+    header: &Header,
+    scale: Option<f64>,
+) -> Result<Vec<Vec<f32>>, ParseError> {
+    let (tables, length) = (header.tables, header.length);
     let mut columns: Vec<Vec<f32>> = Vec::with_capacity(tables);
-    let mut last = head_line;
+    let mut last = header.line;
     for table in 0..tables {
         let mut column = Vec::with_capacity(length);
         while column.len() < length {
@@ -189,12 +248,7 @@ pub fn read(text: &str, source: &str) -> Result<Lut, ParseError> {
             format!("`{extra}` after the {tables} tables of {length} entries"),
         ));
     }
-    // One table serves all three channels; a fourth (alpha) is dropped.
-    let table = (0..length)
-        .map(|i| [0, 1, 2].map(|c| columns[c.min(tables - 1)][i]))
-        .collect();
-    let refuse = |e: Error| ParseError::refused_at(head_line, e);
-    Lut::one_dimensional(Shaper::new([0.0; 3], [1.0; 3], table).map_err(refuse)?).map_err(refuse)
+    Ok(columns)
 }
 
 #[cfg(test)]

@@ -38,7 +38,38 @@ use crate::error::{Error, ParseError, Result};
 use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
 
 pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
-    let mut lines = content_lines(text).peekable();
+    let mut lines = content_lines(text);
+    let header = read_header(&mut lines)?;
+    let lut_line = header.lut_line;
+    let layout = validate(header)?;
+    match layout.shape {
+        Shape::OneCurve | Shape::ThreeCurves => read_curves(
+            &mut lines,
+            layout.shape,
+            layout.range,
+            (&layout.sizes, layout.length_line, layout.length_text),
+            text,
+        ),
+        Shape::Cube | Shape::PreAndCube => read_cube(&mut lines, &layout, lut_line, text, limits),
+    }
+}
+
+/// The header's keyword lines up to `LUT:`, each checked on its own.
+struct Header<'a> {
+    version: Option<usize>,
+    /// `Type`'s words and line.
+    kind: Option<(usize, String)>,
+    /// `From`'s range and line.
+    from: Option<(f32, f32, usize)>,
+    /// `Length`'s sizes, line and text.
+    length: Option<(Vec<usize>, usize, &'a str)>,
+    /// The `LUT:` line, where a missing keyword is reported.
+    lut_line: usize,
+}
+
+fn read_header<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+) -> Result<Header<'a>, ParseError> {
     let (mut version, mut kind, mut from, mut length) = (None, None, None, None);
     let mut last = 0;
     loop {
@@ -93,14 +124,37 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
             _ => return Err(ParseError::at(line, format!("unknown keyword `{key}`"))),
         }
     }
+    Ok(Header {
+        version,
+        kind,
+        from,
+        length,
+        lut_line: last,
+    })
+}
+
+/// A header with every keyword the body needs, and consistent.
+struct Layout<'a> {
+    shape: Shape,
+    /// `Type` as written, for messages.
+    kind: String,
+    range: (f32, f32),
+    sizes: Vec<usize>,
+    length_line: usize,
+    length_text: &'a str,
+}
+
+fn validate(header: Header) -> Result<Layout, ParseError> {
+    let last = header.lut_line;
     let missing = |what: &str| ParseError::at(last, format!("the header has no `{what}` line"));
+    let version = header.version;
     if version.is_some_and(|v| !(1..=3).contains(&v)) {
         return Err(ParseError::invalid_at(
             last,
             format!("Version {} is not 1, 2 or 3", version.unwrap_or(0)),
         ));
     }
-    let (kind_line, kind) = kind.ok_or_else(|| missing("Type"))?;
+    let (kind_line, kind) = header.kind.ok_or_else(|| missing("Type"))?;
     let shape = match kind.to_ascii_uppercase().as_str() {
         "3D" => Shape::Cube,
         "3D+1D" => Shape::PreAndCube,
@@ -113,25 +167,35 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
             ))
         }
     };
-    let with_pre = shape == Shape::PreAndCube;
-    let (lo, hi, from_line) = from.ok_or_else(|| missing("From"))?;
+    let (lo, hi, from_line) = header.from.ok_or_else(|| missing("From"))?;
     if lo >= hi {
         return Err(ParseError::invalid_at(
             from_line,
             format!("From {lo} {hi}: the range needs min < max"),
         ));
     }
-    let (sizes, length_line, length_text) = length.ok_or_else(|| missing("Length"))?;
-    if matches!(shape, Shape::OneCurve | Shape::ThreeCurves) {
-        return read_curves(
-            &mut lines,
-            shape,
-            (lo, hi),
-            (&sizes, length_line, length_text),
-            text,
-        );
-    }
-    let (n, pre_len) = match (with_pre, &sizes[..]) {
+    let (sizes, length_line, length_text) = header.length.ok_or_else(|| missing("Length"))?;
+    Ok(Layout {
+        shape,
+        kind,
+        range: (lo, hi),
+        sizes,
+        length_line,
+        length_text,
+    })
+}
+
+/// The sections of a 3D LUT (`Type 3D` or `3D+1D`) after `LUT:`; `last` is the `LUT:` line.
+fn read_cube<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+    layout: &Layout,
+    mut last: usize,
+    text: &str,
+    limits: &ReadLimits,
+) -> Result<Lut, ParseError> {
+    let with_pre = layout.shape == Shape::PreAndCube;
+    let (length_line, length_text) = (layout.length_line, layout.length_text);
+    let (n, pre_len) = match (with_pre, &layout.sizes[..]) {
         (false, [n]) => (*n, 0),
         (true, [n, m]) => (*n, *m),
         _ => {
@@ -142,7 +206,7 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
             };
             return Err(ParseError::at(
                 length_line,
-                format!("`{length_text}`: Type {kind} needs {want}"),
+                format!("`{length_text}`: Type {} needs {want}", layout.kind),
             ));
         }
     };
@@ -166,7 +230,7 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     let mut pre: Vec<Rgb> = Vec::with_capacity(pre_len);
     if with_pre {
         read_section(
-            &mut lines,
+            lines,
             &mut last,
             &["Pre"],
             true,
@@ -179,7 +243,7 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     }
     let mut data: Vec<Rgb> = Vec::with_capacity(n * n * n);
     read_section(
-        &mut lines,
+        lines,
         &mut last,
         &["3D"],
         true,
@@ -195,6 +259,7 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
             format!("`{content}` after the 3D section"),
         ));
     }
+    let (lo, hi) = layout.range;
     let refuse = |e: Error| ParseError::refused_at(length_line, e);
     if with_pre {
         let mut lut = Lut::new(Cube::new(n, [0.0; 3], [1.0; 3], data).map_err(refuse)?);

@@ -23,6 +23,36 @@ const WRITE_CODES: u32 = 65536;
 
 pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     let mut lines = content_lines(text);
+    let layout = validate(read_header(&mut lines)?, limits)?;
+    // Shortest entry line: `0 0 0 0\n`.
+    guard_entries(
+        layout.count,
+        8,
+        bytes_after(text, layout.values_text),
+        layout.in_line,
+        "`in`",
+    )?;
+    let (values, last) = read_entries(&mut lines, &layout)?;
+    let n = layout.size;
+    let data = Cube::blue_fastest_to_red_fastest(n, &values);
+    let cube =
+        Cube::new(n, [0.0; 3], [1.0; 3], data).map_err(|e| ParseError::refused_at(last, e))?;
+    Ok(Lut::new(cube))
+}
+
+/// The header lines up to `values red green blue`, each checked on its own.
+struct Header<'a> {
+    /// `in`'s line and entry count.
+    entries: Option<(usize, usize)>,
+    /// `out`'s line and code count.
+    codes: Option<(usize, usize)>,
+    values_line: usize,
+    values_text: &'a str,
+}
+
+fn read_header<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+) -> Result<Header<'a>, ParseError> {
     let (mut entries, mut codes) = (None, None);
     let (values_line, values_text) = loop {
         let Some((line, content)) = lines.next() else {
@@ -68,6 +98,32 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
             }
         }
     };
+    Ok(Header {
+        entries,
+        codes,
+        values_line,
+        values_text,
+    })
+}
+
+/// A header with both counts, and consistent.
+struct Layout<'a> {
+    /// The lattice size, whose cube is `count`.
+    size: usize,
+    count: usize,
+    codes: usize,
+    in_line: usize,
+    values_line: usize,
+    values_text: &'a str,
+}
+
+fn validate<'a>(header: Header<'a>, limits: &ReadLimits) -> Result<Layout<'a>, ParseError> {
+    let Header {
+        entries,
+        codes,
+        values_line,
+        values_text,
+    } = header;
     let Some((in_line, count)) = entries else {
         return Err(ParseError::at(
             values_line,
@@ -96,11 +152,26 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
             format!("`out {codes}`: a LUT needs at least 2 output codes"),
         ));
     }
+    Ok(Layout {
+        size: n,
+        count,
+        codes,
+        in_line,
+        values_line,
+        values_text,
+    })
+}
+
+/// The numbered entries as 0–1 values in file order (blue fastest), nothing after them, and
+/// the last line read.
+fn read_entries<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+    layout: &Layout,
+) -> Result<(Vec<[f32; 3]>, usize), ParseError> {
+    let (count, codes) = (layout.count, layout.codes);
     let top = (codes - 1) as f64;
-    // Shortest entry line: `0 0 0 0\n`.
-    guard_entries(count, 8, bytes_after(text, values_text), in_line, "`in`")?;
     let mut values = Vec::with_capacity(count);
-    let mut last = values_line;
+    let mut last = layout.values_line;
     for index in 0..count {
         let Some((line, content)) = lines.next() else {
             return Err(ParseError::invalid_at(
@@ -142,10 +213,7 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
             format!("more entries than `in {count}` declares"),
         ));
     }
-    let data = Cube::blue_fastest_to_red_fastest(n, &values);
-    let cube =
-        Cube::new(n, [0.0; 3], [1.0; 3], data).map_err(|e| ParseError::refused_at(last, e))?;
-    Ok(Lut::new(cube))
+    Ok((values, last))
 }
 
 pub fn write(lut: &Lut) -> Result<String> {

@@ -21,9 +21,39 @@ use crate::lut::{Lut, Rgb, Shaper, MAX_SHAPER_SIZE};
 
 pub fn read(text: &str) -> Result<Lut, ParseError> {
     let mut lines = content_lines(text);
+    let layout = validate(read_header(&mut lines)?)?;
+    // Shortest entry line: `0\n`, or `0 0 0\n`.
+    guard_entries(
+        layout.length,
+        2 * layout.components,
+        bytes_after(text, layout.length_text),
+        layout.length_line,
+        "Length",
+    )?;
+    let data = read_entries(&mut lines, &layout)?;
+    let ((lo, hi), open) = (layout.range, layout.open);
+    let shaper =
+        Shaper::new([lo; 3], [hi; 3], data).map_err(|e| ParseError::refused_at(open, e))?;
+    Lut::one_dimensional(shaper).map_err(|e| ParseError::refused_at(open, e))
+}
+
+/// The header lines, each checked on its own.
+struct Header<'a> {
+    from: Option<(f32, f32)>,
+    /// `Length`'s value, line and text.
+    length: Option<(usize, usize, &'a str)>,
+    components: Option<usize>,
+    version: Option<usize>,
+    /// The line of the `{` that ends the header.
+    open: usize,
+}
+
+/// The header, in any order, up to the `{` that opens the entries.
+fn read_header<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+) -> Result<Header<'a>, ParseError> {
     let (mut from, mut length, mut components, mut version) = (None, None, None, None);
     let mut last = 0;
-    // The header, in any order, up to the `{` that opens the entries.
     let open = loop {
         let Some((line, content)) = lines.next() else {
             return Err(ParseError::at(last.max(1), "the file ends before `{`"));
@@ -91,6 +121,33 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             }
         }
     };
+    Ok(Header {
+        from,
+        length,
+        components,
+        version,
+        open,
+    })
+}
+
+/// A header with every line the entries need.
+struct Layout<'a> {
+    range: (f32, f32),
+    length: usize,
+    length_line: usize,
+    length_text: &'a str,
+    components: usize,
+    open: usize,
+}
+
+fn validate(header: Header) -> Result<Layout, ParseError> {
+    let Header {
+        from,
+        length,
+        components,
+        version,
+        open,
+    } = header;
     if version.is_some_and(|v| v != 1) {
         return Err(ParseError::invalid_at(
             open,
@@ -101,14 +158,23 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
     let (lo, hi) = from.ok_or_else(|| missing("From"))?;
     let (n, length_line, length_text) = length.ok_or_else(|| missing("Length"))?;
     let components = components.ok_or_else(|| missing("Components"))?;
-    // Shortest entry line: `0\n`, or `0 0 0\n`.
-    guard_entries(
-        n,
-        2 * components,
-        bytes_after(text, length_text),
+    Ok(Layout {
+        range: (lo, hi),
+        length: n,
         length_line,
-        "Length",
-    )?;
+        length_text,
+        components,
+        open,
+    })
+}
+
+/// The entries between `{` and `}`, exactly as many as `Length` declares, and nothing after.
+fn read_entries<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+    layout: &Layout,
+) -> Result<Vec<Rgb>, ParseError> {
+    let (n, components) = (layout.length, layout.components);
+    let mut last = layout.open;
     let mut data: Vec<Rgb> = Vec::with_capacity(n);
     loop {
         let Some((line, content)) = lines.next() else {
@@ -154,9 +220,7 @@ pub fn read(text: &str) -> Result<Lut, ParseError> {
             format!("`{content}` after the closing `}}`"),
         ));
     }
-    let shaper =
-        Shaper::new([lo; 3], [hi; 3], data).map_err(|e| ParseError::refused_at(open, e))?;
-    Lut::one_dimensional(shaper).map_err(|e| ParseError::refused_at(open, e))
+    Ok(data)
 }
 
 pub fn write(lut: &Lut) -> Result<String> {
