@@ -7,10 +7,11 @@ use serde::Serialize;
 
 use crate::apply::{ApplyOptions, Sampler};
 use crate::bake::bake;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::formats::{cube, ReadLimits};
 use crate::lut::Rgb;
 use crate::recipe::Recipe;
+use crate::stats::{median, sort};
 
 pub const BENCH_WIDTH: usize = 1920;
 pub const BENCH_HEIGHT: usize = 1080;
@@ -41,6 +42,8 @@ pub fn time_memory_floor(input: &[Rgb], runs: usize) -> Result<f64> {
     })
 }
 
+/// The median ([`crate::stats::median`]) of `runs` timed calls of `f`, in milliseconds; an
+/// error for no runs.
 pub fn median_ms(runs: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
     let mut times = Vec::with_capacity(runs);
     for _ in 0..runs {
@@ -48,8 +51,7 @@ pub fn median_ms(runs: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> 
         f()?;
         times.push(start.elapsed().as_secs_f64() * 1e3);
     }
-    times.sort_by(f64::total_cmp);
-    Ok(times[times.len() / 2])
+    median(sort(&mut times)).ok_or_else(|| Error::Usage("no runs: give at least 1".into()))
 }
 
 /// A 1920×1080 image of uniform random values in `[0, max]`, fixed seed.
@@ -83,8 +85,7 @@ pub fn time_apply(
         )?;
         times.push(start.elapsed().as_secs_f64() * 1e3);
     }
-    times.sort_by(f64::total_cmp);
-    Ok(times[times.len() / 2])
+    median(sort(&mut times)).ok_or_else(|| Error::Usage("no runs: give at least 1".into()))
 }
 
 pub fn run(
@@ -127,4 +128,15 @@ pub fn run(
         apply_mpix_s: mpix_s(apply_ms),
         memory_floor_mpix_s: mpix_s(floor_ms),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn no_runs_is_an_error_not_a_panic() {
+        assert!(median_ms(0, || Ok(())).is_err());
+        assert!(median_ms(3, || Ok(())).is_ok_and(|ms| ms >= 0.0));
+    }
 }

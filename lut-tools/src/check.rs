@@ -9,6 +9,7 @@ use crate::apply::{Interpolation, Sampler};
 use crate::color::delta_e::DeltaE;
 use crate::lut::{Lut, Rgb};
 use crate::recipe::Compiled;
+use crate::stats;
 
 pub enum Reference<'a> {
     Lut(Sampler),
@@ -54,14 +55,12 @@ impl Stats {
                 p99: 0.0,
             };
         }
-        values.sort_by(f64::total_cmp);
-        let n = values.len();
-        let mean = values.iter().sum::<f64>() / n as f64;
-        let p99 = values[((n as f64 * 0.99).ceil() as usize).clamp(1, n) - 1];
+        let sorted = stats::sort(&mut values);
+        let mean = sorted.iter().sum::<f64>() / sorted.len() as f64;
         Stats {
-            max: values[n - 1],
+            max: sorted[sorted.len() - 1],
             mean,
-            p99,
+            p99: stats::percentile(sorted, 0.99).unwrap_or(0.0),
         }
     }
 }

@@ -23,6 +23,7 @@ pub mod image_io;
 pub mod lut;
 pub mod recipe;
 pub mod report;
+pub mod stats;
 pub(crate) mod xml;
 
 pub use apply::{ApplyOptions, Interpolation, Sampler};
