@@ -7,14 +7,14 @@
 
 use std::time::Instant;
 
-use lut_tools::{bake, Recipe};
+use lut_tools::{bake, stats, Recipe};
 use renderer::{Gpu, Grading, RenderOptions, Renderer, Scene};
 
 const FRAMES: usize = 15;
 
+/// The median ([`stats::median`]); NaN when there are no values.
 fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    stats::median(stats::sort(&mut v)).unwrap_or(f64::NAN)
 }
 
 fn main() {

@@ -8,7 +8,7 @@
 
 use std::time::Instant;
 
-use lut_tools::{bake, Recipe};
+use lut_tools::{bake, stats, Recipe};
 use renderer::{Gpu, Grading, LutMode, LutPass, RenderOptions, Renderer, Scene};
 
 fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
@@ -20,8 +20,7 @@ fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
             start.elapsed().as_secs_f64() * 1e3
         })
         .collect();
-    times.sort_by(f64::total_cmp);
-    times[runs / 2]
+    stats::median(stats::sort(&mut times)).unwrap_or(f64::NAN)
 }
 
 fn wait(gpu: &Gpu) {
@@ -121,10 +120,9 @@ fn lut_only_frames(a: &lut_tools::Lut, b: &lut_tools::Lut) {
             frame(&mut r);
             after_scene.push(start.elapsed().as_secs_f64() * 1e3);
         }
-        after_scene.sort_by(f64::total_cmp);
+        let after_scene = stats::median(stats::sort(&mut after_scene)).unwrap_or(f64::NAN);
         println!(
-            "LUT-only frame 960×540 on the {grading:?} (swap, grade, read-back): {alone:.2} ms; first after a scene frame: {:.2} ms",
-            after_scene[after_scene.len() / 2]
+            "LUT-only frame 960×540 on the {grading:?} (swap, grade, read-back): {alone:.2} ms; first after a scene frame: {after_scene:.2} ms"
         );
     }
 }

@@ -19,6 +19,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use common::{cube_bytes, scaled_lut, try_request, TestServer};
+use lut_tools::stats;
 use renderer::Grading;
 use server::render::parse_size;
 use server::serve::ServeArgs;
@@ -40,13 +41,9 @@ struct Tally {
     ms: Vec<f64>,
 }
 
+/// The `p` percentile ([`stats::percentile`]); NaN when there are no values.
 fn pct(values: &mut [f64], p: f64) -> f64 {
-    values.sort_by(f64::total_cmp);
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    let i = ((values.len() as f64 * p).ceil() as usize).clamp(1, values.len()) - 1;
-    values[i]
+    stats::percentile(stats::sort(values), p).unwrap_or(f64::NAN)
 }
 
 fn main() {

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use lut_tools::image_io::{write_image, RgbImage};
-use lut_tools::{bake, formats, Lut, Recipe};
+use lut_tools::{bake, formats, stats, Lut, Recipe};
 use renderer::{Feature, FeatureSet, Gpu, Grading, LutMode, RenderOptions, Renderer, Scene};
 use serde::Serialize;
 
@@ -108,8 +108,7 @@ struct PassMs {
 }
 
 fn median(values: &mut [f64]) -> f64 {
-    values.sort_by(f64::total_cmp);
-    values.get(values.len() / 2).copied().unwrap_or(0.0)
+    stats::median(stats::sort(values)).unwrap_or(0.0)
 }
 
 pub fn load_lut(lut: Option<&Path>, recipe: Option<&Path>) -> Result<Lut, KilnError> {

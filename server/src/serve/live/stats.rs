@@ -6,6 +6,7 @@ use std::fmt::Write;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+use lut_tools::stats;
 use serde::Serialize;
 
 use crate::serve::engine::Source;
@@ -30,15 +31,9 @@ impl Ring {
     }
 
     fn summary(&self) -> Summary {
-        let mut sorted: Vec<f64> = self.values.iter().copied().collect();
-        sorted.sort_by(f64::total_cmp);
-        let q = |p: f64| -> Option<f64> {
-            if sorted.is_empty() {
-                return None;
-            }
-            let i = ((sorted.len() as f64 * p).ceil() as usize).clamp(1, sorted.len()) - 1;
-            Some(round(sorted[i]))
-        };
+        let mut values: Vec<f64> = self.values.iter().copied().collect();
+        let sorted = stats::sort(&mut values);
+        let q = |p: f64| stats::percentile(sorted, p).map(round);
         Summary {
             count: self.count,
             p50: q(0.5),
