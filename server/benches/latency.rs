@@ -12,6 +12,8 @@
 #[path = "../tests/common/mod.rs"]
 mod common;
 
+use std::net::SocketAddr;
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -79,7 +81,13 @@ fn main() {
         idle_fps, idle["frame_ms"]["p50"], idle["frame_ms"]["p99"]
     );
 
-    // 1. Sequential PUTs.
+    sequential_puts(&server, &bodies, updates);
+    watched_rewrites(&server, &watched, &bodies, updates);
+    sustained(&server, Arc::new(bodies), (rate, sustain), idle_fps);
+}
+
+/// 1. PUT a LUT, wait for the reply, `updates` times.
+fn sequential_puts(server: &TestServer, bodies: &[(String, Vec<u8>)], updates: usize) {
     let (mut server_ms, mut client_ms) = (Vec::new(), Vec::new());
     for i in 0..updates {
         let (id, body) = &bodies[i % bodies.len()];
@@ -102,16 +110,23 @@ fn main() {
         "  frame time meanwhile: p50 {} ms p99 {} ms",
         frame["p50"], frame["p99"]
     );
+}
 
-    // 2. Watched-file rewrites.
+/// 2. Rewrite the watched file (temp file + rename), wait for its `lut` event, `updates` times.
+fn watched_rewrites(
+    server: &TestServer,
+    watched: &Path,
+    bodies: &[(String, Vec<u8>)],
+    updates: usize,
+) {
     let mut events = server.events();
     let (mut mtime_ms, mut write_ms) = (Vec::new(), Vec::new());
-    let tmp = dir.path().join(".grade.cube.tmp");
+    let tmp = watched.with_file_name(".grade.cube.tmp");
     for i in 0..updates {
         let (id, body) = &bodies[(i + 7) % bodies.len()];
         let start = Instant::now();
         std::fs::write(&tmp, body).expect("write");
-        std::fs::rename(&tmp, &watched).expect("rename");
+        std::fs::rename(&tmp, watched).expect("rename");
         let event = events
             .wait_until(Duration::from_secs(10), |e| {
                 (e.name == "lut" && e.data["id"] == id.as_str()) || e.name == "error"
@@ -124,53 +139,32 @@ fn main() {
     println!("\nwatched file rewritten (temp + rename) ×{updates}:");
     line("  file modified → frame with it (server)", &mut mtime_ms);
     line("  write started → lut event (client)", &mut write_ms);
+}
 
-    // 3. Sustained: four pushers.
+/// Requests that pushers counted.
+#[derive(Default)]
+struct Counts {
+    accepted: AtomicU64,
+    shown: AtomicU64,
+    failed: AtomicU64,
+}
+
+/// 3. Four clients PUT at `rate` updates/s in all (0: back to back) for `sustain` seconds.
+fn sustained(
+    server: &TestServer,
+    bodies: Arc<Vec<(String, Vec<u8>)>>,
+    (rate, sustain): (f64, f64),
+    idle_fps: f64,
+) {
     let stop = Arc::new(AtomicBool::new(false));
-    let (accepted, shown, failed) = (
-        Arc::new(AtomicU64::new(0)),
-        Arc::new(AtomicU64::new(0)),
-        Arc::new(AtomicU64::new(0)),
-    );
+    let counts = Arc::new(Counts::default());
     let before = server.stats();
-    let bodies = Arc::new(bodies);
     let start = Instant::now();
     let pushers: Vec<_> = (0..4)
         .map(|k| {
-            let (stop, accepted, shown, failed, bodies) = (
-                stop.clone(),
-                accepted.clone(),
-                shown.clone(),
-                failed.clone(),
-                bodies.clone(),
-            );
+            let (stop, counts, bodies) = (stop.clone(), counts.clone(), bodies.clone());
             let addr = server.addr;
-            std::thread::spawn(move || {
-                let mut i = k * 5;
-                // Each of the four offers rate/4 updates a second (0: back to back).
-                let period = if rate > 0.0 {
-                    Duration::from_secs_f64(4.0 / rate)
-                } else {
-                    Duration::ZERO
-                };
-                let mut next = Instant::now() + period.mul_f64(k as f64 / 4.0);
-                while !stop.load(Ordering::Relaxed) {
-                    if let Some(wait) = next.checked_duration_since(Instant::now()) {
-                        std::thread::sleep(wait);
-                    }
-                    next += period;
-                    let reply = request(addr, "PUT", "/api/lut", &[], &bodies[i % bodies.len()].1);
-                    i += 1;
-                    if reply.status == 200 {
-                        accepted.fetch_add(1, Ordering::Relaxed);
-                        if reply.json()["applied"] == true {
-                            shown.fetch_add(1, Ordering::Relaxed);
-                        }
-                    } else {
-                        failed.fetch_add(1, Ordering::Relaxed);
-                    }
-                }
-            })
+            std::thread::spawn(move || push(addr, k, rate, &stop, &counts, &bodies))
         })
         .collect();
     std::thread::sleep(Duration::from_secs_f64(sustain));
@@ -185,9 +179,9 @@ fn main() {
     println!("\nsustained, 4 clients offering {rate} updates/s in all (0: back to back) for {secs:.1} s:");
     println!(
         "  accepted {:.1} updates/s, shown by a frame {:.1}/s (the rest superseded by a newer LUT before the next frame), failed {}",
-        accepted.load(Ordering::Relaxed) as f64 / secs,
-        shown.load(Ordering::Relaxed) as f64 / secs,
-        failed.load(Ordering::Relaxed)
+        counts.accepted.load(Ordering::Relaxed) as f64 / secs,
+        counts.shown.load(Ordering::Relaxed) as f64 / secs,
+        counts.failed.load(Ordering::Relaxed)
     );
     println!(
         "  frames {fps:.1}/s vs {idle_fps:.1}/s idle ({:+.0}%), failed frames {}",
@@ -198,4 +192,38 @@ fn main() {
         "  frame time under load: p50 {} ms p99 {} ms",
         after["frame_ms"]["p50"], after["frame_ms"]["p99"]
     );
+}
+
+/// Pusher `k` of four: PUTs LUTs until `stop`, offering rate/4 a second (0: back to back).
+fn push(
+    addr: SocketAddr,
+    k: usize,
+    rate: f64,
+    stop: &AtomicBool,
+    counts: &Counts,
+    bodies: &[(String, Vec<u8>)],
+) {
+    let mut i = k * 5;
+    let period = if rate > 0.0 {
+        Duration::from_secs_f64(4.0 / rate)
+    } else {
+        Duration::ZERO
+    };
+    let mut next = Instant::now() + period.mul_f64(k as f64 / 4.0);
+    while !stop.load(Ordering::Relaxed) {
+        if let Some(wait) = next.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+        next += period;
+        let reply = request(addr, "PUT", "/api/lut", &[], &bodies[i % bodies.len()].1);
+        i += 1;
+        if reply.status == 200 {
+            counts.accepted.fetch_add(1, Ordering::Relaxed);
+            if reply.json()["applied"] == true {
+                counts.shown.fetch_add(1, Ordering::Relaxed);
+            }
+        } else {
+            counts.failed.fetch_add(1, Ordering::Relaxed);
+        }
+    }
 }

@@ -14,6 +14,7 @@
 #[path = "../tests/common/mod.rs"]
 mod common;
 
+use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -46,17 +47,29 @@ fn pct(values: &mut [f64], p: f64) -> f64 {
     stats::percentile(stats::sort(values), p).unwrap_or(f64::NAN)
 }
 
+/// What a run asks for, from the command line.
+struct Load {
+    pullers: usize,
+    pushers: usize,
+    push_rate: f64,
+    /// `next` (long poll for each new frame) or `latest`.
+    pull: String,
+}
+
 fn main() {
     let size_text: String = arg("--size", "960x540".to_string());
     let size = parse_size(&size_text).expect("--size WxH");
     let duration: f64 = arg("--duration", 30.0);
-    let pullers: usize = arg("--pullers", 16);
-    let pushers: usize = arg("--pushers", 4);
-    let push_rate: f64 = arg("--push-rate", 5.0);
-    let pull: String = arg("--pull", "next".to_string());
+    let load = Load {
+        pullers: arg("--pullers", 16),
+        pushers: arg("--pushers", 4),
+        push_rate: arg("--push-rate", 5.0),
+        pull: arg("--pull", "next".to_string()),
+    };
     assert!(
-        pull == "next" || pull == "latest",
-        "--pull next|latest, not {pull}"
+        load.pull == "next" || load.pull == "latest",
+        "--pull next|latest, not {}",
+        load.pull
     );
     let mut args = ServeArgs::local(size);
     args.grading = arg("--grading", Grading::Auto);
@@ -76,68 +89,17 @@ fn main() {
     let pushes = Arc::new(Mutex::new(Tally::default()));
     let addr = server.addr;
     let mut threads = Vec::new();
-    for k in 0..pullers {
-        let (stop, tally, pull) = (stop.clone(), pulls.clone(), pull.clone());
+    for k in 0..load.pullers {
+        let (stop, tally, pull) = (stop.clone(), pulls.clone(), load.pull.clone());
         threads.push(std::thread::spawn(move || {
-            let format = if k % 2 == 0 { "png" } else { "jpeg" };
-            let mut last = 0u64;
-            while !stop.load(Ordering::Relaxed) {
-                let path = if pull == "next" {
-                    format!("/api/frame/next?after={last}&format={format}&wait_ms=2000")
-                } else {
-                    format!("/api/frame?format={format}")
-                };
-                let start = Instant::now();
-                let reply = try_request(addr, "GET", &path, &[], b"");
-                let ms = start.elapsed().as_secs_f64() * 1e3;
-                let mut t = tally.lock().unwrap_or_else(|e| e.into_inner());
-                match reply {
-                    Ok(r) if r.status == 200 => {
-                        t.ok += 1;
-                        t.ms.push(ms);
-                        if let Some(n) = r.header("x-kiln-frame").and_then(|v| v.parse().ok()) {
-                            last = n;
-                        }
-                    }
-                    Ok(r) => t.failed.push(format!("GET {}: {}", r.status, r.text())),
-                    Err(e) => t.failed.push(format!("GET: {e}")),
-                }
-            }
+            pull_frames(addr, k, &pull, &stop, &tally)
         }));
     }
-    for k in 0..pushers {
+    for k in 0..load.pushers {
         let (stop, tally, bodies) = (stop.clone(), pushes.clone(), bodies.clone());
+        let (pushers, rate) = (load.pushers, load.push_rate);
         threads.push(std::thread::spawn(move || {
-            let mut i = k * 3;
-            let period = if push_rate > 0.0 {
-                Duration::from_secs_f64(1.0 / push_rate)
-            } else {
-                Duration::ZERO
-            };
-            let mut next = Instant::now() + period.mul_f64(k as f64 / pushers as f64);
-            while !stop.load(Ordering::Relaxed) {
-                if let Some(wait) = next.checked_duration_since(Instant::now()) {
-                    std::thread::sleep(wait);
-                }
-                next += period;
-                let start = Instant::now();
-                let reply = try_request(addr, "PUT", "/api/lut", &[], &bodies[i % bodies.len()]);
-                i += 1;
-                let ms = start.elapsed().as_secs_f64() * 1e3;
-                let mut t = tally.lock().unwrap_or_else(|e| e.into_inner());
-                match reply {
-                    Ok(r) if r.status == 200 => {
-                        t.ms.push(ms);
-                        if r.json()["applied"] == true {
-                            t.ok += 1;
-                        } else {
-                            t.superseded += 1;
-                        }
-                    }
-                    Ok(r) => t.failed.push(format!("PUT {}: {}", r.status, r.text())),
-                    Err(e) => t.failed.push(format!("PUT: {e}")),
-                }
-            }
+            push_luts(addr, (k, pushers), rate, &stop, &tally, &bodies)
         }));
     }
     let before = server.stats();
@@ -151,12 +113,104 @@ fn main() {
     }
     std::thread::sleep(Duration::from_secs(1));
     let idle_after = idle_rate(&server);
+    let pulls = std::mem::take(&mut *pulls.lock().unwrap_or_else(|e| e.into_inner()));
+    let pushes = std::mem::take(&mut *pushes.lock().unwrap_or_else(|e| e.into_inner()));
+    report(
+        &load,
+        (&before, &after, secs),
+        (idle_before, idle_after),
+        (pulls, pushes),
+    );
+}
+
+/// Puller `k`: GETs frames until `stop`, PNG for even `k` and JPEG for odd.
+fn pull_frames(addr: SocketAddr, k: usize, pull: &str, stop: &AtomicBool, tally: &Mutex<Tally>) {
+    let format = if k.is_multiple_of(2) { "png" } else { "jpeg" };
+    let mut last = 0u64;
+    while !stop.load(Ordering::Relaxed) {
+        let path = if pull == "next" {
+            format!("/api/frame/next?after={last}&format={format}&wait_ms=2000")
+        } else {
+            format!("/api/frame?format={format}")
+        };
+        let start = Instant::now();
+        let reply = try_request(addr, "GET", &path, &[], b"");
+        let ms = start.elapsed().as_secs_f64() * 1e3;
+        let mut t = tally.lock().unwrap_or_else(|e| e.into_inner());
+        match reply {
+            Ok(r) if r.status == 200 => {
+                t.ok += 1;
+                t.ms.push(ms);
+                if let Some(n) = r.header("x-kiln-frame").and_then(|v| v.parse().ok()) {
+                    last = n;
+                }
+            }
+            Ok(r) => t.failed.push(format!("GET {}: {}", r.status, r.text())),
+            Err(e) => t.failed.push(format!("GET: {e}")),
+        }
+    }
+}
+
+/// Pusher `k` of `pushers`: PUTs LUTs until `stop`, `rate` a second (0: back to back), the
+/// pushers' starts spread over one period.
+fn push_luts(
+    addr: SocketAddr,
+    (k, pushers): (usize, usize),
+    rate: f64,
+    stop: &AtomicBool,
+    tally: &Mutex<Tally>,
+    bodies: &[Vec<u8>],
+) {
+    let mut i = k * 3;
+    let period = if rate > 0.0 {
+        Duration::from_secs_f64(1.0 / rate)
+    } else {
+        Duration::ZERO
+    };
+    let mut next = Instant::now() + period.mul_f64(k as f64 / pushers as f64);
+    while !stop.load(Ordering::Relaxed) {
+        if let Some(wait) = next.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+        next += period;
+        let start = Instant::now();
+        let reply = try_request(addr, "PUT", "/api/lut", &[], &bodies[i % bodies.len()]);
+        i += 1;
+        let ms = start.elapsed().as_secs_f64() * 1e3;
+        let mut t = tally.lock().unwrap_or_else(|e| e.into_inner());
+        match reply {
+            Ok(r) if r.status == 200 => {
+                t.ms.push(ms);
+                if r.json()["applied"] == true {
+                    t.ok += 1;
+                } else {
+                    t.superseded += 1;
+                }
+            }
+            Ok(r) => t.failed.push(format!("PUT {}: {}", r.status, r.text())),
+            Err(e) => t.failed.push(format!("PUT: {e}")),
+        }
+    }
+}
+
+/// Prints the run: server stats `before` and `after` the `secs` of load, the idle rates either
+/// side, and what the pullers and pushers counted.
+fn report(
+    load: &Load,
+    (before, after, secs): (&serde_json::Value, &serde_json::Value, f64),
+    (idle_before, idle_after): (f64, f64),
+    (pulls, pushes): (Tally, Tally),
+) {
+    let Load {
+        pullers,
+        pushers,
+        push_rate,
+        pull,
+    } = load;
     // The machine's own load drifts over a run: compare with the idle rate on both sides.
     let idle_fps = (idle_before + idle_after) / 2.0;
     let frames = after["frames"].as_u64().unwrap_or(0) - before["frames"].as_u64().unwrap_or(0);
     let fps = frames as f64 / secs;
-    let pulls = std::mem::take(&mut *pulls.lock().unwrap_or_else(|e| e.into_inner()));
-    let pushes = std::mem::take(&mut *pushes.lock().unwrap_or_else(|e| e.into_inner()));
     let (mut pull_ms, mut push_ms) = (pulls.ms.clone(), pushes.ms.clone());
     println!(
         "\n{pullers} frame pullers (png/jpeg, --pull {pull}) + {pushers} LUT pushers (33³ .cube, {push_rate}/s each) for {secs:.1} s:"
