@@ -35,7 +35,7 @@ pub fn bake_compiled_until(
 ) -> Result<Baked> {
     if !(2..=MAX_BAKE_SIZE).contains(&size) {
         return Err(Error::Usage(format!(
-            "--size {size} is outside 2..={MAX_BAKE_SIZE}"
+            "size {size} is outside 2..={MAX_BAKE_SIZE}"
         )));
     }
     let last = (size - 1) as f64;

@@ -420,7 +420,7 @@ fn hald_clut_refusals_say_what_would_work() {
             "-o",
             &out,
         ],
-        &["33³", "convert it with --size 25 or 36"],
+        &["33³", "convert it to size 25 or 36 (--size)"],
     );
     expect_refusal(
         &[
@@ -432,7 +432,7 @@ fn hald_clut_refusals_say_what_would_work() {
             "-o",
             &out,
         ],
-        &["0–1", "--input-max 1"],
+        &["0–1", "domain.max 1 (--input-max)"],
     );
     // A strip under a Hald name is refused by its shape.
     let strip = path(dir.path(), "strip.png");

@@ -64,7 +64,7 @@ pub fn write(lut: &Lut) -> Result<Vec<u8>> {
         sizes.dedup();
         return Err(Error::Unsupported(format!(
             "a Hald CLUT's cube size is a square, L² for level L (16, 25, 36, 49, 64, …); this LUT \
-             is {n}³: bake or convert it with --size {}",
+             is {n}³: bake or convert it to size {}",
             sizes.join(" or ")
         )));
     }
@@ -120,12 +120,12 @@ mod tests {
     fn sizes_that_are_not_squares_name_the_nearest_that_are() {
         let lut = Lut::new(Cube::identity(33, [0.0; 3], [1.0; 3]).expect("identity"));
         let e = write(&lut).expect_err("33 is not a square").to_string();
-        assert!(e.contains("33³") && e.contains("--size 25 or 36"), "{e}");
+        assert!(e.contains("33³") && e.contains("to size 25 or 36"), "{e}");
         let lut = Lut::new(Cube::identity(3, [0.0; 3], [1.0; 3]).expect("identity"));
         assert!(write(&lut)
             .expect_err("3")
             .to_string()
-            .ends_with("--size 4"));
+            .ends_with("to size 4"));
     }
 
     #[test]

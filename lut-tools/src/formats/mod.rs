@@ -393,7 +393,7 @@ fn require_unit_domain(lut: &Lut, format: &str) -> Result<()> {
     }
     if lut.cube.domain_min != [0.0; 3] || lut.cube.domain_max != [1.0; 3] {
         return Err(Error::Unsupported(format!(
-            "{format} holds only a 0–1 input domain; this LUT's is {:?}–{:?}: write .cube, .csp, .clf or .exr instead (or bake with --input-max 1)",
+            "{format} holds only a 0–1 input domain; this LUT's is {:?}–{:?}: write .cube, .csp, .clf or .exr instead (or bake with domain.max 1)",
             lut.cube.domain_min, lut.cube.domain_max
         )));
     }

@@ -45,10 +45,29 @@ fn main() -> ExitCode {
     match run(cli.command) {
         Ok(exit) => exit.into(),
         Err(e) => {
-            eprintln!("lut: error: {e}");
+            eprintln!("lut: error: {}", with_flags(&e));
             Exit::BadInput.into()
         }
     }
+}
+
+/// What the library's messages suggest setting, by field, and the flag that sets it here.
+/// The library names fields, not flags: its messages also reach the server's HTTP bodies.
+const FIELD_FLAGS: [(&str, &str); 2] = [("to size ", "--size"), ("domain.max ", "--input-max")];
+
+/// The error's message, with the flag after each suggestion of a field: "convert it to size
+/// 25 or 36 (--size)".
+fn with_flags(e: &Error) -> String {
+    let mut message = e.to_string();
+    for (field, flag) in FIELD_FLAGS {
+        let Some(at) = message.find(field) else {
+            continue;
+        };
+        // The suggestion runs to the end of the message or to a closing parenthesis.
+        let end = message[at..].find(')').map_or(message.len(), |i| at + i);
+        message.insert_str(end, &format!(" ({flag})"));
+    }
+    message
 }
 
 fn progress_bar(len: u64, what: &str) -> ProgressBar {
