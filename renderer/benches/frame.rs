@@ -7,6 +7,7 @@
 
 use std::time::Instant;
 
+use lut_tools::bake::DEFAULT_SIZE;
 use lut_tools::{bake, stats, Recipe};
 use renderer::{Gpu, Grading, RenderOptions, Renderer, Scene};
 
@@ -18,7 +19,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
-    let lut = bake(&Recipe::from_preset("uncharted2-blog"), 33)
+    let lut = bake(&Recipe::from_preset("uncharted2-blog"), DEFAULT_SIZE)
         .expect("bake")
         .lut;
     let mut header_done = false;

@@ -19,6 +19,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use common::{cube_bytes, request, scaled_lut, TestServer};
+use lut_tools::bake::DEFAULT_SIZE;
 use lut_tools::stats;
 use renderer::Grading;
 use server::render::parse_size;
@@ -64,14 +65,17 @@ fn main() {
     let server = TestServer::start(args);
     println!("kiln serve at {size_text} on {}", server.addr);
 
-    // Distinct 33³ LUTs, encoded up front.
+    // Distinct LUTs of the default size, encoded up front.
     let bodies: Vec<(String, Vec<u8>)> = (0..24)
         .map(|i| {
-            let lut = scaled_lut(0.6 + 0.015 * i as f32, 33);
+            let lut = scaled_lut(0.6 + 0.015 * i as f32, DEFAULT_SIZE);
             (lut_id(&lut), cube_bytes(&lut))
         })
         .collect();
-    println!("LUT body: 33³ .cube, {} KiB", bodies[0].1.len() / 1024);
+    println!(
+        "LUT body: {DEFAULT_SIZE}³ .cube, {} KiB",
+        bodies[0].1.len() / 1024
+    );
 
     std::thread::sleep(Duration::from_secs(2));
     let idle = server.stats();

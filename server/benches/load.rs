@@ -20,6 +20,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use common::{cube_bytes, scaled_lut, try_request, TestServer};
+use lut_tools::bake::DEFAULT_SIZE;
 use lut_tools::stats;
 use renderer::Grading;
 use server::render::parse_size;
@@ -77,7 +78,7 @@ fn main() {
     println!("kiln serve at {size_text} on {}", server.addr);
     let bodies: Arc<Vec<Vec<u8>>> = Arc::new(
         (0..16)
-            .map(|i| cube_bytes(&scaled_lut(0.6 + 0.02 * i as f32, 33)))
+            .map(|i| cube_bytes(&scaled_lut(0.6 + 0.02 * i as f32, DEFAULT_SIZE)))
             .collect(),
     );
 
@@ -213,7 +214,7 @@ fn report(
     let fps = frames as f64 / secs;
     let (mut pull_ms, mut push_ms) = (pulls.ms.clone(), pushes.ms.clone());
     println!(
-        "\n{pullers} frame pullers (png/jpeg, --pull {pull}) + {pushers} LUT pushers (33³ .cube, {push_rate}/s each) for {secs:.1} s:"
+        "\n{pullers} frame pullers (png/jpeg, --pull {pull}) + {pushers} LUT pushers ({DEFAULT_SIZE}³ .cube, {push_rate}/s each) for {secs:.1} s:"
     );
     println!(
         "  frames {fps:.1}/s under load vs {idle_fps:.1}/s idle ({idle_before:.1} before, {idle_after:.1} after: {:+.0}%), failed frames {}",

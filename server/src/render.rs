@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
+use lut_tools::bake::DEFAULT_SIZE;
 use lut_tools::image_io::{write_image, RgbImage};
 use lut_tools::{bake, formats, stats, Lut, Recipe};
 use renderer::{Feature, FeatureSet, Gpu, Grading, LutMode, RenderOptions, Renderer, Scene};
@@ -117,9 +118,13 @@ pub fn load_lut(lut: Option<&Path>, recipe: Option<&Path>) -> Result<Lut, KilnEr
         (None, Some(path)) => {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| KilnError::Input(format!("{}: {e}", path.display())))?;
-            bake(&Recipe::from_json(&text, &path.display().to_string())?, 33)?.lut
+            bake(
+                &Recipe::from_json(&text, &path.display().to_string())?,
+                DEFAULT_SIZE,
+            )?
+            .lut
         }
-        (None, None) => bake(&Recipe::from_preset("uncharted2-blog"), 33)?.lut,
+        (None, None) => bake(&Recipe::from_preset("uncharted2-blog"), DEFAULT_SIZE)?.lut,
     })
 }
 
