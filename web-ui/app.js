@@ -296,11 +296,13 @@ function drawCurve() {
 // 30 ms floor beat one in flight (p50 +70 ms) and sending once per frame just before its end.
 const sender = { inFlight: 0, dirty: false, lastSent: 0, minInterval: 30, timer: 0, seq: 0, maxInFlight: 2, floor: 30 };
 const ourIds = new Set();
+/** What the server bounds recipes by (`GET /api/settings`), for `compileRecipe`. */
+const limits = {};
 const latency = { inputs: [], applied: [], paints: [], samples: [], log: [] };
 
 function changed(event) {
   const t = event?.timeStamp ?? performance.now();
-  compiled = compileRecipe(buildRecipe());
+  compiled = compileRecipe(buildRecipe(), limits);
   showValidation(compiled, event);
   drawCurve();
   if (!compiled.ok) {
@@ -708,6 +710,10 @@ async function start() {
   } catch { /* a LUT that did not come from a recipe: keep the defaults */ }
   const settings = await fetch("/api/settings").then((r) => (r.ok ? r.json() : null)).catch(() => null);
   if (settings?.interpolation) $("interp").value = settings.interpolation;
+  if (Number.isFinite(settings?.domain_max_limit)) {
+    limits.domainMaxLimit = settings.domain_max_limit;
+    for (const o of [...$("domain-max").options]) if (+o.value > limits.domainMaxLimit) o.remove();
+  }
   const stats = await fetch("/api/stats").then((r) => (r.ok ? r.json() : null)).catch(() => null);
   if (stats?.lut) { showLut(stats.lut.id, stats.lut.source); if (stats.lut.size) { state.size = stats.lut.size; if ([...$("cube-size").options].some((o) => +o.value === stats.lut.size)) $("cube-size").value = stats.lut.size; } }
   buildGrade();
@@ -731,7 +737,7 @@ async function start() {
   setupLutPanel();
   setupStage();
   setupEvents();
-  compiled = compileRecipe(buildRecipe());
+  compiled = compileRecipe(buildRecipe(), limits);
   showValidation(compiled);
   drawCurve();
   await loadCamera().catch(() => {});

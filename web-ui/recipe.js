@@ -371,10 +371,16 @@ function stepBounds(step, input) {
 /**
  * `Recipe::compile`: validates every op over what can reach it. Returns {ok: true, eval(u),
  * warnings, tonemap} (eval: sRGB-encoded grey-axis input to output) or {ok: false, field, message}.
+ * `domainMaxLimit` is the largest `domain.max`, as the server gives it (`GET /api/settings`,
+ * `domain_max_limit`); without it only `domain.max > 0` is checked here, and the server checks
+ * the rest.
  */
-export function compileRecipe(recipe) {
+export function compileRecipe(recipe, { domainMaxLimit = Infinity } = {}) {
   const max = recipe.domain?.max ?? 2;
-  if (!(Number.isFinite(max) && max > 0 && max <= 16)) return { ok: false, field: "domain.max", message: `must be in (0, 16], got ${max}` };
+  if (!(Number.isFinite(max) && max > 0 && max <= domainMaxLimit)) {
+    const range = Number.isFinite(domainMaxLimit) ? `in (0, ${domainMaxLimit}]` : "> 0";
+    return { ok: false, field: "domain.max", message: `must be ${range}, got ${max}` };
+  }
   const offset = recipe.domain?.log2_offset ?? DEFAULT_LOG2_OFFSET;
   if (!(Number.isFinite(offset) && offset > 0)) return { ok: false, field: "domain.log2_offset", message: `must be > 0, got ${offset}` };
   // `"input": "linear"`: the ops see the coordinate itself, not its sRGB decode.

@@ -506,6 +506,21 @@ async fn a_tiff_strip_uploads_as_image_tiff_and_downloads_back() {
 }
 
 #[tokio::test]
+async fn settings_give_the_page_lut_tools_bound_on_the_domain() {
+    let settings = send(
+        serve::router(ok_state().clone()),
+        req("GET", "/api/settings", ""),
+    )
+    .await
+    .json();
+    assert_eq!(
+        settings["domain_max_limit"],
+        lut_tools::domain::INPUT_MAX_LIMIT
+    );
+    assert_eq!(settings["interpolation"], "tetrahedral");
+}
+
+#[tokio::test]
 async fn documents_and_probes() {
     let state = ok_state();
     let health = send(serve::router(state.clone()), req("GET", "/healthz", "")).await;

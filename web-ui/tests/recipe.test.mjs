@@ -94,6 +94,18 @@ test("a log2 lattice's offset is refused where lut-tools refuses it, and honoure
   execFileSync(LUT, ["bake", "--recipe", file, "-o", path.join(dir, "fine.cube")], { stdio: ["ignore", "ignore", "pipe"], timeout: 30_000 });
 });
 
+test("domain.max is bounded by the limit the page is given, and only by > 0 without one", () => {
+  for (const max of [17, 0, -1, Number.NaN]) {
+    const ours = compileRecipe({ domain: { max }, ops: [] }, { domainMaxLimit: 16 });
+    assert.equal(ours.ok, false, String(max));
+    assert.equal(ours.field, "domain.max");
+  }
+  assert.match(compileRecipe({ domain: { max: 17 }, ops: [] }, { domainMaxLimit: 16 }).message, /\(0, 16\]/);
+  assert.equal(compileRecipe({ domain: { max: 16 }, ops: [] }, { domainMaxLimit: 16 }).ok, true);
+  assert.equal(compileRecipe({ domain: { max: 17 }, ops: [] }).ok, true, "no limit given: the server checks it");
+  assert.equal(compileRecipe({ domain: { max: 0 }, ops: [] }).ok, false);
+});
+
 test("the talk's preset warns that it turns down over 0–2 sRGB, as lut-tools does", () => {
   const c = compileRecipe({ ops: [{ op: "tonemap", preset: "uncharted4-talk" }] });
   assert.ok(c.ok && c.warnings.some((w) => /not monotonic/.test(w)), JSON.stringify(c.warnings));

@@ -235,6 +235,14 @@ test("the LUT panel sets the recipe's domain, lattice spacing, input and output"
   assert.deepEqual([back.domain.max, back.domain.shaper, back.input ?? "srgb", back.output], [2, "srgb", "srgb", "srgb"]);
 });
 
+test("the domain menu offers no max past the server's limit, and reaches it", async () => {
+  const settings = await (await fetch(`${server.url}/api/settings`)).json();
+  assert.ok(Number.isFinite(settings.domain_max_limit), JSON.stringify(settings));
+  const offered = await page.evaluate(() => [...document.querySelectorAll("#domain-max option")].map((o) => +o.value));
+  assert.ok(offered.every((m) => m <= settings.domain_max_limit), `${offered} past ${settings.domain_max_limit}`);
+  assert.ok(offered.includes(settings.domain_max_limit), `${offered} lacks ${settings.domain_max_limit}`);
+});
+
 test("a log2 lattice's offset goes into the recipe, and one that is not > 0 is named and not sent", async () => {
   const recipeNow = async () => (await fetch(`${server.url}/api/recipe`)).json();
   assert.equal(await page.isDisabled("#log2-offset"), true, "no offset for an sRGB lattice");

@@ -9,6 +9,7 @@ use axum::extract::{RawQuery, State};
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
+use lut_tools::domain::INPUT_MAX_LIMIT;
 use lut_tools::formats::{Format, WriteOptions};
 use lut_tools::Lut;
 use renderer::scene::Camera;
@@ -462,14 +463,24 @@ pub async fn method_not_allowed() -> ApiError {
     )
 }
 
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// `GET` and `PUT /api/settings`'s reply.
+#[derive(Debug, Serialize)]
 pub struct Settings {
     /// The LUT pass's interpolation: `tetrahedral` (exact weights) or `trilinear` (hardware).
     pub interpolation: String,
+    /// The largest `domain.max` a recipe may have ([`INPUT_MAX_LIMIT`]), so that the page
+    /// checks recipes against the bound lut-tools enforces rather than a copy of it.
+    pub domain_max_limit: f64,
     /// The first frame rendered with them (PUT only).
-    #[serde(skip_serializing_if = "Option::is_none", default)]
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub frame: Option<u64>,
+}
+
+/// `PUT /api/settings`'s body.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SettingsChange {
+    pub interpolation: String,
 }
 
 fn mode_name(mode: LutMode) -> &'static str {
@@ -482,6 +493,7 @@ fn mode_name(mode: LutMode) -> &'static str {
 pub async fn get_settings(State(state): State<AppState>) -> Json<Settings> {
     Json(Settings {
         interpolation: mode_name(state.live.interpolation()).into(),
+        domain_max_limit: INPUT_MAX_LIMIT,
         frame: None,
     })
 }
@@ -493,7 +505,7 @@ pub async fn put_settings(
     headers: HeaderMap,
     body: Body,
 ) -> Result<Json<Settings>, ApiError> {
-    let wanted: Settings = json_body(&state, "settings", &headers, body).await?;
+    let wanted: SettingsChange = json_body(&state, "settings", &headers, body).await?;
     let mode = match wanted.interpolation.as_str() {
         "tetrahedral" => LutMode::Tetrahedral,
         "trilinear" => LutMode::Trilinear,
@@ -509,6 +521,7 @@ pub async fn put_settings(
         .ok();
     Ok(Json(Settings {
         interpolation: mode_name(mode).into(),
+        domain_max_limit: INPUT_MAX_LIMIT,
         frame,
     }))
 }

@@ -8,6 +8,7 @@ use axum::extract::{RawQuery, State};
 use axum::http::{HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use lut_tools::color::srgb;
+use lut_tools::domain::{DEFAULT_INPUT_MAX, INPUT_MAX_LIMIT};
 use lut_tools::formats::{Format, WriteOptions};
 
 use super::errors::ApiError;
@@ -61,12 +62,14 @@ pub async fn get_frame_before(
 pub async fn get_identity(RawQuery(query): RawQuery) -> Result<Response, ApiError> {
     let size = bake_size(&query)?;
     let max = match query_param(&query, "max") {
-        None => 2.0f32,
+        None => DEFAULT_INPUT_MAX as f32,
         Some(s) => s
             .parse::<f32>()
             .ok()
-            .filter(|m| m.is_finite() && *m > 0.0 && *m <= 16.0)
-            .ok_or_else(|| ApiError::bad_query(format!("max `{s}` is not in (0, 16]")))?,
+            .filter(|m| m.is_finite() && *m > 0.0 && f64::from(*m) <= INPUT_MAX_LIMIT)
+            .ok_or_else(|| {
+                ApiError::bad_query(format!("max `{s}` is not in (0, {INPUT_MAX_LIMIT}]"))
+            })?,
     };
     let format = match query_param(&query, "format").unwrap_or("png") {
         "png" => Format::Png,
