@@ -237,14 +237,6 @@ impl Lut {
             None => (self.cube.domain_min, self.cube.domain_max),
         }
     }
-
-    /// `[min, max]` when every channel shares it.
-    pub fn uniform_input_domain(&self) -> Option<(f32, f32)> {
-        match &self.shaper {
-            Some(s) => s.uniform_domain(),
-            None => self.cube.uniform_domain(),
-        }
-    }
 }
 
 #[cfg(test)]
