@@ -4,8 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
+use lut_tools::bake::DEFAULT_SIZE;
 use lut_tools::image_io::{write_image, RgbImage};
-use lut_tools::{bake, formats, Lut, Recipe};
+use lut_tools::{bake, formats, stats, Lut, Recipe};
 use renderer::{Feature, FeatureSet, Gpu, Grading, LutMode, RenderOptions, Renderer, Scene};
 use serde::Serialize;
 
@@ -113,8 +114,7 @@ struct PassMs {
 }
 
 fn median(values: &mut [f64]) -> f64 {
-    values.sort_by(f64::total_cmp);
-    values.get(values.len() / 2).copied().unwrap_or(0.0)
+    stats::median(stats::sort(values)).unwrap_or(0.0)
 }
 
 pub fn load_lut(lut: Option<&Path>, recipe: Option<&Path>) -> Result<Lut, KilnError> {
@@ -123,9 +123,13 @@ pub fn load_lut(lut: Option<&Path>, recipe: Option<&Path>) -> Result<Lut, KilnEr
         (None, Some(path)) => {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| KilnError::Input(format!("{}: {e}", path.display())))?;
-            bake(&Recipe::from_json(&text, &path.display().to_string())?, 33)?.lut
+            bake(
+                &Recipe::from_json(&text, &path.display().to_string())?,
+                DEFAULT_SIZE,
+            )?
+            .lut
         }
-        (None, None) => bake(&Recipe::from_preset("uncharted2-blog"), 33)?.lut,
+        (None, None) => bake(&Recipe::from_preset("uncharted2-blog"), DEFAULT_SIZE)?.lut,
     })
 }
 
