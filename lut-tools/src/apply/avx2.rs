@@ -52,7 +52,7 @@
 use std::arch::x86_64::*;
 
 use super::block::ShaperTable;
-use super::simd::{run_padded, Layout, PaddedCube};
+use super::simd::{load_entry, run_padded, Layout, PaddedCube};
 use crate::lut::{Cube, Rgb, Shaper};
 
 /// Pass 1's output for one group of eight pixels. Aligned so that none of its 32-byte stores
@@ -178,14 +178,16 @@ impl Avx2Lut {
             unsafe {
                 _mm256_storeu_si256(nodes.as_mut_ptr().cast(), node)
             };
-            let curve = s.nodes[s.start[ch]..].as_ptr();
+            let curve = s.curve(ch);
             // A node and the next as 64 bits.
             let pair = |k: usize| {
+                let at = nodes[k] as usize;
+                debug_assert!(at + 2 <= curve.len(), "shaper node {at} of {}", curve.len());
                 // SAFETY: 0 <= node <= segments - 1 (clamped above), so the node and the next
-                // are two of the channel's segments + 1 nodes from `curve`.
+                // are two of the channel's segments + 1 nodes in `curve`.
                 #[allow(unsafe_code)]
                 unsafe {
-                    curve.add(nodes[k] as usize).cast::<f64>().read_unaligned()
+                    curve.as_ptr().add(at).cast::<f64>().read_unaligned()
                 }
             };
             let lanes = |lo: usize| {
@@ -350,15 +352,15 @@ impl Avx2Lut {
                     let (a, b) = (k, k + 4);
                     // SAFETY: every cell coordinate was clamped to 0..=N-2 above, so c0 is a
                     // cell's base offset and every corner is c0 plus distinct steps: an entry,
-                    // from which a 4-lane load stays in the table (`PaddedCube`).
+                    // from which a 4-lane load stays in the table (`PaddedCube`, `load_entry`).
                     // `staged.weight[2 * k..]` starts with the pair's two records (eight
                     // floats, 32-byte aligned).
                     #[allow(unsafe_code)]
                     unsafe {
                         let entries = |c: [usize; 2]| {
                             _mm256_insertf128_ps::<1>(
-                                _mm256_castps128_ps256(_mm_loadu_ps(t.add(c[0]))),
-                                _mm_loadu_ps(t.add(c[1])),
+                                _mm256_castps128_ps256(load_entry(t, c[0])),
+                                load_entry(t, c[1]),
                             )
                         };
                         let c0 = [corner0[a] as usize, corner0[b] as usize];

@@ -21,7 +21,7 @@
 use std::arch::x86_64::*;
 
 use super::block::ShaperTable;
-use super::simd::{run_padded, Layout, PaddedCube, ENTRY};
+use super::simd::{load_entry, run_padded, Layout, PaddedCube, ENTRY};
 use crate::lut::{Cube, Rgb, Shaper};
 
 /// Pixels per step.
@@ -139,11 +139,23 @@ impl Avx512Lut {
                 _mm512_set1_epi32(s.segments as i32 - 1),
             );
             let f = _mm512_sub_ps(idx, _mm512_cvtepi32_ps(node));
-            let curve = s.nodes[s.start[ch]..].as_ptr();
+            let curve = s.curve(ch);
+            if cfg!(debug_assertions) {
+                let mut at = [0i32; LANES];
+                // SAFETY: `at` holds sixteen i32.
+                #[allow(unsafe_code)]
+                unsafe {
+                    _mm512_storeu_si512(at.as_mut_ptr().cast(), node)
+                };
+                for at in at.map(|a| a as usize) {
+                    assert!(at + 2 <= curve.len(), "shaper node {at} of {}", curve.len());
+                }
+            }
             // SAFETY: 0 <= node <= segments - 1, so `node` and `node + 1` index the channel's
-            // segments + 1 nodes from `curve`.
+            // segments + 1 nodes in `curve`.
             #[allow(unsafe_code)]
             let (value, next) = unsafe {
+                let curve = curve.as_ptr();
                 (
                     _mm512_i32gather_ps::<4>(node, curve.cast()),
                     _mm512_i32gather_ps::<4>(node, curve.add(1).cast()),
@@ -260,10 +272,10 @@ impl Avx512Lut {
                     // at most one float past the last one, which is the padding.
                     #[allow(unsafe_code)]
                     let entries = |at: [usize; 4]| unsafe {
-                        let v = _mm512_castps128_ps512(_mm_loadu_ps(t.add(at[0])));
-                        let v = _mm512_insertf32x4::<1>(v, _mm_loadu_ps(t.add(at[1])));
-                        let v = _mm512_insertf32x4::<2>(v, _mm_loadu_ps(t.add(at[2])));
-                        _mm512_insertf32x4::<3>(v, _mm_loadu_ps(t.add(at[3])))
+                        let v = _mm512_castps128_ps512(load_entry(t, at[0]));
+                        let v = _mm512_insertf32x4::<1>(v, load_entry(t, at[1]));
+                        let v = _mm512_insertf32x4::<2>(v, load_entry(t, at[2]));
+                        _mm512_insertf32x4::<3>(v, load_entry(t, at[3]))
                     };
                     let weights = |w: &[f32; B]| {
                         let four = &w[j..j + 4];

@@ -64,6 +64,12 @@ impl ShaperTable {
         }
     }
 
+    /// Channel `c`'s nodes, `segments + 1` of them.
+    #[inline(always)]
+    pub(super) fn curve(&self, c: usize) -> &[f32] {
+        &self.nodes[self.start[c]..][..=self.segments]
+    }
+
     #[inline(always)]
     fn eval(&self, c: usize, v: f32) -> f32 {
         let idx = (v - self.min[c]) * self.scale[c];

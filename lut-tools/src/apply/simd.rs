@@ -1,6 +1,8 @@
 //! What the SIMD kernels (`avx2.rs`, `avx512.rs`) share: the cube as they read it, and the
 //! padded run of the last pixels that do not fill a group.
 
+use std::arch::x86_64::{__m128, _mm_loadu_ps};
+
 use crate::lut::{Cube, Rgb};
 
 /// Floats per table entry.
@@ -83,9 +85,14 @@ impl PaddedCube {
         }
     }
 
-    /// The table's first float.
-    pub fn table(&self) -> *const f32 {
-        self.table.as_ptr().cast()
+    /// The table's floats, sixteen to a line.
+    pub fn table(&self) -> &[f32] {
+        // SAFETY: a `Line` is sixteen f32 and nothing else (`repr(C)`, and 64 bytes is a
+        // multiple of its alignment, so there is no padding between lines).
+        #[allow(unsafe_code)]
+        unsafe {
+            std::slice::from_raw_parts(self.table.as_ptr().cast(), self.table.len() * LINE)
+        }
     }
 
     /// Small tables sit in L2 and favour short blocks (the corner arrays stay in L1); large
@@ -94,6 +101,23 @@ impl PaddedCube {
     pub fn fits_l2(&self) -> bool {
         self.size.pow(3) * ENTRY * 4 <= 1 << 20
     }
+}
+
+/// The four floats from `table[at]`: an entry and the float after it, the next entry's first
+/// or padding. Where debug assertions are on, a load past the table panics.
+///
+/// # Safety
+/// `at + 4 <= table.len()`: true of every corner of a cell whose coordinates are clamped to
+/// 0..=N − 2 (see [`PaddedCube`]).
+#[inline(always)]
+#[allow(unsafe_code)]
+pub unsafe fn load_entry(table: &[f32], at: usize) -> __m128 {
+    debug_assert!(
+        at + 4 <= table.len(),
+        "entry at float {at}, past a table of {}",
+        table.len()
+    );
+    _mm_loadu_ps(table.as_ptr().add(at))
 }
 
 /// Runs `kernel` on the last pixels (fewer than `LANES`), copied into a zero-padded group of
@@ -112,6 +136,23 @@ pub fn run_padded<const LANES: usize>(tail: &mut [Rgb], kernel: impl FnOnce(&mut
 mod tests {
     use super::*;
 
+    /// The kernels' table loads are checked against the table's length where debug assertions
+    /// are on (the kernel tests run there under `cargo test` without `--release`).
+    #[cfg(debug_assertions)]
+    #[test]
+    #[should_panic(expected = "past a table")]
+    fn a_load_past_the_table_panics_in_debug_builds() {
+        let cube = Cube::identity(2, [0.0; 3], [1.0; 3]).expect("identity");
+        let padded = PaddedCube::new(&cube, Layout::Packed);
+        let table = padded.table();
+        // SAFETY: `at` breaks the contract on purpose, and the debug assertion panics before
+        // the load.
+        #[allow(unsafe_code)]
+        unsafe {
+            load_entry(table, table.len() - 3)
+        };
+    }
+
     /// Every corner of every cell, read where the kernels read it, is the cube's entry.
     #[test]
     fn each_layout_puts_every_corner_where_the_kernels_look() {
@@ -122,10 +163,8 @@ mod tests {
             let cube = Cube::new(size, [0.0; 3], [1.0; 3], data).expect("cube");
             for layout in [Layout::Packed, Layout::Lines] {
                 let padded = PaddedCube::new(&cube, layout);
-                let floats = padded.table.len() * LINE;
-                // SAFETY: the table holds `floats` floats (sixteen to a line, `repr(C)`).
-                #[allow(unsafe_code)]
-                let table = unsafe { std::slice::from_raw_parts(padded.table(), floats) };
+                let table = padded.table();
+                let floats = table.len();
                 for b in 0..size - 1 {
                     for g in 0..size - 1 {
                         for r in 0..size - 1 {
