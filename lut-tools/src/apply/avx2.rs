@@ -1,53 +1,38 @@
-//! Tetrahedral and trilinear lookups with AVX2 and FMA, eight pixels per step (x86-64 only,
-//! chosen at run time by [`Avx2Lut::new`]).
+//! Tetrahedral and trilinear lookups with AVX2 and FMA, eight pixels to a group (x86-64 only,
+//! chosen at run time by `Avx2Lut::new`).
 //!
-//! Per block of pixels:
-//! - Pass 1 loads eight interleaved pixels as pixels 0–3 in the low 128-bit lanes and 4–7 in the
-//!   high ones, splits them into red, green and blue vectors with two blends and an in-lane
-//!   permute each, then computes the cell, the tetrahedron's corners (Kasson, Nin & Plouffe
-//!   1995: step the axis with the largest fraction first) and its four weights in vector
-//!   registers, and stores the corners and the weights (transposed to four per pixel) to an
-//!   aligned array. The cell stays in floats (a floor, and the red and green part of the entry
-//!   index from multiplies and FMAs, exact below 2^24), which takes fewer instructions than
-//!   integer multiplies, for the same bits. Pass 1 waits on its own latency (its ops for one
-//!   group fill the scheduler), so its chain is kept short: in-lane permutes instead of
-//!   lane-crossing ones, no subtraction of a domain minimum of 0, the clamp to the last cell
-//!   taken beside the clamp to the domain rather than after the floor, and the median fraction
-//!   from the min/max pair the extremes use (together +8–9% for the whole apply on a 5³ table on
-//!   a Zen 3, the same bits).
-//! - Pass 2 takes two pixels a step, each in one 128-bit lane: four table entries per pixel, the
-//!   weights spread over each lane by four in-lane permutes, one multiply and three FMAs. Then
-//!   eight pixels at a time go back as three interleaved vectors. Against one pixel a step on
-//!   4-lane vectors: a third fewer instructions, and on a Zen 3 33³ +5% and 65³ +12%.
-//! - Trilinear stores the cell's base and its three fractions in pass 1, and lerps the eight
-//!   corners in pass 2 unfused, in the portable kernel's order: the same bits as that kernel.
+//! A block of groups goes through two passes:
+//! - Pass 1 splits a group's interleaved pixels into red, green and blue vectors, runs the
+//!   shaper, and computes each pixel's cell, the tetrahedron's corners (Kasson, Nin & Plouffe
+//!   1995: the axis with the largest fraction is stepped first) and its four weights, which it
+//!   stores transposed to four per pixel. Trilinear stores the cell's base and its three
+//!   fractions.
+//! - Pass 2 takes two pixels a step, one in each 128-bit lane: four table entries each,
+//!   blended with one multiply and three FMAs (trilinear: eight, lerped). The group's eight
+//!   pixels go back as three interleaved vectors.
 //!
-//! A 1D shaper, where the LUT has one, runs first in pass 1: its index arithmetic eight values
-//! at a time, each value's node and the next read by one 8-byte load and split into two vectors
-//! by two shuffles, and `v + f·(next − v)` unfused as in the portable kernel, so the shaped
-//! values are the portable kernel's to the bit. Against eight separate loads of precomputed
-//! (value, step) pairs from a table per channel: +12–35% for the whole apply on a log2-shaped
-//! cube at 9³–33³ and +1–10% at 65³ on a Zen 3, mostly from the channels sharing one 16 KB
-//! table that stays in L1 (`ShaperTable`).
+//! Why it is built so:
+//! - Pass 1 waits on its own latency, so its dependency chain is kept short: in-lane permutes
+//!   rather than lane-crossing ones; the cell in floats (a floor, and the red and green part of
+//!   the entry offset from multiplies and FMAs, exact below 2^24) rather than integer multiplies;
+//!   no subtraction of a domain minimum of 0; the clamp to the last cell beside the clamp to the
+//!   domain rather than after the floor; the median fraction from the min/max pair that the
+//!   extremes use.
+//! - Pass 2 waits on cache misses on large cubes. Two pixels per 256-bit vector take a third
+//!   fewer instructions than one per 4-lane vector. The passes stay apart so that many misses are
+//!   in flight at once (staging the next block between the lookups leaves fewer), and the
+//!   corners are not prefetched (it does not pay).
+//! - The table (`Layout::Lines`) keeps a cell's two red corners in one 64-byte line, so that a
+//!   pixel touches fewer distinct lines, for a third more table.
+//! - The entries are loaded whole, not gathered: where the Gather Data Sampling mitigation is
+//!   on, gathers are microcoded, and even without it, gathering the entries channel by channel
+//!   is slower than loading each entry whole.
+//! - The shaper's channels share one small table that stays in L1 (`ShaperTable`); a value's
+//!   node and the next come in one 8-byte load.
 //!
-//! Gathers are not used: on CPUs with the Gather Data Sampling mitigation they are microcoded
-//! and slower than separate loads, and on a Zen 3, which has none, a kernel that gathered the
-//! entries channel by channel still ran at half this one's speed with the table in L1.
-//!
-//! The table holds three floats per entry, in rows of 64-byte lines that hold five red entries
-//! each and overlap by one (`Layout::Lines`), so that a cell's two red corners always share a
-//! line: about 3.0 distinct lines a pixel instead of 3.6, for a third more table. On a Zen 3,
-//! against the same entries packed one after another: tetrahedral −1 to +3% at 3³–9³, +1–14%
-//! at 13³–65³; trilinear −1% at 9³, +1–10% at 17³–65³. Earlier tries on packed tables ran no
-//! faster: 16-byte entries, five entries to a line without the overlap (whose red step varies
-//! per pixel), and 2×2 red-green bricks of 16-byte entries, one to a line.
-//!
-//! The passes stay apart on purpose: pass 2's cache misses bound large cubes, and staging the
-//! next block between its lookups (software pipelining) left fewer of them in flight, 25–48%
-//! slower on a Zen 3. Prefetching the corners ahead was slower too.
-//!
-//! The clamps that bound every index are the ones the portable kernel applies, so tetrahedral
-//! results agree with it within an ulp or two (they fuse multiply-adds).
+//! The clamps are the portable kernel's, and so are the shaper's and trilinear's arithmetic
+//! (unfused), so those give its bits; tetrahedral fuses its multiply-adds and agrees within an
+//! ulp or two.
 
 use std::arch::x86_64::*;
 
@@ -56,7 +41,7 @@ use super::simd::{load_entry, run_padded, Layout, PaddedCube};
 use crate::lut::{Cube, Rgb, Shaper};
 
 /// Pass 1's output for one group of eight pixels. Aligned so that none of its 32-byte stores
-/// and loads straddles two cache lines (2–3% at 33³ on a Zen 3).
+/// and loads straddles two cache lines.
 #[derive(Clone, Copy, Default)]
 #[repr(C, align(32))]
 struct Staged {
@@ -68,8 +53,8 @@ struct Staged {
     weight: [[f32; 4]; 8],
 }
 
-/// How far ahead of pass 1 the image is prefetched, in floats (128 pixels, 1.5 KB). On a Zen 3
-/// the hardware prefetchers alone left a 33³ apply 15% slower.
+/// How far ahead of pass 1 the image is prefetched, in floats (128 pixels): the hardware
+/// prefetchers alone do not keep up.
 const PREFETCH_AHEAD: usize = 384;
 
 pub struct Avx2Lut {
@@ -94,8 +79,8 @@ impl Avx2Lut {
 
     pub fn run(&self, pixels: &mut [Rgb]) {
         // The pixels before the first 32-byte boundary go through the padded path, so that each
-        // group's three 32-byte loads and stores lie within cache lines: 2–4% on a Zen 3 (the
-        // allocator promises only 16-byte alignment).
+        // group's three 32-byte loads and stores lie within cache lines (the allocator promises
+        // only 16-byte alignment).
         let lead = (0..8)
             .find(|k| (pixels.as_ptr() as usize + 12 * k).is_multiple_of(32))
             .unwrap_or(0)
@@ -103,9 +88,8 @@ impl Avx2Lut {
         let (lead, rest) = pixels.split_at_mut(lead);
         self.run_short(lead);
         let mut groups = rest.chunks_exact_mut(8);
-        // Blocks of 64 pixels for tables that fit L2 and of 1024 for larger ones: on a Zen 3
-        // (512 KB L2), 64 against 128 gained 1–6% tetrahedral and 3–8% trilinear at 17³–33³,
-        // and lost 1–2% at 5³; past L2, long blocks keep more misses in flight.
+        // Short blocks for tables that fit L2 (the staged corners stay in L1), long ones for
+        // larger tables, which wait on memory and gain from more misses in flight.
         // SAFETY: `new` returned `Some`, so the CPU has AVX2 and FMA.
         #[allow(unsafe_code)]
         unsafe {

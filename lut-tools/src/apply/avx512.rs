@@ -14,9 +14,10 @@
 //!   Trilinear loads the cell's eight corners the same way and lerps them in the portable
 //!   kernel's order and arithmetic (`a + f·(b − a)`, unfused), so it gives the same bits.
 //!
-//! The cube's entries are not gathered, for the reason given in `avx2.rs` (the shaper's are: a
-//! scalar shaper loop cost three times the whole cube lookup). The table layout (three floats
-//! per entry and one padding float) and the clamps are the AVX2 kernel's.
+//! The cube's entries are loaded one by one, not gathered, for the reason given in `avx2.rs`; the
+//! shaper's nodes are gathered, as a scalar loop over them would cost more than the cube
+//! lookup. The clamps are the AVX2 kernel's. The table is packed
+//! (`Layout::Packed`: three floats per entry, and one padding float at the end).
 
 use std::arch::x86_64::*;
 

@@ -95,9 +95,10 @@ impl PaddedCube {
         }
     }
 
-    /// Small tables sit in L2 and favour short blocks (the corner arrays stay in L1); large
-    /// ones wait on memory and favour long blocks (measured on a 2 MB-L2 Xeon and a 512 KB-L2
-    /// Zen 3). Judged on the packed table, whatever the layout.
+    /// Whether the table sits in L2, where short blocks suit it (the staged corners stay in
+    /// L1); a larger one waits on memory and gains from the longer blocks' misses in flight.
+    /// Judged on the packed table, whatever the layout: at most 1 MB suits L2 sizes from 512 KB
+    /// to 2 MB.
     pub fn fits_l2(&self) -> bool {
         self.size.pow(3) * ENTRY * 4 <= 1 << 20
     }
