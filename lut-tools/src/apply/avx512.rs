@@ -21,17 +21,57 @@
 
 use std::arch::x86_64::*;
 
-use super::block::ShaperTable;
-use super::simd::{load_entry, run_padded, Layout, PaddedCube, ENTRY};
-use crate::lut::{Cube, Rgb, Shaper};
+use super::simd::{self, lane_ops, load_entry, Blocks, Isa, Layout, PaddedCube, SimdLut, ENTRY};
+use crate::lut::Rgb;
 
 /// Pixels per step.
 const LANES: usize = 16;
 
-pub struct Avx512Lut {
-    trilinear: bool,
-    shaper: Option<ShaperTable>,
-    cube: PaddedCube,
+/// Proof that the CPU has AVX-512F: only [`Isa::detect`] makes one.
+#[derive(Clone, Copy)]
+pub struct Avx512(());
+
+/// The AVX-512 kernel.
+pub type Avx512Lut = SimdLut<Avx512>;
+
+// Shaped like `impl Isa for Avx2` (and `duplicates` pairs them): the intrinsics named here are
+// what the two ISAs differ by, and all the rest is shared through the trait.
+impl Isa for Avx512 {
+    const LAYOUT: Layout = Layout::Packed;
+    type F = __m512;
+    type I = __m512i;
+
+    fn detect() -> Option<Self> {
+        is_x86_feature_detected!("avx512f").then_some(Self(()))
+    }
+
+    lane_ops! {
+        _mm512_set1_ps, _mm512_setzero_ps, _mm512_add_ps, _mm512_sub_ps, _mm512_mul_ps,
+        _mm512_fmadd_ps, _mm512_min_ps, _mm512_max_ps, _mm512_set1_epi32, _mm512_min_epi32,
+        _mm512_cvttps_epi32, _mm512_cvtepi32_ps
+    }
+
+    /// Two gathers: each node, and the next.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    unsafe fn node_pairs(self, curve: &[f32], node: __m512i) -> (__m512, __m512) {
+        // SAFETY (the intrinsics): `self` proves AVX-512F; the gathers read `curve[node]` and
+        // `curve[node + 1]`, within it by the caller's contract.
+        unsafe {
+            if cfg!(debug_assertions) {
+                let mut at = [0i32; LANES];
+                _mm512_storeu_si512(at.as_mut_ptr().cast(), node);
+                for at in at.map(|a| a as usize) {
+                    assert!(at + 2 <= curve.len(), "shaper node {at} of {}", curve.len());
+                }
+            }
+            let curve = curve.as_ptr();
+            (
+                _mm512_i32gather_ps::<4>(node, curve.cast()),
+                _mm512_i32gather_ps::<4>(node, curve.add(1).cast()),
+            )
+        }
+    }
 }
 
 /// Lane indices of the two permutes that pull channel `ch` out of sixteen interleaved pixels
@@ -60,265 +100,261 @@ const DEINTERLEAVE: [([i32; LANES], [i32; LANES]); 3] =
 const SPREAD: [i32; LANES] = [0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3];
 
 impl Avx512Lut {
-    /// `None` unless the CPU has AVX-512F. Runs `shaper` first, if given.
-    pub fn new(cube: &Cube, shaper: Option<&Shaper>, trilinear: bool) -> Option<Self> {
-        if !is_x86_feature_detected!("avx512f") {
-            return None;
-        }
-        Some(Self {
-            trilinear,
-            shaper: shaper.map(ShaperTable::new),
-            cube: PaddedCube::new(cube, Layout::Packed),
-        })
-    }
-
     pub fn run(&self, pixels: &mut [Rgb]) {
-        let mut groups = pixels.chunks_exact_mut(LANES);
-        // SAFETY: `new` returned `Some`, so the CPU has AVX-512F.
-        #[allow(unsafe_code)]
-        unsafe {
-            match (self.cube.fits_l2(), self.trilinear) {
-                (true, false) => self.run_blocks::<128, false>(groups.by_ref()),
-                (false, false) => self.run_blocks::<1024, false>(groups.by_ref()),
-                (true, true) => self.run_blocks::<128, true>(groups.by_ref()),
-                (false, true) => self.run_blocks::<1024, true>(groups.by_ref()),
-            }
-        }
-        run_padded::<LANES>(groups.into_remainder(), |group| {
-            let group = std::iter::once(group);
-            // SAFETY: as above.
-            #[allow(unsafe_code)]
-            unsafe {
-                if self.trilinear {
-                    self.run_blocks::<LANES, true>(group);
-                } else {
-                    self.run_blocks::<LANES, false>(group);
-                }
-            }
-        });
+        self.run_groups::<LANES, 128, 1024, LANES>(pixels);
     }
 
-    /// Runs every group of exactly sixteen pixels, `B / 16` groups per block, tetrahedral or
-    /// (`TRILINEAR`) trilinear.
+    /// Pass 2 for group `g` of the block: its sixteen pixels, four at a time, blended from the
+    /// staged corners and weights.
     #[target_feature(enable = "avx512f")]
-    fn run_blocks<'a, const B: usize, const TRILINEAR: bool>(
+    #[inline]
+    fn blend<const B: usize, const TRILINEAR: bool>(
         &self,
-        groups: impl Iterator<Item = &'a mut [Rgb]>,
+        table: &[f32],
+        spread: __m512i,
+        staged: &Staged<B>,
+        g: usize,
+        group: &mut [Rgb; LANES],
     ) {
-        let n = self.cube.size as i32;
-        let last = _mm512_set1_ps((self.cube.size - 1) as f32);
-        let top = _mm512_set1_epi32(n - 2);
-        let min = self.cube.min.map(|m| _mm512_set1_ps(m));
-        let scale = self.cube.scale.map(|s| _mm512_set1_ps(s));
-        let stride = [1, n, n * n].map(|s| _mm512_set1_epi32(s * ENTRY as i32));
-        let axis = [1, self.cube.size, self.cube.size * self.cube.size].map(|s| s * ENTRY);
+        let n = self.cube.size;
+        let axis = [1, n, n * n].map(|s| s * ENTRY);
         let diagonal = axis[0] + axis[1] + axis[2];
-        let load_lanes = |v: &[i32; LANES]| {
-            // SAFETY: `v` holds sixteen i32.
+        let (corner, weight) = (&staged.corner, &staged.weight);
+        let flat = group.as_flattened_mut();
+        for quad in 0..LANES / 4 {
+            let j = g * LANES + quad * 4;
+            let four = |c: &[i32; B]| -> [usize; 4] { std::array::from_fn(|k| c[j + k] as usize) };
+            let c0 = four(&corner[0]);
+            // SAFETY: every cell coordinate was clamped to 0..=N-2 in pass 1, so
+            // c0 <= 3·(N-2)(1+N+N²) and c0 + diagonal <= 3·(N³-1) (every corner of the
+            // cell lies between the two): each 4-lane load starts at an entry and ends
+            // at most one float past the last one, which is the padding.
+            #[allow(unsafe_code)]
+            let entries = |at: [usize; 4]| unsafe {
+                let v = _mm512_castps128_ps512(load_entry(table, at[0]));
+                let v = _mm512_insertf32x4::<1>(v, load_entry(table, at[1]));
+                let v = _mm512_insertf32x4::<2>(v, load_entry(table, at[2]));
+                _mm512_insertf32x4::<3>(v, load_entry(table, at[3]))
+            };
+            let weights = |w: &[f32; B]| {
+                let four = &w[j..j + 4];
+                // SAFETY: `four` holds four f32.
+                #[allow(unsafe_code)]
+                let v = unsafe { _mm_loadu_ps(four.as_ptr()) };
+                _mm512_permutexvar_ps(spread, _mm512_castps128_ps512(v))
+            };
+            let v = if TRILINEAR {
+                let fractions = [
+                    weights(&weight[0]),
+                    weights(&weight[1]),
+                    weights(&weight[2]),
+                ];
+                let corner = |offset: usize| entries(c0.map(|c| c + offset));
+                simd::trilinear(self.isa, corner, axis, fractions)
+            } else {
+                let weights = weight.each_ref().map(weights);
+                let corners = [
+                    entries(c0),
+                    entries(four(&corner[1])),
+                    entries(four(&corner[2])),
+                    entries(c0.map(|c| c + diagonal)),
+                ];
+                simd::tetrahedral_blend(self.isa, weights, corners)
+            };
+            // Lanes [r g b _] × 4 to twelve floats, in pixel order.
+            let packed = _mm512_maskz_compress_ps(0x7777, v);
+            let dst = &mut flat[quad * 12..quad * 12 + 12];
+            // SAFETY: `dst` holds twelve floats and the mask writes the first twelve.
             #[allow(unsafe_code)]
             unsafe {
-                _mm512_loadu_si512(v.as_ptr().cast())
-            }
-        };
-        let split = DEINTERLEAVE.map(|(ab, c)| (load_lanes(&ab), load_lanes(&c)));
-        // The shaper as `ShaperTable::eval` evaluates it: clamp the node coordinate to the
-        // table (NaN to 0: `max` returns its second operand), then v + f·(next − v), unfused.
-        let shape = |x: __m512, ch: usize| {
-            let Some(s) = &self.shaper else {
-                return x;
+                _mm512_mask_storeu_ps(dst.as_mut_ptr(), 0x0fff, packed)
             };
-            let idx = _mm512_mul_ps(
-                _mm512_sub_ps(x, _mm512_set1_ps(s.min[ch])),
-                _mm512_set1_ps(s.scale[ch]),
-            );
-            let idx = _mm512_min_ps(
-                _mm512_max_ps(idx, _mm512_setzero_ps()),
-                _mm512_set1_ps(s.last),
-            );
-            let node = _mm512_min_epi32(
-                _mm512_cvttps_epi32(idx),
-                _mm512_set1_epi32(s.segments as i32 - 1),
-            );
-            let f = _mm512_sub_ps(idx, _mm512_cvtepi32_ps(node));
-            let curve = s.curve(ch);
-            if cfg!(debug_assertions) {
-                let mut at = [0i32; LANES];
-                // SAFETY: `at` holds sixteen i32.
-                #[allow(unsafe_code)]
-                unsafe {
-                    _mm512_storeu_si512(at.as_mut_ptr().cast(), node)
-                };
-                for at in at.map(|a| a as usize) {
-                    assert!(at + 2 <= curve.len(), "shaper node {at} of {}", curve.len());
-                }
-            }
-            // SAFETY: 0 <= node <= segments - 1, so `node` and `node + 1` index the channel's
-            // segments + 1 nodes in `curve`.
-            #[allow(unsafe_code)]
-            let (value, next) = unsafe {
-                let curve = curve.as_ptr();
-                (
-                    _mm512_i32gather_ps::<4>(node, curve.cast()),
-                    _mm512_i32gather_ps::<4>(node, curve.add(1).cast()),
-                )
-            };
-            _mm512_add_ps(value, _mm512_mul_ps(f, _mm512_sub_ps(next, value)))
-        };
+        }
+    }
+}
+
+// The trait method's signature, which each kernel's implementation repeats.
+impl Blocks<LANES> for Avx512Lut {
+    /// `B` pixels (`B / 16` groups) to a block.
+    #[target_feature(enable = "avx512f")]
+    #[allow(unsafe_code)]
+    unsafe fn run_blocks<'a, const B: usize, const TRILINEAR: bool>(
+        &self,
+        groups: impl Iterator<Item = &'a mut [Rgb; LANES]>,
+    ) {
+        let (isa, shaper) = (self.isa, self.shaper.as_ref());
+        let pass1 = Pass1::new(&self.cube);
+        let table = self.cube.table();
         let spread = load_lanes(&SPREAD);
-        let mut corner = [[0i32; B]; 3];
-        let mut weight = [[0.0f32; B]; 4];
-        let mut block: Vec<&mut [Rgb]> = Vec::with_capacity(B / LANES);
+        let mut staged = Staged::<B> {
+            corner: [[0i32; B]; 3],
+            weight: [[0.0f32; B]; 4],
+        };
+        let mut block: Vec<&mut [Rgb; LANES]> = Vec::with_capacity(B / LANES);
         let mut groups = groups.peekable();
         while groups.peek().is_some() {
             block.clear();
             block.extend(groups.by_ref().take(B / LANES));
+            // Pass 1 is written out here: as a function of its own it is too large for the
+            // compiler to inline, and the call would take its constants out of registers.
             for (g, group) in block.iter().enumerate() {
-                let flat = group.as_flattened();
-                debug_assert_eq!(flat.len(), 3 * LANES);
-                // SAFETY: `flat` holds exactly 48 floats (a group of sixteen pixels).
-                #[allow(unsafe_code)]
-                let (a, b, c) = unsafe {
-                    let p = flat.as_ptr();
-                    (
-                        _mm512_loadu_ps(p),
-                        _mm512_loadu_ps(p.add(16)),
-                        _mm512_loadu_ps(p.add(32)),
-                    )
-                };
-                let channel = |ch: usize| {
-                    let (ab, with_c) = split[ch];
-                    _mm512_permutex2var_ps(_mm512_permutex2var_ps(a, ab, b), with_c, c)
-                };
-                // Cell and fraction. `max(v, 0)` returns 0 for NaN (the second operand), so NaN
-                // goes to the domain minimum, as in the portable kernel.
-                let cell = |x: __m512, ch: usize| {
-                    let v = _mm512_mul_ps(_mm512_sub_ps(x, min[ch]), scale[ch]);
-                    let v = _mm512_min_ps(_mm512_max_ps(v, _mm512_setzero_ps()), last);
-                    let whole = _mm512_min_epi32(_mm512_cvttps_epi32(v), top);
-                    (whole, _mm512_sub_ps(v, _mm512_cvtepi32_ps(whole)))
-                };
-                let (ir, fr) = cell(shape(channel(0), 0), 0);
-                let (ig, fg) = cell(shape(channel(1), 1), 1);
-                let (ib, fb) = cell(shape(channel(2), 2), 2);
-                let base = _mm512_add_epi32(
-                    _mm512_mullo_epi32(ir, stride[0]),
-                    _mm512_add_epi32(
-                        _mm512_mullo_epi32(ig, stride[1]),
-                        _mm512_mullo_epi32(ib, stride[2]),
-                    ),
-                );
+                let [red, green, blue] = pass1.split_channels(group);
+                let (ir, fr) = pass1.cell(simd::shape(isa, shaper, red, 0), 0);
+                let (ig, fg) = pass1.cell(simd::shape(isa, shaper, green, 1), 1);
+                let (ib, fb) = pass1.cell(simd::shape(isa, shaper, blue, 2), 2);
+                let base = pass1.base(ir, ig, ib);
                 let at = g * LANES;
-                let store_i = |dst: &mut [i32; B], v: __m512i| {
-                    let lanes = &mut dst[at..at + LANES];
-                    // SAFETY: `lanes` holds sixteen i32.
-                    #[allow(unsafe_code)]
-                    unsafe {
-                        _mm512_storeu_si512(lanes.as_mut_ptr().cast(), v)
-                    };
-                };
-                let store_f = |dst: &mut [f32; B], v: __m512| {
-                    let lanes = &mut dst[at..at + LANES];
-                    // SAFETY: `lanes` holds sixteen f32.
-                    #[allow(unsafe_code)]
-                    unsafe {
-                        _mm512_storeu_ps(lanes.as_mut_ptr(), v)
-                    };
-                };
-                store_i(&mut corner[0], base);
+                store_i32(&mut staged.corner[0], at, base);
                 if TRILINEAR {
-                    store_f(&mut weight[0], fr);
-                    store_f(&mut weight[1], fg);
-                    store_f(&mut weight[2], fb);
+                    for (w, f) in staged.weight.iter_mut().zip([fr, fg, fb]) {
+                        store_f32(w, at, f);
+                    }
                     continue;
                 }
-                let rg = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(fr, fg);
-                let gb = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(fg, fb);
-                let rb = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(fr, fb);
-                // First step: red if it is the largest, else green if it beats blue, else blue.
-                let first = _mm512_mask_blend_epi32(
-                    rg & rb,
-                    _mm512_mask_blend_epi32(!rg & gb, stride[2], stride[1]),
-                    stride[0],
-                );
-                // Second step: red if it is the median, else green if it is, else blue.
-                let second = _mm512_mask_blend_epi32(
-                    rg ^ rb,
-                    _mm512_mask_blend_epi32(!(rg ^ gb), stride[2], stride[1]),
-                    stride[0],
-                );
-                let hi = _mm512_max_ps(_mm512_max_ps(fr, fg), fb);
-                let lo = _mm512_min_ps(_mm512_min_ps(fr, fg), fb);
-                let mid = _mm512_max_ps(
-                    _mm512_min_ps(fr, fg),
-                    _mm512_min_ps(_mm512_max_ps(fr, fg), fb),
-                );
-                let c1 = _mm512_add_epi32(base, first);
-                let c2 = _mm512_add_epi32(c1, second);
-                store_i(&mut corner[1], c1);
-                store_i(&mut corner[2], c2);
-                store_f(&mut weight[0], _mm512_sub_ps(_mm512_set1_ps(1.0), hi));
-                store_f(&mut weight[1], _mm512_sub_ps(hi, mid));
-                store_f(&mut weight[2], _mm512_sub_ps(mid, lo));
-                store_f(&mut weight[3], lo);
-            }
-            let t = self.cube.table();
-            for (g, group) in block.iter_mut().enumerate() {
-                let flat = group.as_flattened_mut();
-                for quad in 0..LANES / 4 {
-                    let j = g * LANES + quad * 4;
-                    let c0: [usize; 4] = std::array::from_fn(|k| corner[0][j + k] as usize);
-                    // SAFETY: every cell coordinate was clamped to 0..=N-2 above, so
-                    // c0 <= 3·(N-2)(1+N+N²) and c0 + diagonal <= 3·(N³-1) (every corner of the
-                    // cell lies between the two): each 4-lane load starts at an entry and ends
-                    // at most one float past the last one, which is the padding.
-                    #[allow(unsafe_code)]
-                    let entries = |at: [usize; 4]| unsafe {
-                        let v = _mm512_castps128_ps512(load_entry(t, at[0]));
-                        let v = _mm512_insertf32x4::<1>(v, load_entry(t, at[1]));
-                        let v = _mm512_insertf32x4::<2>(v, load_entry(t, at[2]));
-                        _mm512_insertf32x4::<3>(v, load_entry(t, at[3]))
-                    };
-                    let weights = |w: &[f32; B]| {
-                        let four = &w[j..j + 4];
-                        // SAFETY: `four` holds four f32.
-                        #[allow(unsafe_code)]
-                        let v = unsafe { _mm_loadu_ps(four.as_ptr()) };
-                        _mm512_permutexvar_ps(spread, _mm512_castps128_ps512(v))
-                    };
-                    let v = if TRILINEAR {
-                        let at = |offset: usize| entries(c0.map(|c| c + offset));
-                        let lerp = |a: __m512, b: __m512, f: __m512| {
-                            _mm512_add_ps(a, _mm512_mul_ps(f, _mm512_sub_ps(b, a)))
-                        };
-                        let (fr, fg, fb) = (
-                            weights(&weight[0]),
-                            weights(&weight[1]),
-                            weights(&weight[2]),
-                        );
-                        let [sr, sg, sb] = axis;
-                        let x00 = lerp(at(0), at(sr), fr);
-                        let x10 = lerp(at(sg), at(sr + sg), fr);
-                        let x01 = lerp(at(sb), at(sr + sb), fr);
-                        let x11 = lerp(at(sg + sb), at(sr + sg + sb), fr);
-                        lerp(lerp(x00, x10, fg), lerp(x01, x11, fg), fb)
-                    } else {
-                        let c1: [usize; 4] = std::array::from_fn(|k| corner[1][j + k] as usize);
-                        let c2: [usize; 4] = std::array::from_fn(|k| corner[2][j + k] as usize);
-                        let v = _mm512_mul_ps(weights(&weight[0]), entries(c0));
-                        let v = _mm512_fmadd_ps(weights(&weight[1]), entries(c1), v);
-                        let v = _mm512_fmadd_ps(weights(&weight[2]), entries(c2), v);
-                        _mm512_fmadd_ps(weights(&weight[3]), entries(c0.map(|c| c + diagonal)), v)
-                    };
-                    // Lanes [r g b _] × 4 to twelve floats, in pixel order.
-                    let packed = _mm512_maskz_compress_ps(0x7777, v);
-                    let dst = &mut flat[quad * 12..quad * 12 + 12];
-                    // SAFETY: `dst` holds twelve floats and the mask writes the first twelve.
-                    #[allow(unsafe_code)]
-                    unsafe {
-                        _mm512_mask_storeu_ps(dst.as_mut_ptr(), 0x0fff, packed)
-                    };
+                let [c1, c2] = pass1.corners(base, [fr, fg, fb]);
+                store_i32(&mut staged.corner[1], at, c1);
+                store_i32(&mut staged.corner[2], at, c2);
+                let weights = simd::tetrahedral_weights(isa, [fr, fg, fb]);
+                for (w, v) in staged.weight.iter_mut().zip(weights) {
+                    store_f32(w, at, v);
                 }
+            }
+            for (g, group) in block.iter_mut().enumerate() {
+                self.blend::<B, TRILINEAR>(table, spread, &staged, g, group);
             }
         }
     }
+}
+
+/// Pass 1's output for a block of `B` pixels.
+struct Staged<const B: usize> {
+    /// The tetrahedron's first three corners (the fourth is the first plus the diagonal), or
+    /// trilinear's cell, as float offsets into the table.
+    corner: [[i32; B]; 3],
+    /// The tetrahedron's four weights (trilinear: the three fractions).
+    weight: [[f32; B]; 4],
+}
+
+/// What pass 1 needs of the cube, in vectors.
+struct Pass1 {
+    min: [__m512; 3],
+    scale: [__m512; 3],
+    last: __m512,
+    top: __m512i,
+    /// Floats from a corner to the next along red, green and blue.
+    stride: [__m512i; 3],
+    /// The permutes that split the channels (see `deinterleave`).
+    split: [(__m512i, __m512i); 3],
+}
+
+impl Pass1 {
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn new(cube: &PaddedCube) -> Self {
+        let n = cube.size as i32;
+        Self {
+            min: cube.min.map(|m| _mm512_set1_ps(m)),
+            scale: cube.scale.map(|s| _mm512_set1_ps(s)),
+            last: _mm512_set1_ps((cube.size - 1) as f32),
+            top: _mm512_set1_epi32(n - 2),
+            stride: [1, n, n * n].map(|s| _mm512_set1_epi32(s * ENTRY as i32)),
+            split: DEINTERLEAVE.map(|(ab, c)| (load_lanes(&ab), load_lanes(&c))),
+        }
+    }
+
+    /// A group's red, green and blue.
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn split_channels(&self, group: &[Rgb; LANES]) -> [__m512; 3] {
+        let p = group.as_flattened().as_ptr();
+        // SAFETY: `p` points to the group's 48 floats, and each load reads sixteen of them.
+        #[allow(unsafe_code)]
+        let (a, b, c) = unsafe {
+            (
+                _mm512_loadu_ps(p),
+                _mm512_loadu_ps(p.add(16)),
+                _mm512_loadu_ps(p.add(32)),
+            )
+        };
+        self.split
+            .map(|(ab, with_c)| _mm512_permutex2var_ps(_mm512_permutex2var_ps(a, ab, b), with_c, c))
+    }
+
+    /// Channel `ch`'s cell and fraction. `max(v, 0)` returns 0 for NaN (the second operand), so
+    /// NaN goes to the domain minimum, as in the portable kernel.
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn cell(&self, x: __m512, ch: usize) -> (__m512i, __m512) {
+        let v = _mm512_mul_ps(_mm512_sub_ps(x, self.min[ch]), self.scale[ch]);
+        let v = _mm512_min_ps(_mm512_max_ps(v, _mm512_setzero_ps()), self.last);
+        let whole = _mm512_min_epi32(_mm512_cvttps_epi32(v), self.top);
+        (whole, _mm512_sub_ps(v, _mm512_cvtepi32_ps(whole)))
+    }
+
+    /// The cell's offset in the table.
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn base(&self, ir: __m512i, ig: __m512i, ib: __m512i) -> __m512i {
+        let [sr, sg, sb] = self.stride;
+        _mm512_add_epi32(
+            _mm512_mullo_epi32(ir, sr),
+            _mm512_add_epi32(_mm512_mullo_epi32(ig, sg), _mm512_mullo_epi32(ib, sb)),
+        )
+    }
+
+    /// The tetrahedron's second and third corners: `base` plus the first step, and plus the
+    /// second.
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn corners(&self, base: __m512i, [fr, fg, fb]: [__m512; 3]) -> [__m512i; 2] {
+        // The AVX2 kernel's selection (`duplicates` pairs the two), written again because here
+        // it is in mask registers: `Isa` leaves comparisons and masks to each kernel.
+        let [sr, sg, sb] = self.stride;
+        let rg = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(fr, fg);
+        let gb = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(fg, fb);
+        let rb = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(fr, fb);
+        // First step: red if it is the largest, else green if it beats blue, else blue.
+        let first = _mm512_mask_blend_epi32(rg & rb, _mm512_mask_blend_epi32(!rg & gb, sb, sg), sr);
+        // Second step: red if it is the median, else green if it is, else blue.
+        let second =
+            _mm512_mask_blend_epi32(rg ^ rb, _mm512_mask_blend_epi32(!(rg ^ gb), sb, sg), sr);
+        let c1 = _mm512_add_epi32(base, first);
+        [c1, _mm512_add_epi32(c1, second)]
+    }
+}
+
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn load_lanes(v: &[i32; LANES]) -> __m512i {
+    // SAFETY: `v` holds sixteen i32.
+    #[allow(unsafe_code)]
+    unsafe {
+        _mm512_loadu_si512(v.as_ptr().cast())
+    }
+}
+
+// `store_i32` and `store_f32` differ only in the lane type and its intrinsic: two short
+// functions read more plainly than a trait over the two types.
+/// Stores sixteen i32 to `dst[at..]`.
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn store_i32<const B: usize>(dst: &mut [i32; B], at: usize, v: __m512i) {
+    let lanes = &mut dst[at..at + LANES];
+    // SAFETY: `lanes` holds sixteen i32.
+    #[allow(unsafe_code)]
+    unsafe {
+        _mm512_storeu_si512(lanes.as_mut_ptr().cast(), v)
+    };
+}
+
+/// Stores sixteen f32 to `dst[at..]`.
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn store_f32<const B: usize>(dst: &mut [f32; B], at: usize, v: __m512) {
+    let lanes = &mut dst[at..at + LANES];
+    // SAFETY: `lanes` holds sixteen f32.
+    #[allow(unsafe_code)]
+    unsafe {
+        _mm512_storeu_ps(lanes.as_mut_ptr(), v)
+    };
 }
