@@ -3,6 +3,9 @@
 //! Out-of-domain inputs clamp to the domain and NaN maps to the domain minimum (as OpenColorIO
 //! does), so every finite LUT gives a finite output for every input, including ±Inf.
 
+// Each unsafe operation in an unsafe function states its own reason.
+#![deny(unsafe_op_in_unsafe_fn)]
+
 #[cfg(target_arch = "x86_64")]
 mod avx2;
 #[cfg(target_arch = "x86_64")]
