@@ -53,7 +53,10 @@ pub struct Avx2(());
 /// The AVX2 kernel.
 pub type Avx2Lut = SimdLut<Avx2>;
 
-impl Isa for Avx2 {
+// SAFETY: `detect` makes a token only where the CPU has AVX2 and FMA, all that the ops and the
+// kernel use.
+#[allow(unsafe_code)]
+unsafe impl Isa for Avx2 {
     const LAYOUT: Layout = Layout::Lines;
     type F = __m256;
     type I = __m256i;

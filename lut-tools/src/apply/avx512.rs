@@ -34,9 +34,12 @@ pub struct Avx512(());
 /// The AVX-512 kernel.
 pub type Avx512Lut = SimdLut<Avx512>;
 
-// Shaped like `impl Isa for Avx2` (and `duplicates` pairs them): the intrinsics named here are
-// what the two ISAs differ by, and all the rest is shared through the trait.
-impl Isa for Avx512 {
+// Shaped like `unsafe impl Isa for Avx2` (and `duplicates` pairs them): the intrinsics named
+// here are what the two ISAs differ by, and all the rest is shared through the trait.
+// SAFETY: `detect` makes a token only where the CPU has AVX-512F, all that the ops and the
+// kernel use.
+#[allow(unsafe_code)]
+unsafe impl Isa for Avx512 {
     const LAYOUT: Layout = Layout::Packed;
     type F = __m512;
     type I = __m512i;

@@ -130,7 +130,12 @@ pub unsafe fn load_entry(table: &[f32], at: usize) -> __m128 {
 /// to call. Each is one intrinsic and `#[inline(always)]`, so that it lands in the kernel's
 /// `#[target_feature]` function and compiles to one instruction there, as the intrinsic written
 /// in place would.
-pub trait Isa: Copy {
+///
+/// # Safety
+/// `detect` returns a token only where the CPU has every feature that the ops and the kernel's
+/// [`Blocks::run_blocks`] use: [`SimdLut`] runs the kernel wherever it holds a token.
+#[allow(unsafe_code)]
+pub unsafe trait Isa: Copy {
     /// The table layout the kernel reads.
     const LAYOUT: Layout;
     /// f32 lanes.
