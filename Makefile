@@ -29,7 +29,10 @@ test: docs-test lint rust-test reference web-ui-test
 docs-test:
 	python3 tests/docs/check_links.py
 
+# No import cycle between modules and no function over 120 lines (tests/structure/check.py), then
+# formatting and lints.
 lint:
+	python3 tests/structure/check.py
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
 
