@@ -21,9 +21,10 @@ use roxmltree::Document;
 use super::ReadLimits;
 use crate::error::{ParseError, Result};
 use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
-use crate::xml::line_of;
+use crate::xml::{check_depth, line_of};
 
 pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
+    check_depth(text)?;
     let doc = Document::parse(text)
         .map_err(|e| ParseError::at(e.pos().row as usize, format!("not well-formed XML: {e}")))?;
     let look = doc.root_element();
@@ -154,6 +155,17 @@ mod tests {
     /// The reader with no limit beyond the format's own.
     fn read(text: &str) -> Result<Lut, ParseError> {
         super::read(text, &ReadLimits::default())
+    }
+
+    #[test]
+    fn deep_nesting_is_refused_before_parsing() {
+        let deep = format!(
+            "<look>{}{}</look>",
+            "<a>".repeat(200_000),
+            "</a>".repeat(200_000)
+        );
+        let err = read(&deep).expect_err("too deep");
+        assert!(err.message.contains("nested deeper"), "{err:?}");
     }
 
     #[test]
