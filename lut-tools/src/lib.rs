@@ -10,6 +10,21 @@
 //! - [`check`], [`report`], [`bench`]: accuracy and speed.
 //! - [`atomic`]: every file the crate writes is replaced whole, never left half-written.
 
+/// Returns `$fast` (a call into a `#[target_feature]` build of the same code) from the calling
+/// function where the CPU has what `$detected` checks for, and evaluates to `$portable`
+/// otherwise. Both builds run the same IEEE operations, so results do not depend on the CPU.
+macro_rules! fast_path {
+    ($detected:expr => $fast:expr; $portable:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        if $detected {
+            // SAFETY: the fast build enables only the target features `$detected` found.
+            #[allow(unsafe_code)]
+            return unsafe { $fast };
+        }
+        $portable
+    }};
+}
+
 pub mod apply;
 pub mod atomic;
 pub mod bake;

@@ -111,16 +111,8 @@ impl BlockKernel {
     }
 
     pub fn run(&self, pixels: &mut [Rgb]) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: `run_avx2` only needs AVX2, which the CPU has (checked just above).
-            #[allow(unsafe_code)]
-            unsafe {
-                self.run_avx2(pixels)
-            };
-            return;
-        }
-        self.run_generic(pixels);
+        // AVX2 without FMA: the portable kernel keeps its unfused results.
+        fast_path!(std::arch::is_x86_feature_detected!("avx2") => self.run_avx2(pixels); self.run_generic(pixels))
     }
 
     #[cfg(target_arch = "x86_64")]

@@ -140,16 +140,7 @@ pub trait Map: Copy {
 /// `*v = f.map(*v)` for every value, compiled with AVX2 where the CPU has it. Both builds run
 /// the same IEEE operations, so results do not depend on the CPU.
 pub fn map_in_place(values: &mut [f64], f: impl Map) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2_fma() {
-        // SAFETY: `map_avx2` only needs AVX2 and FMA, which the CPU has (checked just above).
-        #[allow(unsafe_code)]
-        unsafe {
-            map_avx2(values, f)
-        };
-        return;
-    }
-    map_generic(values, f);
+    fast_path!(has_avx2_fma() => map_avx2(values, f); map_generic(values, f))
 }
 
 /// Whether the CPU runs the AVX2+FMA builds of the f64 paths. Elsewhere `mul_add` is libm's
@@ -173,16 +164,7 @@ pub trait PowerMap: Copy {
 /// that stay in L1. Each stage's loop body is short, so the CPU overlaps many values' dependency
 /// chains; one loop of whole powers kept only one or two in flight.
 pub fn map_powers_in_place(values: &mut [f64], f: impl PowerMap) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2_fma() {
-        // SAFETY: `powers_avx2` only needs AVX2 and FMA, which the CPU has (checked just above).
-        #[allow(unsafe_code)]
-        unsafe {
-            powers_avx2(values, f)
-        };
-        return;
-    }
-    powers_generic(values, f);
+    fast_path!(has_avx2_fma() => powers_avx2(values, f); powers_generic(values, f))
 }
 
 #[inline(always)]

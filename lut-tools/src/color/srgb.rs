@@ -50,13 +50,7 @@ pub fn encode_finish(x: f64, power: f64) -> f64 {
 
 /// f32 encode for the apply path (`--encode-input srgb`).
 pub fn encode_f32(x: f32) -> f32 {
-    #[cfg(target_arch = "x86_64")]
-    if super::fastmath::has_avx2_fma() {
-        // SAFETY: `encode_f32_fma` only needs AVX2 and FMA, which the CPU has.
-        #[allow(unsafe_code)]
-        return unsafe { encode_f32_fma(x) };
-    }
-    encode_f32_generic(x)
+    fast_path!(super::fastmath::has_avx2_fma() => encode_f32_fma(x); encode_f32_generic(x))
 }
 
 /// The power's `mul_add`s as instructions rather than libm calls (the same bits).

@@ -235,16 +235,7 @@ impl CompiledOp {
     /// Applies the op to every value; the match on the op is outside the loop, which is what
     /// makes baking a large lattice fast.
     pub fn apply_slice(&self, values: &mut [[f64; 3]]) {
-        #[cfg(target_arch = "x86_64")]
-        if crate::color::fastmath::has_avx2_fma() {
-            // SAFETY: `apply_slice_fma` only needs AVX2 and FMA, which the CPU has.
-            #[allow(unsafe_code)]
-            unsafe {
-                self.apply_slice_fma(values)
-            };
-            return;
-        }
-        self.apply_slice_generic(values);
+        fast_path!(crate::color::fastmath::has_avx2_fma() => self.apply_slice_fma(values); self.apply_slice_generic(values))
     }
 
     /// The linear ops' loops four lanes wide. The powers and curves dispatch on their own
