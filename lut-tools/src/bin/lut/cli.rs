@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use lut_tools::apply::ApplyOptions;
 use lut_tools::bake::DEFAULT_SIZE;
 use lut_tools::recipe::DEFAULT_INPUT_MAX;
 use lut_tools::Interpolation;
@@ -113,11 +114,9 @@ pub struct BakeArgs {
     pub threedl_bits: Option<u8>,
 }
 
+/// How `apply` and `bench` run a LUT over an image.
 #[derive(Debug, Args)]
-pub struct ApplyArgs {
-    pub lut: PathBuf,
-    pub input: PathBuf,
-    pub output: PathBuf,
+pub struct ApplyFlags {
     #[arg(long, value_enum, default_value_t = Interpolation::Tetrahedral)]
     pub interp: Interpolation,
     /// The image is linear: sRGB-encode it before the lookup.
@@ -126,6 +125,25 @@ pub struct ApplyArgs {
     /// Worker threads; 0 means all cores.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+}
+
+impl ApplyFlags {
+    pub fn options(&self) -> ApplyOptions {
+        ApplyOptions {
+            interpolation: self.interp,
+            encode_input_srgb: self.encode_input.is_some(),
+            threads: self.threads,
+        }
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct ApplyArgs {
+    pub lut: PathBuf,
+    pub input: PathBuf,
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub apply: ApplyFlags,
 }
 
 #[derive(Debug, Args)]
@@ -197,20 +215,16 @@ pub struct ReportArgs {
     pub out: PathBuf,
 }
 
+/// With `--encode-input srgb` the image is linear (values up to the domain's top, decoded) and
+/// is sRGB-encoded first, as `lut apply --encode-input srgb` does.
 #[derive(Debug, Args)]
 pub struct BenchArgs {
     #[arg(long)]
     pub recipe: Option<PathBuf>,
     #[arg(long, default_value_t = DEFAULT_SIZE, value_parser = parse_size)]
     pub size: usize,
-    #[arg(long, value_enum, default_value_t = Interpolation::Tetrahedral)]
-    pub interp: Interpolation,
-    /// Apply to a linear image (values up to the domain's top, decoded), sRGB-encoding it
-    /// first as `lut apply --encode-input srgb` does.
-    #[arg(long, value_enum)]
-    pub encode_input: Option<InputEncoding>,
-    #[arg(long, default_value_t = 0)]
-    pub threads: usize,
+    #[command(flatten)]
+    pub apply: ApplyFlags,
     #[arg(long)]
     pub json: bool,
     /// Runs per measurement; the median is reported.

@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
-use lut_tools::apply::{apply_pixels, resample, ApplyOptions};
+use lut_tools::apply::{apply_pixels, resample};
 use lut_tools::bake::bake;
 use lut_tools::check::{check, sample_domain, CheckReport, Reference};
 use lut_tools::formats::{self, Format, WriteOptions};
@@ -161,14 +161,13 @@ fn apply_lut(args: ApplyArgs) -> Result<Exit> {
     let lut = formats::read_file(&args.lut)?;
     let mut image = image_io::read_image(&args.input)?;
     let bar = progress_bar(image.height as u64, "apply");
-    let options = ApplyOptions {
-        interpolation: args.interp,
-        encode_input_srgb: args.encode_input.is_some(),
-        threads: args.threads,
-    };
-    apply_pixels(&lut, &mut image.pixels, image.width, options, &|rows| {
-        bar.inc(rows as u64)
-    })?;
+    apply_pixels(
+        &lut,
+        &mut image.pixels,
+        image.width,
+        args.apply.options(),
+        &|rows| bar.inc(rows as u64),
+    )?;
     bar.finish_and_clear();
     image_io::write_image(&args.output, &image)?;
     Ok(Exit::Ok)
@@ -312,12 +311,7 @@ fn time_bench(args: BenchArgs) -> Result<Exit> {
         Some(path) => load_recipe(path)?,
         None => Recipe::from_preset("uncharted2-blog"),
     };
-    let options = ApplyOptions {
-        interpolation: args.interp,
-        encode_input_srgb: args.encode_input.is_some(),
-        threads: args.threads,
-    };
-    let result = bench::run(&recipe, args.size, options, args.runs)?;
+    let result = bench::run(&recipe, args.size, args.apply.options(), args.runs)?;
     if args.json {
         outln!("{}", serde_json::to_string(&result).unwrap_or_default());
     } else {
