@@ -116,7 +116,7 @@ pub fn read_exr(bytes: &[u8], limits: &ReadLimits) -> Result<Lut, ParseError> {
         .headers
         .first()
         .ok_or_else(|| ParseError::whole("the EXR has no layers"))?;
-    // Every part is checked, since the reader takes the first part with RGB channels.
+    // One part only: the reader would take the first part with RGB channels, unchecked.
     if meta.headers.len() != 1 {
         return Err(ParseError::whole(format!(
             "a LUT strip is a single-part EXR; this one has {} parts",

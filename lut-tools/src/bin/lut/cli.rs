@@ -67,7 +67,7 @@ pub struct Cli {
 pub enum Command {
     /// Bake a preset, a recipe or an ASC CDL into a LUT; OUT's extension picks the format.
     Bake(BakeArgs),
-    /// Apply a LUT to an EXR or PNG image.
+    /// Apply a LUT to an image: EXR, PNG, TIFF or JPEG.
     Apply(ApplyArgs),
     /// Convert a LUT between formats (by extension), optionally resampled to another size.
     Convert(ConvertArgs),
