@@ -2,7 +2,9 @@
 //! new LUT with the camera unmoved gets a frame of its own at once: only the LUT pass re-runs,
 //! over the last complete HDR frame, also between the scene passes of a frame in progress, so a
 //! LUT waits at most one pass. Requests hand it work through an inbox and wait on a oneshot
-//! reply; nothing the HTTP side does can block a frame for longer than a mutex swap.
+//! reply; nothing the HTTP side does can block a frame for longer than a mutex swap. With a
+//! capture (`--image`), each frame's HDR image comes from the capture's files instead of the
+//! scene passes.
 
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
@@ -12,8 +14,9 @@ use lut_tools::Lut;
 use renderer::scene::Camera;
 use renderer::{FeatureSet, Gpu, Grading, LutMode, RenderOptions, Renderer, Scene};
 
-use crate::capture::{self, Capture};
 use tokio::sync::{oneshot, watch};
+
+use crate::capture::{self, Capture};
 
 mod error;
 mod lut_meta;
