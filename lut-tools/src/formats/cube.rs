@@ -11,7 +11,7 @@ use super::text::{
 };
 use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
-use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
+use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_SHAPER_SIZE};
 
 /// Shortest possible data line: `0 0 0\n`.
 const MIN_LINE: usize = 6;
@@ -56,13 +56,7 @@ fn read_header<'a>(
             "TITLE" => header.title = Some(rest.trim_matches('"').to_string()),
             "LUT_3D_SIZE" => {
                 let n = parse_usize(rest, line, "LUT_3D_SIZE")?;
-                if !(2..=MAX_CUBE_SIZE).contains(&n) {
-                    return Err(ParseError::invalid_at(
-                        line,
-                        format!("LUT_3D_SIZE {n} is outside 2..={MAX_CUBE_SIZE}"),
-                    ));
-                }
-                limits.check_cube_size(n, Some(line))?;
+                limits.check_lattice("LUT_3D_SIZE", n, line)?;
                 header.size_3d = Some(n);
             }
             "LUT_1D_SIZE" => {

@@ -35,7 +35,7 @@ use super::text::{
 };
 use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
-use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_CUBE_SIZE, MAX_SHAPER_SIZE};
+use crate::lut::{Cube, Lut, Rgb, Shaper, MAX_SHAPER_SIZE};
 
 pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
     let mut lines = content_lines(text);
@@ -210,13 +210,7 @@ fn read_cube<'a>(
             ));
         }
     };
-    if !(2..=MAX_CUBE_SIZE).contains(&n) {
-        return Err(ParseError::invalid_at(
-            length_line,
-            format!("3D size {n} is outside 2..={MAX_CUBE_SIZE}"),
-        ));
-    }
-    limits.check_cube_size(n, Some(length_line))?;
+    limits.check_lattice("3D size", n, length_line)?;
     if with_pre && !(2..=MAX_SHAPER_SIZE).contains(&pre_len) {
         return Err(ParseError::invalid_at(
             length_line,

@@ -20,7 +20,7 @@ use roxmltree::Document;
 
 use super::ReadLimits;
 use crate::error::{ParseError, Result};
-use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
+use crate::lut::{Cube, Lut};
 use crate::xml::{check_depth, line_of};
 
 pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
@@ -67,13 +67,7 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
                 format!("<size> `{size_text}` is not a quoted integer"),
             )
         })?;
-    if !(2..=MAX_CUBE_SIZE).contains(&n) {
-        return Err(ParseError::invalid_at(
-            size_line,
-            format!("size {n} is outside 2..={MAX_CUBE_SIZE}"),
-        ));
-    }
-    limits.check_cube_size(n, Some(size_line))?;
+    limits.check_lattice("size", n, size_line)?;
     let data = child("data")?;
     let data_line = line_of(&doc, data);
     let hex: Vec<u8> = data

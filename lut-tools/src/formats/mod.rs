@@ -72,6 +72,23 @@ impl Default for ReadLimits {
 }
 
 impl ReadLimits {
+    /// Refuses a lattice size outside `2..=MAX_CUBE_SIZE` (named `what`, as the file names it)
+    /// or over the limit, at `line` of a text format.
+    pub(crate) fn check_lattice(
+        &self,
+        what: &str,
+        size: usize,
+        line: usize,
+    ) -> Result<(), ParseError> {
+        if !(2..=crate::lut::MAX_CUBE_SIZE).contains(&size) {
+            return Err(ParseError::invalid_at(
+                line,
+                format!("{what} {size} is outside 2..={}", crate::lut::MAX_CUBE_SIZE),
+            ));
+        }
+        self.check_cube_size(size, Some(line))
+    }
+
     /// Refuses a declared lattice size over the limit, at `line` for a text format. The message
     /// names the field, not a CLI flag or a server setting: it reaches HTTP bodies.
     pub(crate) fn check_cube_size(

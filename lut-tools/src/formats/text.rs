@@ -64,13 +64,7 @@ pub fn parse_cube_size(
             ))
         }
     };
-    if !(2..=crate::lut::MAX_CUBE_SIZE).contains(&n) {
-        return Err(ParseError::invalid_at(
-            line,
-            format!("size {n} is outside 2..={}", crate::lut::MAX_CUBE_SIZE),
-        ));
-    }
-    limits.check_cube_size(n, Some(line))?;
+    limits.check_lattice("size", n, line)?;
     Ok(n)
 }
 

@@ -10,7 +10,7 @@
 use super::text::{content_lines, parse_f32};
 use super::ReadLimits;
 use crate::error::{Error, ParseError, Result};
-use crate::lut::{Cube, Lut, MAX_CUBE_SIZE};
+use crate::lut::{Cube, Lut};
 
 /// How `.3dl` output values are written.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -61,13 +61,7 @@ pub fn read(text: &str, limits: &ReadLimits) -> Result<Lut, ParseError> {
             format!("{} entry lines is not a cube number N³", entries.len()),
         )
     })?;
-    if !(2..=MAX_CUBE_SIZE).contains(&n) {
-        return Err(ParseError::invalid_at(
-            first_line,
-            format!("size {n} is outside 2..={MAX_CUBE_SIZE}"),
-        ));
-    }
-    limits.check_cube_size(n, Some(first_line))?;
+    limits.check_lattice("size", n, first_line)?;
     if has_mesh {
         let mesh = first.split_ascii_whitespace().count();
         if mesh != n {
