@@ -367,7 +367,8 @@ pub fn write(lut: &Lut) -> Result<String> {
 mod tests {
     use super::*;
 
-    /// The reader with no limit beyond the format's own.
+    /// The reader with no limit beyond the format's own. Every format's tests have this shim
+    /// after the same test-module prologue; that repetition is what `duplicates` pairs here.
     fn read(text: &str) -> Result<Lut, ParseError> {
         super::read(text, &ReadLimits::default())
     }

@@ -205,6 +205,8 @@ fn read_tables<'a>(
     header: &Header,
     scale: Option<f64>,
 ) -> Result<Vec<Vec<f32>>, ParseError> {
+    // The loop has the shape of `text::read_triples`, but reads integer codes into one column
+    // per table where that reads float triples: the two share no code beyond the shape.
     let (tables, length) = (header.tables, header.length);
     let mut columns: Vec<Vec<f32>> = Vec::with_capacity(tables);
     let mut last = header.line;

@@ -67,6 +67,8 @@ struct Header<'a> {
     lut_line: usize,
 }
 
+/// The keyword loop has the shape of `spi1d::read_header`'s; the keywords, their checks and
+/// their messages are each format's own.
 fn read_header<'a>(
     lines: &mut impl Iterator<Item = (usize, &'a str)>,
 ) -> Result<Header<'a>, ParseError> {

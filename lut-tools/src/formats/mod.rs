@@ -215,6 +215,8 @@ impl Format {
         if name.ends_with(".hald.png") {
             return Ok(Format::Hald);
         }
+        // By extension only: `from_name` also takes names that are not extensions (`lut`,
+        // `cub`, `mga`), so the two alias tables differ.
         let ext = path
             .extension()
             .and_then(|e| e.to_str())

@@ -246,6 +246,8 @@ impl CompiledOp {
         self.apply_slice_generic(values);
     }
 
+    /// One plain loop per op over the slice, so that each vectorises on its own; the loops'
+    /// shapes repeat, their bodies do not.
     #[inline(always)]
     fn apply_slice_generic(&self, values: &mut [[f64; 3]]) {
         match self {

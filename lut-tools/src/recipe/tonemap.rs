@@ -149,6 +149,8 @@ impl TonemapSpec {
                 .or(from_preset)
                 .ok_or_else(|| (name.to_string(), "is required without a preset".to_string()))
         };
+        // One `pick` per field, each naming its field for the error: a loop over the fields
+        // would need them as an array and lose the struct's names.
         Ok(HableParams {
             shoulder_strength: pick(
                 "shoulder_strength",
