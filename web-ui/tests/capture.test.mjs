@@ -6,18 +6,11 @@ import { spawnSync } from "node:child_process";
 import { mkdtempSync, rmSync } from "node:fs";
 import os from "node:os";
 import path from "node:path";
-import { ROOT, startServer, launch, openPage, settle, canvasMean, luma, ARTIFACTS } from "./harness.mjs";
+import { ROOT, startServer, launch, openPage, settle, canvasMean, darkCube, luma, ARTIFACTS } from "./harness.mjs";
 
 const dir = mkdtempSync(path.join(os.tmpdir(), "kiln-capture-"));
 const capture = path.join(dir, "capture.exr");
 let server, browser, page, errors;
-
-/** A 2³ .cube over 0–2 whose output is a quarter of its input. */
-function darkCube() {
-  let s = "LUT_3D_SIZE 2\nDOMAIN_MIN 0 0 0\nDOMAIN_MAX 2 2 2\n";
-  for (let b = 0; b < 2; b++) for (let g = 0; g < 2; g++) for (let r = 0; r < 2; r++) s += `${r * 0.25} ${g * 0.25} ${b * 0.25}\n`;
-  return s;
-}
 
 before(async () => {
   // The capture: an HDR frame as an engine would write it, here the minimal scene's.

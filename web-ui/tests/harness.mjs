@@ -97,4 +97,11 @@ export const diffAgainst = (page, src) => page.evaluate(async (src) => {
   return sum / n;
 }, src);
 
+/** A 2³ .cube over 0–2 whose output is a quarter of its input: a much darker frame. */
+export function darkCube() {
+  let s = "TITLE \"dark\"\nLUT_3D_SIZE 2\nDOMAIN_MIN 0 0 0\nDOMAIN_MAX 2 2 2\n";
+  for (let b = 0; b < 2; b++) for (let g = 0; g < 2; g++) for (let r = 0; r < 2; r++) s += `${r * 0.25} ${g * 0.25} ${b * 0.25}\n`;
+  return s;
+}
+
 export const luma = (m) => 0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2];

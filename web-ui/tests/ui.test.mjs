@@ -5,20 +5,13 @@ import assert from "node:assert/strict";
 import { mkdtempSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import os from "node:os";
 import path from "node:path";
-import { startServer, launch, openPage, settle, canvasMean, diffAgainst, luma, ARTIFACTS } from "./harness.mjs";
+import { startServer, launch, openPage, settle, canvasMean, diffAgainst, darkCube, luma, ARTIFACTS } from "./harness.mjs";
 
 const dir = mkdtempSync(path.join(os.tmpdir(), "kiln-web-ui-"));
 const watched = path.join(dir, "watched.cube");
 let server, browser, page, errors;
 const shot = (name) => page.screenshot({ path: path.join(ARTIFACTS, `${name}.png`) });
 const putCount = () => { let n = 0; const on = (r) => { if (r.method() === "PUT" && r.url().includes("/api/recipe")) n++; }; page.on("request", on); return { get: () => n, stop: () => page.off("request", on) }; };
-
-/** A 2³ .cube over 0–2 whose output is a quarter of its input: a much darker frame. */
-function darkCube() {
-  let s = "TITLE \"dark\"\nLUT_3D_SIZE 2\nDOMAIN_MIN 0 0 0\nDOMAIN_MAX 2 2 2\n";
-  for (let b = 0; b < 2; b++) for (let g = 0; g < 2; g++) for (let r = 0; r < 2; r++) s += `${r * 0.25} ${g * 0.25} ${b * 0.25}\n`;
-  return s;
-}
 
 before(async () => {
   server = await startServer({ args: ["--watch", watched, "--watch-timeout-ms", "300", "--debounce-ms", "20"] });
