@@ -55,17 +55,15 @@ impl Buffered {
     }
 }
 
-/// The body, refusing more than `--max-body-bytes` (by Content-Length, then as it streams)
-/// and more than the budget has left.
+/// The body, refusing more than the budget has left. Its size limit is tower-http's
+/// `RequestBodyLimitLayer` (by Content-Length, then as it streams); its end of the stream is
+/// answered here as 413.
 pub async fn read(state: &AppState, headers: &HeaderMap, body: Body) -> Result<Buffered, ApiError> {
     let limit = state.limits.max_body_bytes;
     let declared = headers
         .get(header::CONTENT_LENGTH)
         .and_then(|v| v.to_str().ok())
         .and_then(|v| v.parse::<u64>().ok());
-    if declared.is_some_and(|n| n > limit as u64) {
-        return Err(ApiError::too_large(limit));
-    }
     let mut held: Option<OwnedSemaphorePermit> = None;
     let mut reserved = 0usize;
     if let Some(n) = declared {
@@ -83,9 +81,6 @@ pub async fn read(state: &AppState, headers: &HeaderMap, body: Body) -> Result<B
             }
         })?;
         let len = out.len() + chunk.len();
-        if len > limit {
-            return Err(ApiError::too_large(limit));
-        }
         if len > reserved {
             let more = state.bodies.take(len - reserved)?;
             match held.as_mut() {
